@@ -1,0 +1,112 @@
+"""The behavioral unit of thesis Fig 12: input port, output port, inhibit, suppress and reset lines.
+
+A behavior maps a :class:`Stimulus` (what its input port carries this tick) to a
+:class:`BehaviorOutput` (its motor schema's force, unitless eq. (1) magnitude times a direction,
+plus whether its perceptual schema fired). A :class:`BehaviorUnit` wraps a behavior with the
+three control lines (§3.2.2): *suppress* blanks the input port, *inhibit* blocks the output
+port, *reset* returns the behavior to its initial state. Running a unit has two phases so an
+evaluator can look at a behavior's output before deciding whether to inhibit it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mjswarm.types import Perception
+
+ZERO3 = np.zeros(3)
+ZERO3.flags.writeable = False
+
+
+@dataclass(frozen=True)
+class Stimulus:
+    """Input port contents for one tick.
+
+    ``perception`` is the robot's sensing; ``target_goal`` (3,) m the target to reach (nearest
+    detected target or the planner's target goal, §3.2.3.1); ``communication_goal`` (3,) m the
+    communication task location (§3.2.3.6); ``mean_speed`` m/s the robot's average speed
+    E{v_r} (adaptive wander's t_est, §3.2.3.5.2.3).
+    """
+
+    perception: Perception
+    target_goal: np.ndarray | None = None
+    communication_goal: np.ndarray | None = None
+    mean_speed: float = 1.0
+
+    @property
+    def time(self) -> float:
+        """Simulation time in s."""
+        return self.perception.time
+
+
+@dataclass(frozen=True)
+class BehaviorOutput:
+    """A behavior's response: ``force`` (3,) and ``triggered`` (its perceptual schema fired and
+    it produces a non-zero force). ``info`` carries numbers evaluators or logs use (e.g.
+    ``distance`` m to the goal)."""
+
+    force: np.ndarray = ZERO3
+    triggered: bool = False
+    info: dict[str, float] = field(default_factory=dict)
+
+
+QUIET = BehaviorOutput()
+
+
+class Behavior:
+    """Base class: subclasses set ``name`` and implement :meth:`respond` (and :meth:`reset`
+    when they keep state)."""
+
+    name: str = "behavior"
+
+    def respond(self, stimulus: Stimulus) -> BehaviorOutput:
+        """Motor response to the stimulus."""
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Return to the initial state (the reset line)."""
+
+
+class BehaviorUnit:
+    """A behavior with its input/output ports and inhibit, suppress and reset lines (Fig 12).
+
+    Call :meth:`sense` (input side: reset and suppress act here) and then :meth:`emit` (output
+    side: inhibit acts here). ``raw`` is the last ungated output, ``out`` the gated one;
+    ``active`` is True when the unit's force reached the output port this tick.
+    """
+
+    def __init__(self, behavior: Behavior) -> None:
+        self.behavior = behavior
+        self.name = behavior.name
+        self.raw: BehaviorOutput = QUIET
+        self.out: BehaviorOutput = QUIET
+        self.suppressed = False
+        self.inhibited = False
+
+    def sense(self, stimulus: Stimulus, *, suppress: bool = False, reset: bool = False) -> BehaviorOutput:
+        """Run the behavior: ``reset`` first, then with a blank input when ``suppress``."""
+        if reset:
+            self.behavior.reset()
+        self.suppressed = suppress
+        self.raw = QUIET if suppress else self.behavior.respond(stimulus)
+        return self.raw
+
+    def idle(self) -> None:
+        """Mark the unit as not run this tick (no input, no output)."""
+        self.raw = QUIET
+        self.out = QUIET
+        self.suppressed = False
+        self.inhibited = False
+
+    def emit(self, *, inhibit: bool = False) -> BehaviorOutput:
+        """Gate the output port: an inhibited unit outputs no force."""
+        self.inhibited = inhibit
+        self.out = QUIET if inhibit else self.raw
+        return self.out
+
+    @property
+    def active(self) -> bool:
+        """True when the unit's output reached the output bus this tick."""
+        return self.out.triggered

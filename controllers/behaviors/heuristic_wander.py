@@ -1,0 +1,75 @@
+"""Heuristic wander behavior (thesis §3.2.2.4, §3.2.3.4).
+
+At its start, and again every ``dwell`` s, the behavior rotates the robot's current direction
+about the terrain normal n̂ by a random angle: θ uniform in [−θmax, θmax], quantised to a
+multiple kθres of the turning resolution (|k| ≤ ⌊θmax/θres⌋, the printed step 4). It then pulls
+with the constant Table 1 magnitude (F1 = 40) along that held direction, re-projected each tick
+onto the tangent plane of the terrain under the robot.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers.behaviors.base import Behavior, BehaviorOutput, Stimulus
+from controllers.fields import FieldParams, force_magnitude
+
+
+def rotate_about(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues rotation of ``v`` (3,) about unit ``axis`` (3,) by ``angle`` rad (CCW)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return v * c + np.cross(axis, v) * s + axis * float(np.dot(axis, v)) * (1.0 - c)
+
+
+def quantised_angle(rng: np.random.Generator, theta_max: float, theta_res: float) -> float:
+    """θ ~ U(−θmax, θmax) rounded to a multiple of θres within ±⌊θmax/θres⌋·θres (rad)."""
+    k_max = math.floor(theta_max / theta_res + 1e-9)
+    k = round(rng.uniform(-theta_max, theta_max) / theta_res)
+    return max(-k_max, min(k_max, k)) * theta_res
+
+
+def tangent_unit(v: np.ndarray, normal: np.ndarray) -> np.ndarray | None:
+    """``v`` projected onto the plane with ``normal`` and normalised; None if it vanishes."""
+    t = v - float(np.dot(v, normal)) * normal
+    n = float(np.linalg.norm(t))
+    return t / n if n > 1e-9 else None
+
+
+class HeuristicWander(Behavior):
+    """Constant-magnitude pull along a randomly rotated direction held for ``dwell`` s.
+
+    ``theta_max`` and ``theta_res`` are in radians.
+    """
+
+    name = "heuristic_wander"
+
+    def __init__(self, params: FieldParams, rng: np.random.Generator, theta_max: float, theta_res: float, dwell: float) -> None:
+        self.params = params
+        self.rng = rng
+        self.theta_max = theta_max
+        self.theta_res = theta_res
+        self.dwell = dwell
+        self.direction: np.ndarray | None = None
+        self.since = -math.inf
+
+    def reset(self) -> None:
+        self.direction = None
+        self.since = -math.inf
+
+    def respond(self, stimulus: Stimulus) -> BehaviorOutput:
+        p = stimulus.perception
+        n = p.terrain_normal
+        if self.direction is None or p.time - self.since >= self.dwell:
+            d = tangent_unit(p.heading, n)
+            if d is None:
+                d = tangent_unit(np.array([1.0, 0.0, 0.0]), n)
+            angle = quantised_angle(self.rng, self.theta_max, self.theta_res)
+            self.direction = rotate_about(d, n, angle)
+            self.since = p.time
+        w = tangent_unit(self.direction, n)
+        if w is None:
+            w = self.direction
+        mag = float(force_magnitude(0.0, self.params))
+        return BehaviorOutput(mag * w, mag > 0.0, {"age": p.time - self.since})

@@ -1,0 +1,82 @@
+"""Low-level controller: potential-field force → (v, ω) on the terrain tangent plane → wheels.
+
+The thesis moves robots kinematically along the force direction (§5.3 "movement" phase); here
+a differential-drive robot has to turn towards it. Speed is proportional to the force magnitude
+up to ``max_speed`` (reached at ``full_speed_force``), reduced while the heading error is large;
+the turn rate is proportional to the heading error up to ``max_turn_rate``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mjswarm.types import Perception, WheelCommand
+
+
+@dataclass(frozen=True)
+class DiffDriveParams:
+    """Wheel radius and track width in m, speed limit m/s, turn-rate limit rad/s, and the
+    controller gains: ``heading_gain`` (rad/s per rad of heading error) and
+    ``full_speed_force`` (field magnitude that commands ``max_speed``)."""
+
+    wheel_radius: float = 0.1
+    track_width: float = 0.5
+    max_speed: float = 2.5
+    max_turn_rate: float = 3.0
+    heading_gain: float = 4.0
+    full_speed_force: float = 20.0
+
+    @property
+    def max_wheel_speed(self) -> float:
+        """Wheel angular speed (rad/s) that gives ``max_speed`` on a straight line."""
+        return self.max_speed / self.wheel_radius
+
+
+def wheels_from_twist(v: float, omega: float, p: DiffDriveParams) -> WheelCommand:
+    """Forward speed ``v`` (m/s) and turn rate ``omega`` (rad/s, CCW about the up normal) to
+    wheel speeds (rad/s), scaled down together if a wheel would exceed its limit."""
+    half = 0.5 * p.track_width
+    left = (v - omega * half) / p.wheel_radius
+    right = (v + omega * half) / p.wheel_radius
+    peak = max(abs(left), abs(right))
+    if peak > p.max_wheel_speed:
+        s = p.max_wheel_speed / peak
+        left, right = left * s, right * s
+    return WheelCommand(float(left), float(right))
+
+
+def signed_angle(a: np.ndarray, b: np.ndarray, normal: np.ndarray) -> float:
+    """Signed angle (rad) from ``a`` to ``b`` about ``normal`` (positive CCW)."""
+    return math.atan2(float(np.dot(np.cross(a, b), normal)), float(np.dot(a, b)))
+
+
+def twist_towards(direction: np.ndarray, speed: float, perception: Perception,
+                  p: DiffDriveParams) -> tuple[float, float]:
+    """(v, ω) that turns the robot towards ``direction`` (3,) and drives at ``speed`` m/s.
+
+    The direction is projected onto the terrain tangent plane; forward speed falls with the
+    cosine of the heading error and is zero while facing more than 90° away.
+    """
+    n = perception.terrain_normal
+    d = direction - np.dot(direction, n) * n
+    norm = float(np.linalg.norm(d))
+    if norm < 1e-9 or speed <= 0.0:
+        return 0.0, 0.0
+    h = perception.heading - np.dot(perception.heading, n) * n
+    err = signed_angle(h, d / norm, n)
+    omega = float(np.clip(p.heading_gain * err, -p.max_turn_rate, p.max_turn_rate))
+    v = min(speed, p.max_speed) * max(math.cos(err), 0.0)
+    return v, omega
+
+
+def command_from_force(force: np.ndarray, perception: Perception, p: DiffDriveParams) -> WheelCommand:
+    """Wheel command for a potential-field force (3,): speed ∝ |tangential force| up to the max."""
+    n = perception.terrain_normal
+    ft = force - np.dot(force, n) * n
+    mag = float(np.linalg.norm(ft))
+    speed = p.max_speed * min(mag / p.full_speed_force, 1.0)
+    v, omega = twist_towards(ft, speed, perception, p)
+    return wheels_from_twist(v, omega, p)

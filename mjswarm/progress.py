@@ -1,0 +1,29 @@
+"""A progress bar over simulated time: sim time, real-time factor and ETA (tqdm, on stderr)."""
+
+from __future__ import annotations
+
+import sys
+
+from tqdm import tqdm
+
+
+class ProgressBar:
+    """Progress of one run of ``total`` simulated seconds; ``update(sim_t, wall_s)`` each tick."""
+
+    def __init__(self, total: float, desc: str = "run", min_interval: float = 0.5) -> None:
+        self._bar = tqdm(total=round(total, 3), desc=desc, unit="sim-s", file=sys.stderr, mininterval=min_interval,
+                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim-s "
+                                    "[{elapsed}<{remaining}{postfix}]", dynamic_ncols=True)
+        self._shown = 0.0
+
+    def update(self, sim_t: float, wall_s: float) -> None:
+        step = round(sim_t - self._shown, 3)
+        if step <= 0:
+            return
+        self._shown = sim_t
+        if wall_s > 0:
+            self._bar.set_postfix_str(f"RTF {sim_t / wall_s:.1f}x", refresh=False)
+        self._bar.update(step)
+
+    def close(self) -> None:
+        self._bar.close()

@@ -1,0 +1,76 @@
+"""The differential-drive robot model and how it is attached to the arena (thesis §3.1).
+
+Each robot is a copy of ``models/robots/diffdrive.xml`` attached with its own name scope
+``robot{i}/`` and a free joint. Its role is its primary sensor type; it may or may not carry a
+communication unit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from dm_control import mjcf
+
+from controllers.lowlevel import DiffDriveParams
+from mjswarm.paths import ROBOT_XML
+
+# Colours by primary sensor type (role), cycled.
+ROLE_RGBA = (
+    (0.20, 0.45, 0.80, 1.0),
+    (0.85, 0.40, 0.15, 1.0),
+    (0.25, 0.65, 0.30, 1.0),
+    (0.60, 0.30, 0.70, 1.0),
+)
+
+# Geometry of models/robots/diffdrive.xml, in m.
+WHEEL_RADIUS = 0.1
+TRACK_WIDTH = 0.5
+AXLE_HEIGHT = WHEEL_RADIUS  # body origin height above flat ground at rest
+CHASSIS_HALF_EXTENTS = (0.3, 0.18, 0.075)
+CHASSIS_RADIUS = 0.45  # plan-view radius enclosing chassis and wheels (for keepouts)
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """One robot: id, start pose (x, y, yaw in rad; z comes from the terrain), primary sensor
+    type (its role) and whether it has a communication unit."""
+
+    robot_id: int
+    x: float
+    y: float
+    yaw: float
+    primary_type: int
+    comm_unit: bool
+
+    @property
+    def name(self) -> str:
+        return f"robot{self.robot_id}"
+
+
+def drive_params(max_speed: float, max_turn_rate: float) -> DiffDriveParams:
+    """Low-level controller parameters that match the robot model."""
+    return DiffDriveParams(wheel_radius=WHEEL_RADIUS, track_width=TRACK_WIDTH,
+                           max_speed=max_speed, max_turn_rate=max_turn_rate)
+
+
+def robot_mjcf(spec: RobotSpec, max_speed: float) -> mjcf.RootElement:
+    """A robot's MJCF, named ``robot{i}``, coloured by role, wheel-speed range set for
+    ``max_speed`` (m/s)."""
+    root = mjcf.from_path(str(ROBOT_XML))
+    root.model = spec.name
+    root.find("geom", "chassis").rgba = ROLE_RGBA[spec.primary_type % len(ROLE_RGBA)]
+    wmax = max_speed / WHEEL_RADIUS
+    for act in root.actuator.all_children():
+        act.ctrllimited = True
+        act.ctrlrange = (-wmax, wmax)
+    return root
+
+
+def attach_robot(arena: mjcf.RootElement, spec: RobotSpec, z: float, max_speed: float) -> mjcf.Element:
+    """Attach a robot at (x, y, z) with heading ``yaw`` and a free joint; returns the frame."""
+    frame = arena.attach(robot_mjcf(spec, max_speed))
+    frame.pos = (spec.x, spec.y, z)
+    frame.quat = (np.cos(spec.yaw / 2), 0.0, 0.0, np.sin(spec.yaw / 2))
+    frame.add("freejoint")
+    return frame

@@ -1,0 +1,246 @@
+"""The simulation loop: the phases of thesis §5.3 / Fig 45 as separate steps of one tick.
+
+detect (sensors → Perceptions) · deliver (communication medium → inboxes) · decide
+(controllers → wheel commands, outboxes) · update/status/allocate happen inside the
+controllers (maps, fitness, auction) · actuate (wheel commands, faults) · move (dynamics
+backend, several physics steps per control tick) · account (tasks, metrics) · render
+(recorders, only when asked for).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from controllers.lowlevel import DiffDriveParams
+from controllers.waypoint import WaypointController
+from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
+from mjswarm.outputs import write_json_atomic
+from mjswarm.robot import drive_params
+from mjswarm.scenario import Scenario
+from mjswarm.seeding import SeedStreams
+from mjswarm.sensors import Sensors, TaskSourceView
+from mjswarm.types import ControlOutput, Perception
+from mjswarm.world.arena import World, build_world
+from mjswarm.world.terrain import Terrain
+
+
+class Controller(Protocol):
+    """A robot's brain: sees only its Perception and inbox."""
+
+    def step(self, perception: Perception, inbox: Sequence) -> ControlOutput: ...
+
+
+class Recorder(Protocol):
+    """Something that watches a run (Rerun, video, metrics): called after every tick."""
+
+    def on_start(self, sim: Simulation) -> None: ...
+
+    def on_tick(self, sim: Simulation, tick: TickRecord) -> None: ...
+
+    def on_end(self, sim: Simulation, result: RunResult) -> None: ...
+
+
+@dataclass
+class TickRecord:
+    """What happened in one control tick (for recorders)."""
+
+    tick: int
+    time: float
+    state: RobotState
+    perceptions: list[Perception]
+    outputs: list[ControlOutput]
+
+
+@dataclass
+class RunResult:
+    """Outcome of a run: status ("ok", "unstable", "interrupted"), ``reason`` when not ok,
+    simulated and wall time (s), and the summary dict written to summary.json."""
+
+    status: str
+    reason: str | None
+    sim_time: float
+    wall_time: float
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+ControllerFactory = Callable[[int, Scenario, DiffDriveParams, np.random.Generator], Controller]
+
+
+def default_controller(robot_id: int, scenario: Scenario, drive: DiffDriveParams,
+                       rng: np.random.Generator) -> Controller:
+    """The scenario's controller for one robot."""
+    cfg = scenario.controller
+    if cfg.name == "waypoint":
+        return WaypointController(cfg.waypoints, drive, tolerance=cfg.waypoint_tolerance)
+    raise NotImplementedError(f"controller {cfg.name!r} is not available yet")
+
+
+class Simulation:
+    """One run of a scenario: world, backend, sensors, controllers, accounting."""
+
+    def __init__(self, scenario: Scenario, controller_factory: ControllerFactory | None = None,
+                 recorders: Sequence[Recorder] = (), trajectory_stride: int = 1,
+                 terrain: Terrain | None = None) -> None:
+        self.scenario = scenario
+        self.streams = SeedStreams(scenario.run.seed)
+        self.world: World = build_world(scenario, self.streams, terrain=terrain)
+        self.backend = MujocoBackend(self.world)
+        self.model, self.data = self.backend.model, self.backend.data
+        n = len(self.world.robots)
+        self.n = n
+        self.sensors = Sensors(self.world, self.model, self.data, scenario.sensors,
+                               self.streams.per_robot("sensors", n))
+        self.drive = drive_params(scenario.swarm.max_speed, scenario.swarm.max_turn_rate)
+        factory = controller_factory or default_controller
+        rngs = self.streams.per_robot("brains", n)
+        self.controllers = [factory(i, scenario, self.drive, rngs[i]) for i in range(n)]
+        self.recorders = list(recorders)
+        self.dt = 1.0 / scenario.run.control_hz
+        self.substeps = scenario.run.substeps
+        self.tick = 0
+        self.time = 0.0
+        self.inboxes: list[list] = [[] for _ in range(n)]
+        self.distance = np.zeros(n)
+        self.trajectory_stride = max(1, trajectory_stride)
+        self.trajectory_t: list[float] = []
+        self.trajectory: list[np.ndarray] = []  # (n, 4): x, y, z, yaw per recorded tick
+        self.phase_time = dict.fromkeys(("detect", "decide", "deliver", "move", "account"), 0.0)
+        self._last_pos = self.backend.state().position
+        self._record_pose(self.backend.state())
+
+    # -- the phases of one tick -------------------------------------------------------------
+    def task_sources(self) -> TaskSourceView:
+        """Task sources the primary sensors can detect now (none until tasks are configured)."""
+        return TaskSourceView(np.zeros((0, 3)), ())
+
+    def detect(self, state: RobotState) -> list[Perception]:
+        return self.sensors.sense(self.time, state, self.task_sources())
+
+    def decide(self, perceptions: list[Perception]) -> list[ControlOutput]:
+        return [c.step(p, self.inboxes[i]) for i, (c, p) in enumerate(zip(self.controllers, perceptions, strict=True))]
+
+    def deliver(self, outputs: list[ControlOutput], state: RobotState) -> None:
+        """Communication medium: no robot hears anything until a medium is configured."""
+        self.inboxes = [[] for _ in range(self.n)]
+
+    def actuate(self, outputs: list[ControlOutput]) -> None:
+        wheels = np.array([[o.wheels.left, o.wheels.right] for o in outputs])
+        self.backend.set_wheels(wheels)
+
+    def move(self) -> RobotState:
+        self.backend.advance(self.substeps)
+        self.tick += 1
+        self.time = self.tick * self.dt
+        return self.backend.state()
+
+    def account(self, state: RobotState, outputs: list[ControlOutput]) -> None:
+        step = np.linalg.norm(state.position[:, :2] - self._last_pos[:, :2], axis=1)
+        self.distance += step
+        self._last_pos = state.position
+        if self.tick % self.trajectory_stride == 0:
+            self._record_pose(state)
+
+    def _record_pose(self, state: RobotState) -> None:
+        self.trajectory_t.append(self.time)
+        self.trajectory.append(np.column_stack([state.position, state.yaw]))
+
+    def step(self) -> TickRecord:
+        """Advance one control tick; raises Unstable."""
+        clock = time.perf_counter
+        pt = self.phase_time
+        t0 = clock()
+        state = self.backend.state()
+        perceptions = self.detect(state)
+        t1 = clock()
+        outputs = self.decide(perceptions)
+        t2 = clock()
+        self.deliver(outputs, state)
+        self.actuate(outputs)
+        t3 = clock()
+        new_state = self.move()
+        t4 = clock()
+        self.account(new_state, outputs)
+        t5 = clock()
+        pt["detect"] += t1 - t0
+        pt["decide"] += t2 - t1
+        pt["deliver"] += t3 - t2
+        pt["move"] += t4 - t3
+        pt["account"] += t5 - t4
+        record = TickRecord(self.tick, self.time, new_state, perceptions, outputs)
+        for r in self.recorders:
+            r.on_tick(self, record)
+        return record
+
+    # -- whole run --------------------------------------------------------------------------
+    def run(self, duration: float | None = None, progress: Callable[[float, float], None] | None = None) -> RunResult:
+        """Run for ``duration`` s (default: the scenario's); ``progress(sim_t, wall_s)`` is called
+        every tick. Instability stops the run with status "unstable" and the time it happened."""
+        duration = self.scenario.run.duration if duration is None else duration
+        ticks = int(round(duration / self.dt))
+        for r in self.recorders:
+            r.on_start(self)
+        t0 = time.perf_counter()
+        status, reason = "ok", None
+        try:
+            for _ in range(ticks):
+                self.step()
+                if progress is not None:
+                    progress(self.time, time.perf_counter() - t0)
+        except Unstable as err:
+            status, reason = "unstable", err.reason
+        except KeyboardInterrupt:
+            status, reason = "interrupted", f"interrupted at t={self.time:.1f} s"
+        wall = time.perf_counter() - t0
+        result = RunResult(status, reason, self.time, wall)
+        result.summary = self.summary(result)
+        for r in self.recorders:
+            r.on_end(self, result)
+        return result
+
+    def summary(self, result: RunResult) -> dict[str, Any]:
+        """The summary.json content for this run."""
+        state = self.backend.state()
+        robots = []
+        for i, spec in enumerate(self.world.robots):
+            x, y, z = (float(v) for v in state.position[i])
+            robots.append({
+                "id": spec.robot_id,
+                "primary_type": spec.primary_type,
+                "comm_unit": spec.comm_unit,
+                "distance_m": float(self.distance[i]),
+                "energy_j": float(self.backend.energy[i]),
+                "collisions": int(self.backend.collisions[i]),
+                "tasks_completed": 0,
+                "final_pose": [x, y, z, float(state.yaw[i])],
+            })
+        return {
+            "scenario": self.scenario.name,
+            "status": result.status,
+            "reason": result.reason,
+            "sim_time_s": float(result.sim_time),
+            "wall_time_s": float(result.wall_time),
+            "real_time_factor": float(result.sim_time / result.wall_time) if result.wall_time > 0 else None,
+            "dynamics": self.scenario.run.dynamics,
+            "seed": self.scenario.run.seed,
+            "control_hz": self.scenario.run.control_hz,
+            "physics_dt": self.scenario.run.physics_dt,
+            "robots": robots,
+            "tasks": {"completed": 0},
+        }
+
+    def save_outputs(self, out: Path, result: RunResult) -> None:
+        """Write ``summary.json`` (atomically) and ``trajectory.npz`` (times, poses) to ``out``."""
+        out.mkdir(parents=True, exist_ok=True)
+        t, poses = self.trajectory_array()
+        np.savez_compressed(out / "trajectory.npz", time=t, poses=poses)
+        write_json_atomic(out / "summary.json", result.summary)
+
+    def trajectory_array(self) -> tuple[np.ndarray, np.ndarray]:
+        """Recorded times (T,) s and poses (T, n, 4): x, y, z m and yaw rad."""
+        return np.asarray(self.trajectory_t), np.asarray(self.trajectory)

@@ -1,0 +1,138 @@
+"""Plain data shared by the simulator and the controllers.
+
+Nothing here imports mujoco: controllers (``controllers/``) see the world only through these
+frozen types. Units: metres, seconds, radians, newtons (potential-field "forces" are unitless
+field magnitudes, thesis eq. 1), rad/s for wheel speeds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+
+_EMPTY3 = np.zeros((0, 3))
+
+
+class TaskKind(IntEnum):
+    """The four task types of thesis §4.1."""
+
+    UNCORRELATED = 1
+    CORRELATED = 2
+    SYNC_CORRELATED = 3
+    SEQ_CORRELATED = 4
+
+
+@dataclass(frozen=True)
+class TargetDetection:
+    """A task source seen by the primary sensor (thesis §3.1, §5.5).
+
+    ``task_id`` names the (sub)task a robot can lock onto; ``root_id`` the composite it belongs
+    to. ``sensor_type`` is the primary-sensor type that serves it. ``kappa`` is the number of
+    robots the task needs present together (1 for uncorrelated), ``execution_time`` Λ in s,
+    ``order`` Q for sequential subtasks (0 when unordered). ``ready`` is False for a sequential
+    subtask whose predecessor is not done yet. ``position`` is the source's world position (m)
+    as measured (noisy), ``distance`` its measured range (m).
+    """
+
+    task_id: int
+    root_id: int
+    kind: TaskKind
+    sensor_type: int
+    kappa: int
+    execution_time: float
+    order: int
+    ready: bool
+    position: np.ndarray
+    distance: float
+
+
+@dataclass(frozen=True)
+class RobotDetection:
+    """Another robot seen by the robot detector (auxiliary sensor): identity and position (m)."""
+
+    robot_id: int
+    position: np.ndarray
+    distance: float
+
+
+@dataclass(frozen=True)
+class Perception:
+    """Everything one robot senses in one control tick; the only world input of a controller.
+
+    ``time`` is the simulation time in s (a robot's own clock offset is applied by its planner).
+    ``position`` (3,) m and ``yaw`` rad are the chassis pose; ``heading`` is the chassis forward
+    unit vector in the world (3,); ``velocity`` (3,) m/s; ``terrain_normal`` the unit normal of
+    the terrain triangle under the robot. ``obstacle_points`` (k, 3) are obstacle-sensor hit
+    points ("obstacle particles", thesis Fig 17) in world coordinates; ``steep_points`` (m, 3)
+    terrain points whose slope exceeds the slope limit (§3.2.3.7). ``wheel_speeds`` (2,) are the
+    measured left/right wheel angular velocities in rad/s. ``chassis_contact`` is True when the
+    chassis touches an obstacle, wall or robot this tick (a bump sensor).
+    """
+
+    robot_id: int
+    time: float
+    position: np.ndarray
+    yaw: float
+    heading: np.ndarray
+    velocity: np.ndarray
+    terrain_normal: np.ndarray
+    primary_type: int
+    has_comm_unit: bool
+    targets: tuple[TargetDetection, ...] = ()
+    robots: tuple[RobotDetection, ...] = ()
+    obstacle_points: np.ndarray = field(default_factory=lambda: _EMPTY3)
+    steep_points: np.ndarray = field(default_factory=lambda: _EMPTY3)
+    wheel_speeds: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    chassis_contact: bool = False
+
+
+@dataclass(frozen=True)
+class WheelCommand:
+    """Commanded wheel angular velocities in rad/s (positive drives the robot forward)."""
+
+    left: float
+    right: float
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """What a controller returns each tick.
+
+    ``wheels`` drive the robot; ``outbox`` holds messages to send (see ``mjswarm.messages``);
+    ``force`` (3,) is the final potential-field force; ``behavior_forces`` the force of each
+    active behavior by name; ``activity`` behavior/evaluator activity (name → value) for logs;
+    ``engaged_task`` the (sub)task id the robot is working on while at it (None when free);
+    ``role`` is "free", "manager" or "worker".
+    """
+
+    wheels: WheelCommand
+    outbox: tuple = ()
+    force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    behavior_forces: dict[str, np.ndarray] = field(default_factory=dict)
+    activity: dict[str, float] = field(default_factory=dict)
+    engaged_task: int | None = None
+    role: str = "free"
+
+
+@dataclass(frozen=True)
+class PlannerOutput:
+    """What a robot's task planner (auction, §4.2) tells its behaviors each tick.
+
+    ``goal`` (3,) m is where the robot should go, or None; ``goal_kind`` says which behavior
+    pursues it: "target" (target reaching, a task this robot detected and locked onto) or
+    "communication" (communication behavior, a task allocated to it by auction, §3.2.3.6).
+    ``hold`` is True while the robot is at a task and must stay (executing or waiting for
+    partners). ``engaged_task`` is the (sub)task id it is executing or waiting at.
+    ``role`` is "free", "manager" or "worker"; ``fitness`` the fitness terms (name → value)
+    of this tick, for logs.
+    """
+
+    outbox: tuple = ()
+    goal: np.ndarray | None = None
+    goal_kind: str | None = None
+    hold: bool = False
+    engaged_task: int | None = None
+    role: str = "free"
+    fitness: dict[str, float] = field(default_factory=dict)

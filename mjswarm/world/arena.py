@@ -1,0 +1,160 @@
+"""Build the MJCF world of a scenario with ``dm_control.mjcf``: terrain hfield, obstacles and
+walls, robots (each in its own name scope) and task-source markers (mocap, non-colliding).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from mjswarm.robot import AXLE_HEIGHT, CHASSIS_RADIUS, RobotSpec, attach_robot
+from mjswarm.scenario import Scenario, ScenarioError
+from mjswarm.seeding import SeedStreams
+from mjswarm.world import obstacles as obstacle_lib
+from mjswarm.world.groups import COLLIDE_NONE, GROUP_MARKER
+from mjswarm.world.terrain import Terrain, TerrainError
+
+MARKER_HIDDEN_Z = -50.0  # parked markers sit out of sight under the world
+
+
+@dataclass(frozen=True)
+class World:
+    """A built (not yet compiled) world."""
+
+    scenario: Scenario
+    terrain: Terrain
+    obstacles: tuple  # obstacle_lib.Primitive, walls included
+    robots: tuple[RobotSpec, ...]
+    root: mjcf.RootElement
+    marker_count: int
+
+    @property
+    def region(self) -> tuple[float, float, float, float]:
+        s = self.scenario.world.size
+        return (0.0, 0.0, s, s)
+
+    def compile(self) -> mujoco.MjModel:
+        """Compile the MJCF to a MuJoCo model."""
+        return mujoco.MjModel.from_xml_string(self.root.to_xml_string(), self.root.get_assets())
+
+
+def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
+    """The scenario's terrain over its region; mesh errors become ScenarioErrors."""
+    cfg = scenario.world.terrain
+    s = scenario.world.size
+    region = (0.0, 0.0, s, s)
+    if cfg.kind == "flat":
+        return Terrain.flat(region, cfg.resolution)
+    if cfg.kind == "hills":
+        rng = np.random.default_rng(cfg.seed) if cfg.seed is not None else streams.generator("terrain")
+        return Terrain.hills(region, cfg.resolution, cfg.height, cfg.hills, cfg.hill_radius, rng)
+    try:
+        return Terrain.from_mesh(cfg.mesh, region, cfg.resolution)
+    except TerrainError as err:
+        raise ScenarioError(scenario.source, "world.terrain.mesh", str(err)) from None
+
+
+def _start_positions(scenario: Scenario, rng: np.random.Generator, prims: list) -> np.ndarray:
+    sw = scenario.swarm
+    s = scenario.world.size
+    n = sw.count
+    if sw.start == "fixed":
+        pts = np.asarray(sw.positions, dtype=float).reshape(n, 2)
+        bad = np.flatnonzero((pts < 0).any(1) | (pts > s).any(1))
+        if bad.size:
+            raise ScenarioError(scenario.source, f"swarm.positions[{bad[0]}]", f"expected a point inside the region [0, {s:g}]²")
+        return pts
+    if sw.start == "center":
+        cols = math.ceil(math.sqrt(n))
+        rows = math.ceil(n / cols)
+        ij = np.array([(k % cols, k // cols) for k in range(n)], dtype=float)
+        offs = (ij - [(cols - 1) / 2, (rows - 1) / 2]) * sw.spacing
+        pts = s / 2 + offs
+        if (pts < 1).any() or (pts > s - 1).any():
+            raise ScenarioError(scenario.source, "swarm.spacing", "the start grid does not fit in the region")
+        return pts
+    # random: uniform, obstacle-free, at least 2 robot radii apart
+    pts: list[np.ndarray] = []
+    for _ in range(200 * n):
+        p = rng.uniform(1.0, s - 1.0, size=2)
+        if prims and obstacle_lib.occupied(prims, p[None], margin=CHASSIS_RADIUS + 0.3)[0]:
+            continue
+        if pts and np.min(np.linalg.norm(np.asarray(pts) - p, axis=1)) < 4 * CHASSIS_RADIUS:
+            continue
+        pts.append(p)
+        if len(pts) == n:
+            return np.asarray(pts)
+    raise ScenarioError(scenario.source, "swarm.count", f"cannot place {n} robots at random in the free space")
+
+
+def _add_scenery(root: mjcf.RootElement, size: float) -> None:
+    root.visual.headlight.ambient = (0.4, 0.4, 0.4)
+    root.visual.headlight.diffuse = (0.5, 0.5, 0.5)
+    getattr(root.visual, "global").offwidth = 1920
+    getattr(root.visual, "global").offheight = 1080
+    root.visual.map.zfar = 50.0
+    root.statistic.extent = size
+    root.statistic.center = (size / 2, size / 2, 0.0)
+    root.worldbody.add("light", name="sun", pos=(size / 2, size / 2, 3 * size), dir=(0, 0, -1), directional=True)
+
+
+def add_markers(root: mjcf.RootElement, count: int) -> None:
+    """``count`` mocap bodies ``marker{k}`` carrying a non-colliding sphere in GROUP_MARKER."""
+    ct, ca = COLLIDE_NONE
+    for k in range(count):
+        body = root.worldbody.add("body", name=f"marker{k}", mocap=True, pos=(0, 0, MARKER_HIDDEN_Z))
+        body.add("geom", name=f"marker{k}", type="cylinder", size=(0.5, 0.6), group=GROUP_MARKER,
+                 contype=ct, conaffinity=ca, rgba=(0.9, 0.8, 0.1, 0.8), mass=0.001)
+
+
+def build_world(scenario: Scenario, streams: SeedStreams, marker_count: int = 0,
+                terrain: Terrain | None = None) -> World:
+    """Build the scenario's world: terrain (the scenario's unless one is given), obstacles,
+    walls, robots at their starts, task markers."""
+    wc = scenario.world
+    region = (0.0, 0.0, wc.size, wc.size)
+    terrain = terrain if terrain is not None else make_terrain(scenario, streams)
+    root = mjcf.RootElement(model=scenario.name)
+    root.option.timestep = scenario.run.physics_dt
+    root.option.integrator = "implicitfast"
+    root.option.cone = "pyramidal"
+    _add_scenery(root, wc.size)
+    terrain.add_to(root)
+
+    placed: list = []
+    for spec in wc.obstacles.items:
+        placed.extend(obstacle_lib.shape_primitives(spec))
+    deploy = streams.generator("deploy")
+    starts = _start_positions(scenario, deploy, placed)
+    if wc.obstacles.density > 0:
+        orng = np.random.default_rng(wc.obstacles.seed) if wc.obstacles.seed is not None else streams.generator("obstacles")
+        keepout = [(float(x), float(y), wc.obstacles.clearance) for x, y in starts]
+        keepout += [(p.center[0], p.center[1], max(p.half_size) + 1.5) for p in placed]
+        placed.extend(obstacle_lib.generate_obstacles(
+            region, wc.obstacles.density, orng, wc.obstacles.min_size, wc.obstacles.max_size,
+            wc.obstacles.height, keepout))
+    walls = obstacle_lib.boundary_walls(region, wc.obstacles.wall_height) if wc.obstacles.walls else []
+    prims = placed + walls
+    if prims:
+        obstacle_lib.add_to(root, prims, terrain.height)
+    if placed:
+        hit = np.flatnonzero(obstacle_lib.occupied(placed, starts, margin=CHASSIS_RADIUS))
+        if hit.size:
+            raise ScenarioError(scenario.source, "swarm", f"robot {hit[0]} starts inside an obstacle")
+
+    sw = scenario.swarm
+    yaws = (np.full(sw.count, math.radians(sw.start_yaw)) if sw.start_yaw is not None
+            else deploy.uniform(-math.pi, math.pi, size=sw.count))
+    robots = []
+    for i in range(sw.count):
+        spec = RobotSpec(i, float(starts[i, 0]), float(starts[i, 1]), float(yaws[i]),
+                         sw.primary_types[i % len(sw.primary_types)], sw.comm_units[i % len(sw.comm_units)])
+        z = float(terrain.height(spec.x, spec.y)) + AXLE_HEIGHT + 0.01
+        attach_robot(root, spec, z, sw.max_speed)
+        robots.append(spec)
+    add_markers(root, marker_count)
+    return World(scenario, terrain, tuple(prims), tuple(robots), root, marker_count)

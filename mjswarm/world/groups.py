@@ -1,0 +1,29 @@
+"""Geom groups and collision bits shared by every world builder and sensor.
+
+Sensors mask rays by geom group (DESIGN.md: rays that may hit the hfield cost ~30x more), and
+contacts are filtered by contype/conaffinity: wheels touch only the ground, chassis touch only
+obstacles, walls and other chassis. MuJoCo collides two geoms when
+``(contype1 & conaffinity2) or (contype2 & conaffinity1)``.
+"""
+
+GROUP_TERRAIN = 0
+GROUP_OBSTACLE = 1  # obstacles and boundary walls
+GROUP_ROBOT = 2  # chassis
+GROUP_MARKER = 3  # task-source markers (never collide)
+GROUP_WHEEL = 4  # wheels and caster
+
+BIT_GROUND = 1
+BIT_OBSTACLE = 2
+BIT_CHASSIS = 4
+
+# (contype, conaffinity) per kind of geom
+COLLIDE_TERRAIN = (BIT_GROUND, 0)
+COLLIDE_OBSTACLE = (BIT_OBSTACLE, 0)
+COLLIDE_WHEEL = (0, BIT_GROUND)
+COLLIDE_CHASSIS = (BIT_CHASSIS, BIT_OBSTACLE | BIT_CHASSIS)
+COLLIDE_NONE = (0, 0)
+
+
+def group_mask(*groups: int) -> list[int]:
+    """A 6-entry ``geomgroup`` mask for ``mj_ray`` that enables only ``groups``."""
+    return [1 if g in groups else 0 for g in range(6)]

@@ -49,8 +49,12 @@ def wheels_from_twist(v: float, omega: float, p: DiffDriveParams) -> WheelComman
 
 
 def signed_angle(a: np.ndarray, b: np.ndarray, normal: np.ndarray) -> float:
-    """Signed angle (rad) from ``a`` to ``b`` about ``normal`` (positive CCW)."""
-    return math.atan2(float(np.dot(np.cross(a, b), normal)), float(np.dot(a, b)))
+    """Signed angle (rad) from ``a`` to ``b`` about ``normal`` (positive CCW); 3-vectors."""
+    ax, ay, az = float(a[0]), float(a[1]), float(a[2])
+    bx, by, bz = float(b[0]), float(b[1]), float(b[2])
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    sin = cx * float(normal[0]) + cy * float(normal[1]) + cz * float(normal[2])
+    return math.atan2(sin, ax * bx + ay * by + az * bz)
 
 
 def twist_towards(direction: np.ndarray, speed: float, perception: Perception,

@@ -1,4 +1,4 @@
-"""Command line: ``mjswarm run``, ``mjswarm bench``.
+"""Command line: ``mjswarm run``, ``mjswarm bench``, ``mjswarm experiment``, ``mjswarm plot``.
 
 Exit status: 0 success, 1 the run itself failed (unstable, interrupted), 2 bad input (one line
 ``error: ...`` on stderr, no traceback).
@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from mjswarm.config_schema import ScenarioError
+from mjswarm.record.video import VideoError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -38,7 +39,53 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--dump-mjcf", metavar="FILE", help="write the compiled world's MJCF XML to FILE")
     p.add_argument("--duration", type=float, metavar="S", help="shorthand for --set run.duration=S")
+    _add_record_options(p)
     p.set_defaults(func=cmd_run)
+
+
+def _arg_type(parse, name: str):
+    def convert(text: str):
+        try:
+            return parse(text)
+        except ValueError as err:
+            raise argparse.ArgumentTypeError(str(err)) from None
+    convert.__name__ = name
+    return convert
+
+
+def _add_record_options(p: argparse.ArgumentParser) -> None:
+    """Rerun recording and video options of ``mjswarm run`` (mjswarm.record)."""
+    from mjswarm.record.video import parse_camera, parse_positive, parse_size
+
+    g = p.add_argument_group("recording")
+    g.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording of the run to FILE.rrd")
+    g.add_argument("--rerun-spawn", action="store_true", help="also stream to a Rerun viewer when one is available")
+    g.add_argument("--video", metavar="FILE.mp4", help="render an H.264 MP4 offscreen (MUJOCO_GL=egl, else osmesa)")
+    g.add_argument("--video-fps", type=_arg_type(parse_positive, "fps"), default=30.0, metavar="FPS",
+                   help="video frame rate (default: 30)")
+    g.add_argument("--video-size", type=_arg_type(parse_size, "size"), default=(960, 540), metavar="WxH",
+                   help="video size in pixels, even numbers (default: 960x540)")
+    g.add_argument("--video-speed", type=_arg_type(parse_positive, "speed"), default=10.0, metavar="X",
+                   help="simulated seconds per second of video (default: 10)")
+    g.add_argument("--camera", type=_arg_type(parse_camera, "camera"), default="top", metavar="top|track:ID|orbit",
+                   help="video camera: top-down over the region, tracking robot ID, or orbiting (default: top)")
+
+
+def _recorders(args: argparse.Namespace, out: Path) -> list:
+    """The recorders a run attaches: always the run log; Rerun and video when asked for."""
+    from mjswarm.record.run_log import RunLog
+
+    recorders: list = [RunLog(out)]
+    if args.rerun or args.rerun_spawn:
+        from mjswarm.record.rerun import RerunRecorder
+
+        recorders.append(RerunRecorder(args.rerun, spawn=args.rerun_spawn))
+    if args.video:
+        from mjswarm.record.video import VideoRecorder
+
+        recorders.append(VideoRecorder(args.video, fps=args.video_fps, size=args.video_size, camera=args.camera,
+                                       speed=args.video_speed))
+    return recorders
 
 
 def _add_bench(sub: argparse._SubParsersAction) -> None:
@@ -51,15 +98,30 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_bench)
 
 
+def _add_experiment(sub: argparse._SubParsersAction) -> None:
+    from experiments.runner import EXPERIMENT_HELP, add_arguments, command
+
+    p = sub.add_parser("experiment", help="run a thesis study (a sweep) and report it beside the thesis",
+                       description=EXPERIMENT_HELP)
+    add_arguments(p)
+    p.set_defaults(func=command)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mjswarm", description="MuJoCo swarm simulator (Akın 2005)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_run(sub)
     _add_bench(sub)
+    _add_plot(sub)
+    _add_experiment(sub)
     return parser
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    if args.video:  # choose the offscreen GL backend before mujoco is first imported
+        from mjswarm.record.video import prepare_gl
+
+        prepare_gl()
     from mjswarm.progress import ProgressBar
     from mjswarm.scenario import load_scenario
     from mjswarm.sim import Simulation
@@ -70,7 +132,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)  # fail on a bad --out before, not after, the run
-    sim = Simulation(scenario)
+    sim = Simulation(scenario, recorders=_recorders(args, out))
     if args.dump_mjcf:
         Path(args.dump_mjcf).write_text(sim.world.root.to_xml_string())
     bar = None if args.quiet else ProgressBar(scenario.run.duration, "run")
@@ -80,12 +142,34 @@ def cmd_run(args: argparse.Namespace) -> int:
         if bar:
             bar.close()
     sim.save_outputs(out, result)
+    for note in (n for r in sim.recorders for n in getattr(r, "notes", ())):
+        print(f"note: {note}", file=sys.stderr)
     if not args.quiet:
         print(f"{result.status}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s "
               f"→ {out / 'summary.json'}", file=sys.stderr)
     if result.status != "ok":
         print(f"error: run {result.status}: {result.reason}", file=sys.stderr)
         return EXIT_FAILED
+    return EXIT_OK
+
+
+def _add_plot(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("plot", help="draw a finished run's figures", description=(
+        "Draw the thesis's figures (paths, coverage map, fitness, tasks) from RUN_DIR's summary.json, "
+        "trajectory.npz and timeseries.npz into RUN_DIR/figures/ (or --out)."))
+    p.add_argument("run_dir", metavar="RUN_DIR", help="output folder of a finished `mjswarm run`")
+    p.add_argument("--out", metavar="DIR", help="folder for the PNGs (default: RUN_DIR/figures)")
+    p.set_defaults(func=cmd_plot)
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from mjswarm.record.plots import make_figures
+
+    report = make_figures(args.run_dir, args.out)
+    for note in report.notes:
+        print(f"note: {note}", file=sys.stderr)
+    for path in report.written:
+        print(path)
     return EXIT_OK
 
 
@@ -103,6 +187,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.func(args)
     except ScenarioError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except VideoError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as err:

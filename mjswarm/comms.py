@@ -51,12 +51,16 @@ class Medium:
     ``blocked``, ``loss``, ``checksum``).
     """
 
-    def __init__(self, config: CommsConfig, rng: np.random.Generator, blocked: Blocked | None = None) -> None:
+    def __init__(
+        self, config: CommsConfig, rng: np.random.Generator, blocked: Blocked | None = None
+    ) -> None:
         self.config = config
         self.rng = rng
         self.blocked = blocked
         self._queues: list[deque[Message]] = []
-        self._in_flight: list[tuple[float, int, int, Message]] = []  # (arrival t, seq, receiver, msg)
+        self._in_flight: list[
+            tuple[float, int, int, Message]
+        ] = []  # (arrival t, seq, receiver, msg)
         self._seq = 0
         self.messages_sent = np.zeros(0, dtype=np.int64)
         self.bytes_sent = np.zeros(0, dtype=np.int64)
@@ -72,9 +76,13 @@ class Medium:
         grow = n - len(self._queues)
         self._queues.extend(deque() for _ in range(grow))
         for name in ("messages_sent", "bytes_sent", "messages_received", "bytes_received"):
-            setattr(self, name, np.concatenate([getattr(self, name), np.zeros(grow, dtype=np.int64)]))
+            setattr(
+                self, name, np.concatenate([getattr(self, name), np.zeros(grow, dtype=np.int64)])
+            )
 
-    def _transmit(self, n: int, outboxes: Sequence[Sequence[Message]], has_unit: np.ndarray) -> list[tuple[int, Message]]:
+    def _transmit(
+        self, n: int, outboxes: Sequence[Sequence[Message]], has_unit: np.ndarray
+    ) -> list[tuple[int, Message]]:
         """Move outboxes into transmit queues and pop what each radio sends this tick."""
         cap = self.config.bandwidth
         sent: list[tuple[int, Message]] = []
@@ -94,8 +102,13 @@ class Medium:
                 self.bytes_sent[i] += msg.size_bytes
         return sent
 
-    def deliver(self, t: float, outboxes: Sequence[Sequence[Message]], positions: np.ndarray,
-                has_unit: np.ndarray) -> list[list[Message]]:
+    def deliver(
+        self,
+        t: float,
+        outboxes: Sequence[Sequence[Message]],
+        positions: np.ndarray,
+        has_unit: np.ndarray,
+    ) -> list[list[Message]]:
         """Transmit ``outboxes`` at time ``t`` (s) and return every robot's inbox.
 
         ``positions`` (n, 3) m and ``has_unit`` (n,) bool are the robots' state now. With zero
@@ -110,8 +123,9 @@ class Medium:
             self._route(t, sent, positions, has_unit)
         return self._arrivals(t, n)
 
-    def _route(self, t: float, sent: list[tuple[int, Message]], positions: np.ndarray,
-               has_unit: np.ndarray) -> None:
+    def _route(
+        self, t: float, sent: list[tuple[int, Message]], positions: np.ndarray, has_unit: np.ndarray
+    ) -> None:
         cfg = self.config
         n = len(positions)
         senders = np.array([i for i, _m in sent])
@@ -142,7 +156,11 @@ class Medium:
             lost = self.rng.random(len(rows)) < cfg.loss
             self.dropped["loss"] += int(lost.sum())
             rows, cols = rows[~lost], cols[~lost]
-        corrupt = (self.rng.random(len(rows)) < cfg.corruption) if cfg.corruption > 0 else np.zeros(len(rows), bool)
+        corrupt = (
+            (self.rng.random(len(rows)) < cfg.corruption)
+            if cfg.corruption > 0
+            else np.zeros(len(rows), bool)
+        )
         arrival = t + cfg.latency
         for row, col, bad in zip(rows.tolist(), cols.tolist(), corrupt.tolist(), strict=True):
             msg = sent[row][1]

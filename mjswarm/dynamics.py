@@ -59,6 +59,8 @@ class Backend(Protocol):
 
     def advance(self, substeps: int) -> None: ...  # one control tick
 
+    def scale_motor(self, robot: int, wheels: np.ndarray, factor: float) -> None: ...
+
     def state(self) -> RobotState: ...
 
     energy: np.ndarray  # (n,) J
@@ -98,12 +100,26 @@ class MujocoBackend:
         self._last_contact = np.full(n, -np.inf)
         self._tick_contact = np.zeros(n, dtype=bool)
         self._warn_seen = {w: 0 for w in _WARNINGS}
+        self._nominal_gain = m.actuator_gainprm[self.act, 0].copy()  # (n, 2)
+        self._nominal_forcerange = m.actuator_forcerange[self.act].copy()  # (n, 2, 2)
         mujoco.mj_forward(m, self.data)
 
     # -- control ---------------------------------------------------------------------------
     def set_wheels(self, wheels: np.ndarray) -> None:
         """Commanded wheel speeds (n, 2) in rad/s, left then right."""
         self.data.ctrl[self.act] = wheels
+
+    def scale_motor(self, robot: int, wheels: np.ndarray, factor: float) -> None:
+        """Motor degradation (Table 17 "physical error") as physics: the selected wheels' motors
+        keep ``factor`` of their drive — the velocity actuator's gain (kv on the command) and its
+        torque limit — while the back-EMF damping term (biasprm) stays. With no load the wheel
+        then settles at ``factor`` × the commanded speed; on a slope it stalls earlier.
+        ``factor`` 1 restores the nominal motor."""
+        m = self.model
+        for w in np.flatnonzero(wheels):
+            a = self.act[robot, w]
+            m.actuator_gainprm[a, 0] = self._nominal_gain[robot, w] * factor
+            m.actuator_forcerange[a] = self._nominal_forcerange[robot, w] * factor
 
     def advance(self, substeps: int) -> None:
         """Step the physics ``substeps`` times; raises Unstable on NaN or a MuJoCo warning."""

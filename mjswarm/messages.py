@@ -131,7 +131,9 @@ class TaskResponsePacket:
 @dataclass(frozen=True)
 class TaskAcknowledgePacket:
     """Task acknowledge packet, TAP (Table 5). ``expiration_time`` (manager's clock) is when the
-    worker must have reached the subtask."""
+    worker must have reached the subtask. ``source_id`` and ``task_position`` (m) name the
+    subtask it is given (our addition: a surplus responder may be given another subtask of the
+    same type from the same manager; see docs/thesis-notes.md)."""
 
     KIND: typing.ClassVar[PacketKind] = PacketKind.ACKNOWLEDGE
     packet_id: int
@@ -140,6 +142,8 @@ class TaskAcknowledgePacket:
     worker_id: int
     acknowledge_time: float
     expiration_time: float
+    source_id: int
+    task_position: tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -320,4 +324,11 @@ def make_message(packet: Packet, sender: int, message_id: int, to: int | None = 
     mode = AddressingMode.BROADCAST if to is None else AddressingMode.EXPLICIT
     robot_id = BROADCAST if to is None else int(to)
     words = encode_packet(packet)
-    return Message(mode, int(message_id), robot_id, words, checksum(mode, message_id, robot_id, words), int(sender))
+    return Message(
+        mode,
+        int(message_id),
+        robot_id,
+        words,
+        checksum(mode, message_id, robot_id, words),
+        int(sender),
+    )

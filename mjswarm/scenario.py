@@ -322,12 +322,23 @@ class AllocationConfig:
 
 
 BehaviorName = Literal[
-    "target_reaching", "obstacle_avoidance", "robot_separation", "heuristic_wander",
-    "adaptive_wander", "communication", "environment_monitor",
+    "target_reaching",
+    "obstacle_avoidance",
+    "robot_separation",
+    "heuristic_wander",
+    "adaptive_wander",
+    "communication",
+    "environment_monitor",
 ]
 FieldName = Literal[
-    "target_reaching", "obstacle_repulsive", "obstacle_tangential", "robot_separation",
-    "heuristic_wander", "adaptive_wander", "communication", "environment_monitor",
+    "target_reaching",
+    "obstacle_repulsive",
+    "obstacle_tangential",
+    "robot_separation",
+    "heuristic_wander",
+    "adaptive_wander",
+    "communication",
+    "environment_monitor",
 ]
 
 
@@ -363,11 +374,15 @@ class BehaviorsConfig:
     robot moved less than ``stuck_distance`` m in ``stuck_window`` s (physically stuck when its
     wheels meanwhile turned faster than ``stuck_slip_speed`` m/s at the rim); then noise uniform
     in ±``stuck_noise`` is added for ``stuck_escape_time`` s (always, if ``noise_always``).
+    Coordination choices (§3.2.1.1): ``evaluator1_goal_exception`` lets target reaching or
+    communication act beside obstacle avoidance while the goal is nearer than the nearest
+    obstacle (False: Evaluator 1 always inhibits them, the literal text);
+    ``evaluator3_goal_inhibits`` keeps heuristic wander off while a goal is pursued.
     """
 
     disabled: tuple[BehaviorName, ...] = ()
     fields: tuple[FieldOverride, ...] = ()
-    wander_theta_max: float = field(default=45.0, metadata=rng(ge=0, le=180))
+    wander_theta_max: float = field(default=60.0, metadata=rng(ge=0, le=180))
     wander_theta_res: float = field(default=5.0, metadata=rng(gt=0, le=180))
     wander_dwell_time: float = field(default=4.0, metadata=rng(gt=0))
     adaptive_min_depth: int = field(default=1, metadata=rng(ge=1))
@@ -385,12 +400,17 @@ class BehaviorsConfig:
     stuck_escape_time: float = field(default=3.0, metadata=rng(ge=0))
     stuck_noise: tuple[float, float, float] = field(default=(10.0, 10.0, 10.0), metadata=rng(ge=0))
     noise_always: bool = False
+    evaluator1_goal_exception: bool = True
+    evaluator3_goal_inhibits: bool = True
 
     def check(self) -> list[tuple[str, str]]:
         if self.adaptive_max_depth < self.adaptive_min_depth:
-            return [("adaptive_max_depth", f"expected at least adaptive_min_depth {self.adaptive_min_depth}, got {self.adaptive_max_depth}")]
+            low = self.adaptive_min_depth
+            got = self.adaptive_max_depth
+            return [("adaptive_max_depth", f"expected at least {low}, got {got}")]
         if self.wander_theta_res > self.wander_theta_max > 0:
-            return [("wander_theta_res", f"expected at most wander_theta_max {self.wander_theta_max}, got {self.wander_theta_res}")]
+            high = self.wander_theta_max
+            return [("wander_theta_res", f"expected at most {high}, got {self.wander_theta_res}")]
         return []
 
 
@@ -413,12 +433,44 @@ class MapsConfig:
     @property
     def to_obs(self) -> float:
         """TO_obs in s: the configured value or 1.5·TO_cov (§3.2.3.5)."""
-        return self.obstacle_timeout if self.obstacle_timeout is not None else 1.5 * self.coverage_timeout
+        given = self.obstacle_timeout
+        return given if given is not None else 1.5 * self.coverage_timeout
 
     @property
     def to_tar(self) -> float:
         """TO_tar in s: the configured value or TO_cov/4 (§3.2.3.5)."""
-        return self.target_timeout if self.target_timeout is not None else self.coverage_timeout / 4.0
+        given = self.target_timeout
+        return given if given is not None else self.coverage_timeout / 4.0
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """One injected fault (thesis §6.5.3, Table 17) on robot ``robot`` from ``start`` to
+    ``stop`` s (inf: never restored). ``kind`` and what ``magnitude`` means:
+
+    - ``motor_degradation``: the wheel motors keep this fraction of their drive (Table 17:
+      0.1); ``wheel`` = both, left or right (one wheel makes the robot veer).
+    - ``obstacle_avoidance``: the obstacle sensor keeps this fraction of its range, and the
+      ``sector`` (start, width) in degrees relative to the heading goes dead.
+    - ``target_lock``: the robot cannot lock onto tasks allocated to it (Table 19).
+    - ``comm_unit``: the communication unit neither sends nor receives.
+    - ``sensor_noise``: every Gaussian σ of its sensors is multiplied by ``magnitude``.
+    """
+
+    robot: int = field(default=0, metadata=rng(ge=0))
+    kind: Literal["motor_degradation", "obstacle_avoidance", "target_lock", "comm_unit", "sensor_noise"] = "motor_degradation"
+    start: float = field(default=0.0, metadata=rng(ge=0))
+    stop: float = math.inf
+    magnitude: float = field(default=0.1, metadata=rng(ge=0))
+    wheel: Literal["both", "left", "right"] = "both"
+    sector: tuple[float, float] = (0.0, 0.0)
+
+    def check(self) -> list[tuple[str, str]]:
+        if self.stop <= self.start:
+            return [("stop", f"expected a time after start {self.start}, got {self.stop}")]
+        if self.kind in ("motor_degradation", "obstacle_avoidance") and self.magnitude > 1:
+            return [("magnitude", f"expected a fraction in [0, 1] for {self.kind}, got {self.magnitude}")]
+        return []
 
 
 @dataclass(frozen=True)
@@ -437,7 +489,14 @@ class Scenario:
     allocation: AllocationConfig = AllocationConfig()
     behaviors: BehaviorsConfig = BehaviorsConfig()
     maps: MapsConfig = MapsConfig()
+    faults: tuple[FaultSpec, ...] = ()
     source: str = "<default>"
+
+    def check(self) -> list[tuple[str, str]]:
+        for i, f in enumerate(self.faults):
+            if f.robot >= self.swarm.count:
+                return [(f"faults[{i}].robot", f"expected a robot id below swarm.count = {self.swarm.count}, got {f.robot}")]
+        return []
 
 
 def parse_override(text: str) -> tuple[str, Any]:

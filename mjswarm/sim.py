@@ -18,16 +18,23 @@ from typing import Any, Protocol
 import numpy as np
 
 from controllers.lowlevel import DiffDriveParams
+from controllers.planner.auction import TaskAllocator, draw_clock_offsets
 from controllers.waypoint import WaypointController
+from mjswarm.comms import Medium
 from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
+from mjswarm.faults import AllocationWatch, FaultInjector
 from mjswarm.outputs import write_json_atomic
 from mjswarm.robot import drive_params
 from mjswarm.scenario import Scenario
 from mjswarm.seeding import SeedStreams
-from mjswarm.sensors import Sensors, TaskSourceView
-from mjswarm.types import ControlOutput, Perception
-from mjswarm.world.arena import World, build_world
+from mjswarm.sensors import SENSOR_HEIGHT, Sensors, TaskSourceView
+from mjswarm.tasks import TaskManager
+from mjswarm.types import ControlOutput, Perception, TargetDetection
+from mjswarm.world import obstacles as obstacle_lib
+from mjswarm.world.arena import MARKER_HIDDEN_Z, World, build_world
 from mjswarm.world.terrain import Terrain
+
+TASK_HEIGHT = 0.3  # m: task sources sit this high above the terrain (what the primary sensor sees)
 
 
 class Controller(Protocol):
@@ -72,13 +79,9 @@ class RunResult:
 ControllerFactory = Callable[[int, Scenario, DiffDriveParams, np.random.Generator], Controller]
 
 
-def default_controller(robot_id: int, scenario: Scenario, drive: DiffDriveParams,
-                       rng: np.random.Generator) -> Controller:
-    """The scenario's controller for one robot."""
-    cfg = scenario.controller
-    if cfg.name == "waypoint":
-        return WaypointController(cfg.waypoints, drive, tolerance=cfg.waypoint_tolerance)
-    raise NotImplementedError(f"controller {cfg.name!r} is not available yet")
+def leaf_count(specs) -> int:
+    """How many leaf (sub)tasks the task specs deploy at once (markers needed to show them)."""
+    return sum(s.count * (1 if not s.subtasks else leaf_count(s.subtasks)) for s in specs)
 
 
 class Simulation:
@@ -89,15 +92,23 @@ class Simulation:
                  terrain: Terrain | None = None) -> None:
         self.scenario = scenario
         self.streams = SeedStreams(scenario.run.seed)
-        self.world: World = build_world(scenario, self.streams, terrain=terrain)
-        self.backend = MujocoBackend(self.world)
+        self.world: World = build_world(scenario, self.streams, leaf_count(scenario.tasks.specs), terrain=terrain)
+        if scenario.run.dynamics == "kinematic":  # the thesis's own model (§5.1)
+            from mjswarm.kinematic import KinematicBackend
+
+            self.backend = KinematicBackend(self.world)
+        else:
+            self.backend = MujocoBackend(self.world)
         self.model, self.data = self.backend.model, self.backend.data
         n = len(self.world.robots)
         self.n = n
         self.sensors = Sensors(self.world, self.model, self.data, scenario.sensors,
                                self.streams.per_robot("sensors", n))
+        self.comm_ok = np.ones(n, dtype=bool)  # communication units working (faults clear it)
+        self.faulty = np.zeros(n, dtype=bool)  # any injected fault active (for recorders only)
         self.drive = drive_params(scenario.swarm.max_speed, scenario.swarm.max_turn_rate)
-        factory = controller_factory or default_controller
+        self.planners = self._make_planners()
+        factory = controller_factory or self.default_controller
         rngs = self.streams.per_robot("brains", n)
         self.controllers = [factory(i, scenario, self.drive, rngs[i]) for i in range(n)]
         self.recorders = list(recorders)
@@ -106,6 +117,16 @@ class Simulation:
         self.tick = 0
         self.time = 0.0
         self.inboxes: list[list] = [[] for _ in range(n)]
+        self.tasks = self._make_tasks()
+        self.task_events: list = []  # TaskEvents of the last tick
+        self.medium = Medium(scenario.comms, self.streams.generator("comms"),
+                             self._comm_blocked if scenario.comms.blocking else None)
+        self.comm_links: list[tuple[int, int]] = []  # (sender, receiver) of this tick's deliveries
+        self._marker_mocap = np.array([self.model.body(f"marker{k}").mocapid[0]
+                                       for k in range(self.world.marker_count)], dtype=int)
+        self._update_markers()
+        self.faults = FaultInjector(scenario.faults, self)
+        self.watch = AllocationWatch(self.planners)
         self.distance = np.zeros(n)
         self.trajectory_stride = max(1, trajectory_stride)
         self.trajectory_t: list[float] = []
@@ -114,10 +135,68 @@ class Simulation:
         self._last_pos = self.backend.state().position
         self._record_pose(self.backend.state())
 
+    # -- construction -----------------------------------------------------------------------
+    def _make_planners(self) -> list[TaskAllocator]:
+        """One task allocator (auction + fitness, §4.2) per robot, with unsynchronised clocks."""
+        sc = self.scenario
+        offsets = draw_clock_offsets(sc.allocation, self.n, self.streams.generator("clocks"))
+        rngs = self.streams.per_robot("planners", self.n)
+        return [TaskAllocator(r.robot_id, r.primary_type, sc.allocation, rngs[i], float(offsets[i]),
+                              communication_range=sc.comms.range)
+                for i, r in enumerate(self.world.robots)]
+
+    def default_controller(self, robot_id: int, scenario: Scenario, drive: DiffDriveParams,
+                           rng: np.random.Generator) -> Controller:
+        """The scenario's controller for one robot."""
+        cfg = scenario.controller
+        if cfg.name == "waypoint":
+            return WaypointController(cfg.waypoints, drive, tolerance=cfg.waypoint_tolerance)
+        from controllers.brain import Brain
+
+        return Brain(robot_id, scenario, drive, rng, planner=self.planners[robot_id])
+
+    def _free_point(self, rng: np.random.Generator) -> np.ndarray:
+        """A uniform random obstacle-free point on the terrain (x, y, z) m, z at marker height."""
+        s = self.scenario.world.size
+        prims = [p for p in self.world.obstacles]
+        for _ in range(10_000):
+            xy = rng.uniform(1.0, s - 1.0, size=2)
+            if not prims or not obstacle_lib.occupied(prims, xy[None], margin=1.5)[0]:
+                return np.array([xy[0], xy[1], float(self.world.terrain.height(xy[0], xy[1])) + TASK_HEIGHT])
+        raise RuntimeError("no obstacle-free point found for a task")
+
+    def _make_tasks(self) -> TaskManager:
+        terrain = self.world.terrain
+        return TaskManager(self.scenario.tasks, self.world.region, self.streams.generator("tasks"), self._free_point,
+                           height_at=lambda x, y: float(terrain.height(x, y)) + TASK_HEIGHT)
+
+    def _comm_blocked(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+        """Communication blocking by obstacles and terrain (comms.blocking)."""
+        lift = np.array([0.0, 0.0, SENSOR_HEIGHT])
+        return ~self.sensors._segment_clear(np.atleast_2d(p0) + lift, np.atleast_2d(p1) + lift)
+
+    def _update_markers(self) -> None:
+        """Move the task-source marker bodies to the sources (parked out of sight otherwise)."""
+        k = len(self._marker_mocap)
+        if k == 0:
+            return
+        pos = np.zeros((k, 3))
+        pos[:, 2] = MARKER_HIDDEN_Z
+        sources = self.tasks.sources()[:k]
+        for j, src in enumerate(sources):
+            pos[j] = src.position
+        self.data.mocap_pos[self._marker_mocap] = pos
+
     # -- the phases of one tick -------------------------------------------------------------
     def task_sources(self) -> TaskSourceView:
-        """Task sources the primary sensors can detect now (none until tasks are configured)."""
-        return TaskSourceView(np.zeros((0, 3)), ())
+        """Task sources the primary sensors can detect now."""
+        sources = self.tasks.sources()
+        if not sources:
+            return TaskSourceView(np.zeros((0, 3)), ())
+        positions = np.array([s.position for s in sources], dtype=float)
+        dets = [TargetDetection(s.task_id, s.root_id, s.kind, s.sensor_type, s.kappa, s.execution_time,
+                                s.order, s.ready, s.position, 0.0) for s in sources]
+        return TaskSourceView(positions, dets)
 
     def detect(self, state: RobotState) -> list[Perception]:
         return self.sensors.sense(self.time, state, self.task_sources())
@@ -126,10 +205,13 @@ class Simulation:
         return [c.step(p, self.inboxes[i]) for i, (c, p) in enumerate(zip(self.controllers, perceptions, strict=True))]
 
     def deliver(self, outputs: list[ControlOutput], state: RobotState) -> None:
-        """Communication medium: no robot hears anything until a medium is configured."""
-        self.inboxes = [[] for _ in range(self.n)]
+        """Communication medium (§5.4): outboxes of this decision → inboxes for the next one."""
+        has_unit = self.sensors.comm_units & self.comm_ok
+        self.inboxes = self.medium.deliver(self.time, [o.outbox for o in outputs], state.position, has_unit)
+        self.comm_links = [(m.sender, i) for i, inbox in enumerate(self.inboxes) for m in inbox]
 
     def actuate(self, outputs: list[ControlOutput]) -> None:
+        self.faults.apply(self.time)
         wheels = np.array([[o.wheels.left, o.wheels.right] for o in outputs])
         self.backend.set_wheels(wheels)
 
@@ -140,6 +222,11 @@ class Simulation:
         return self.backend.state()
 
     def account(self, state: RobotState, outputs: list[ControlOutput]) -> None:
+        self.watch.update(self.time)
+        engaged = [o.engaged_task for o in outputs]
+        self.task_events = self.tasks.step(self.time, self.dt, state.position, self.sensors.primary_types, engaged)
+        if self.task_events:
+            self._update_markers()
         step = np.linalg.norm(state.position[:, :2] - self._last_pos[:, :2], axis=1)
         self.distance += step
         self._last_pos = state.position
@@ -216,7 +303,13 @@ class Simulation:
                 "distance_m": float(self.distance[i]),
                 "energy_j": float(self.backend.energy[i]),
                 "collisions": int(self.backend.collisions[i]),
-                "tasks_completed": 0,
+                "tasks_completed": int(self.tasks.completed[i]) if len(self.tasks.completed) > i else 0,
+                "messages_sent": int(self.medium.messages_sent[i]) if len(self.medium.messages_sent) > i else 0,
+                "bytes_sent": int(self.medium.bytes_sent[i]) if len(self.medium.bytes_sent) > i else 0,
+                "tasks_allocated": int(self.planners[i].stats["allocated"]),
+                "tasks_managed": int(self.planners[i].stats["managed"]),
+                "excluded_intervals": self.watch.intervals(i, self.time),
+                "allocation_times": self.watch.allocations[i],
                 "final_pose": [x, y, z, float(state.yaw[i])],
             })
         return {
@@ -231,7 +324,10 @@ class Simulation:
             "control_hz": self.scenario.run.control_hz,
             "physics_dt": self.scenario.run.physics_dt,
             "robots": robots,
-            "tasks": {"completed": 0},
+            "tasks": self.tasks.summary(),
+            "fairness": self.tasks.summary().get("fairness"),
+            "comms": self.medium.summary(),
+            "faults": self.faults.windows(),
         }
 
     def save_outputs(self, out: Path, result: RunResult) -> None:

@@ -104,7 +104,8 @@ class ControlOutput:
     ``force`` (3,) is the final potential-field force; ``behavior_forces`` the force of each
     active behavior by name; ``activity`` behavior/evaluator activity (name → value) for logs;
     ``engaged_task`` the (sub)task id the robot is working on while at it (None when free);
-    ``role`` is "free", "manager" or "worker".
+    ``role`` is "free", "manager" or "worker"; ``fitness`` the planner's fitness terms
+    (name → value) this tick.
     """
 
     wheels: WheelCommand
@@ -114,6 +115,7 @@ class ControlOutput:
     activity: dict[str, float] = field(default_factory=dict)
     engaged_task: int | None = None
     role: str = "free"
+    fitness: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ def test_run_writes_valid_summary_json(tmp_path):
     for r in summary["robots"]:
         assert set(r) >= {"id", "distance_m", "energy_j", "collisions", "tasks_completed", "final_pose"}
         assert len(r["final_pose"]) == 4
-    assert "completed" in summary["tasks"]
+    assert "completed_tasks" in summary["tasks"]
     assert (out / "trajectory.npz").is_file()
     assert mujoco.MjModel.from_xml_string(mjcf_file.read_text()).nu == 10
 

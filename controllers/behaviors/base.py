@@ -47,7 +47,7 @@ class BehaviorOutput:
     it produces a non-zero force). ``info`` carries numbers evaluators or logs use (e.g.
     ``distance`` m to the goal)."""
 
-    force: np.ndarray = ZERO3
+    force: np.ndarray = field(default_factory=lambda: ZERO3)
     triggered: bool = False
     info: dict[str, float] = field(default_factory=dict)
 
@@ -85,7 +85,9 @@ class BehaviorUnit:
         self.suppressed = False
         self.inhibited = False
 
-    def sense(self, stimulus: Stimulus, *, suppress: bool = False, reset: bool = False) -> BehaviorOutput:
+    def sense(
+        self, stimulus: Stimulus, *, suppress: bool = False, reset: bool = False
+    ) -> BehaviorOutput:
         """Run the behavior: ``reset`` first, then with a blank input when ``suppress``."""
         if reset:
             self.behavior.reset()

@@ -24,7 +24,9 @@ def banned_rects(regions: Sequence, time: float) -> np.ndarray:
     return np.array(rects, dtype=float).reshape(-1, 4)
 
 
-def banned_region_force(position: np.ndarray, rects: np.ndarray, params: FieldParams) -> tuple[np.ndarray, np.ndarray]:
+def banned_region_force(
+    position: np.ndarray, rects: np.ndarray, params: FieldParams
+) -> tuple[np.ndarray, np.ndarray]:
     """Repulsion (3,) from rectangles ``rects`` (k, 4) and each rectangle's distance (k,) m."""
     if len(rects) == 0:
         return np.zeros(3), np.zeros(0)
@@ -36,7 +38,9 @@ def banned_region_force(position: np.ndarray, rects: np.ndarray, params: FieldPa
     inside = dist < 1e-9
     if np.any(inside):
         # distances to the four edges; push out through the nearest one
-        edges = np.concatenate([xy - lo[inside], hi[inside] - xy], axis=1)  # left, bottom, right, top
+        edges = np.concatenate(
+            [xy - lo[inside], hi[inside] - xy], axis=1
+        )  # left, bottom, right, top
         k = np.argmin(edges, axis=1)
         out = np.array([[-1.0, 0.0], [0.0, -1.0], [1.0, 0.0], [0.0, 1.0]])[k]
         diff[inside] = out
@@ -65,5 +69,9 @@ class EnvironmentMonitor(Behavior):
         f_ban, d_ban = banned_region_force(p.position, rects, self.params)
         dist = np.concatenate([d_slope, d_ban])
         triggered = bool(np.any(force_magnitude(dist, self.params) > 0))
-        info = {"slope_points": float(len(steep)), "banned_regions": float(len(rects))}
+        info = {
+            "nearest": float(dist.min()),
+            "slope_points": float(len(steep)),
+            "banned_regions": float(len(rects)),
+        }
         return BehaviorOutput(f_slope + f_ban, triggered, info)

@@ -45,7 +45,14 @@ class HeuristicWander(Behavior):
 
     name = "heuristic_wander"
 
-    def __init__(self, params: FieldParams, rng: np.random.Generator, theta_max: float, theta_res: float, dwell: float) -> None:
+    def __init__(
+        self,
+        params: FieldParams,
+        rng: np.random.Generator,
+        theta_max: float,
+        theta_res: float,
+        dwell: float,
+    ) -> None:
         self.params = params
         self.rng = rng
         self.theta_max = theta_max

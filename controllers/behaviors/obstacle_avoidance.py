@@ -76,7 +76,9 @@ class ObstacleAvoidance(Behavior):
 
     name = "obstacle_avoidance"
 
-    def __init__(self, repulsive: FieldParams, tangential: FieldParams, n_points: int = 7, gap: float = 1.0) -> None:
+    def __init__(
+        self, repulsive: FieldParams, tangential: FieldParams, n_points: int = 7, gap: float = 1.0
+    ) -> None:
         self.repulsive = repulsive
         self.tangential = tangential
         self.n_points = n_points
@@ -97,4 +99,8 @@ class ObstacleAvoidance(Behavior):
             f_tan = mag_tan * tangential_direction(t, p.heading)
         rep_on = bool(np.any(force_magnitude(dist, self.repulsive) > 0))
         info = {"nearest": float(dist[i]), "particles": float(len(pts))}
-        return BehaviorOutput(f_rep + f_tan, rep_on or mag_tan > 0.0, info | {"tangential": float(np.linalg.norm(f_tan))})
+        return BehaviorOutput(
+            f_rep + f_tan,
+            rep_on or mag_tan > 0.0,
+            info | {"tangential": float(np.linalg.norm(f_tan))},
+        )

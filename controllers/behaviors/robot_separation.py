@@ -33,4 +33,6 @@ class RobotSeparation(Behavior):
             return QUIET
         force, dist = field_force(me, pts, self.params, attract=False)
         triggered = bool(np.any(force_magnitude(dist, self.params) > 0))
-        return BehaviorOutput(force, triggered, {"nearest": float(dist.min()), "count": float(len(pts))})
+        return BehaviorOutput(
+            force, triggered, {"nearest": float(dist.min()), "count": float(len(pts))}
+        )

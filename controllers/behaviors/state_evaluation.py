@@ -1,0 +1,52 @@
+"""State evaluation behavior (thesis §3.2.2.8): the internal behavior that drives the suppress,
+inhibit and reset buses from the robot's state.
+
+- Holding at a task (executing or waiting for partners): target reaching, communication and both
+  wanders are suppressed (§3.2.2.6: communication is active "except when executing a task").
+- Stuck (physical situation, §3.2.4): target reaching, communication and adaptive wander are
+  inhibited; on the tick it is detected both wanders are reset (a fresh wander direction/point).
+- When a hold ends both wanders are reset (a wander starts afresh, §3.2.3.4).
+- Behaviors the scenario disables are always inhibited.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from controllers.behaviors.physical_situation import NOT_STUCK, Situation
+
+GOAL_AND_WANDER = ("target_reaching", "communication", "adaptive_wander", "heuristic_wander")
+STUCK_INHIBITS = ("target_reaching", "communication", "adaptive_wander")
+WANDERS = ("adaptive_wander", "heuristic_wander")
+
+
+@dataclass(frozen=True)
+class Buses:
+    """Names of the behaviors whose suppress, inhibit and reset lines are raised this tick."""
+
+    suppress: frozenset[str] = frozenset()
+    inhibit: frozenset[str] = frozenset()
+    reset: frozenset[str] = frozenset()
+
+
+class StateEvaluation:
+    """Raises bus lines from the hold flag, the physical situation and the disabled set."""
+
+    name = "state_evaluation"
+
+    def __init__(self, disabled: Iterable[str] = ()) -> None:
+        self.disabled = frozenset(disabled)
+        self.was_holding = False
+
+    def evaluate(self, hold: bool, situation: Situation) -> Buses:
+        """The bus lines for this tick."""
+        suppress = set(GOAL_AND_WANDER) if hold else set()
+        inhibit = set(self.disabled)
+        reset: set[str] = set()
+        if situation.stuck != NOT_STUCK:
+            inhibit.update(STUCK_INHIBITS)
+        if situation.onset or (self.was_holding and not hold):
+            reset.update(WANDERS)
+        self.was_holding = hold
+        return Buses(frozenset(suppress), frozenset(inhibit), frozenset(reset))

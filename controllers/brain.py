@@ -1,0 +1,205 @@
+"""One robot's behavior-based controller: maps, planner, behaviors, coordination, wheels.
+
+Every control tick (thesis §5.3: detection → behavior evaluation and coordination → updates →
+task allocation → movement) the simulator calls :meth:`Brain.step` with the robot's
+:class:`~mjswarm.types.Perception` and inbox. The brain
+
+1. updates its time-varying maps (§3.2.3.5) from its position, detected obstacle particles and
+   detected targets;
+2. computes its own coverage for the planner's coverage fitness: the fraction of coverage-map
+   cells (cell 2ρ·PSR) holding a position entry from the last ``maps.fitness_coverage_timeout``
+   s (Table 12: 80 s; §4.2.2.7.4 "temporal coverage … from the position information belonging
+   to the last 80 seconds");
+3. asks the planner (if any) for a goal: ``goal_kind == "target"`` feeds target reaching,
+   ``"communication"`` the communication behavior, ``hold`` stops the robot at its task; without
+   a planner target reaching pursues the nearest detected target it can serve (§3.2.3.1);
+4. runs the physical situation and state evaluation (bus lines), the behaviors and the
+   coordination of ``controller.strategy`` to one force;
+5. turns the force into wheel speeds with :func:`controllers.lowlevel.command_from_force`
+   (zero while holding) and passes on the planner's outbox, task, role and fitness terms.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from controllers.behaviors.adaptive_wander import AdaptiveWander
+from controllers.behaviors.base import BehaviorUnit, Stimulus
+from controllers.behaviors.communication import Communication
+from controllers.behaviors.environment_monitor import EnvironmentMonitor
+from controllers.behaviors.heuristic_wander import HeuristicWander
+from controllers.behaviors.obstacle_avoidance import ObstacleAvoidance
+from controllers.behaviors.physical_situation import PhysicalSituation
+from controllers.behaviors.robot_separation import RobotSeparation
+from controllers.behaviors.state_evaluation import StateEvaluation
+from controllers.behaviors.target_reaching import TargetReaching, nearest_target
+from controllers.coordination import Coordinator
+from controllers.fields import FieldParams, table1, with_overrides
+from controllers.lowlevel import DiffDriveParams, command_from_force
+from controllers.maps import WanderMaps
+from mjswarm.types import ControlOutput, Perception, PlannerOutput, WheelCommand
+
+if TYPE_CHECKING:
+    from mjswarm.scenario import Scenario
+
+
+class Planner(Protocol):
+    """A task planner (the auction of §4.2): goals for the behaviors and messages to send."""
+
+    def step(self, perception: Perception, inbox: Sequence, coverage: float) -> PlannerOutput: ...
+
+
+def communication_range(scenario: Scenario) -> float:
+    """CR for Table 1 in m: ``comms.range``, or the region diagonal when it is 0 (unbounded)."""
+    cr = scenario.comms.range
+    return cr if cr > 0 else math.sqrt(2.0) * scenario.world.size
+
+
+def field_parameters(scenario: Scenario) -> dict[str, FieldParams]:
+    """Table 1 for the scenario's sensor ranges, with its ``behaviors.fields`` overrides."""
+    s = scenario.sensors
+    return with_overrides(
+        table1(s.psr, s.odsr, s.rsdsr, communication_range(scenario)), scenario.behaviors.fields
+    )
+
+
+class Brain:
+    """The per-robot controller the simulator calls every control tick."""
+
+    def __init__(
+        self,
+        robot_id: int,
+        scenario: Scenario,
+        drive: DiffDriveParams,
+        rng: np.random.Generator,
+        planner: Planner | None = None,
+    ) -> None:
+        self.robot_id = robot_id
+        self.drive = drive
+        self.planner = planner
+        cfg = scenario.behaviors
+        sens = scenario.sensors
+        self.fields = field_parameters(scenario)
+        self.maps = WanderMaps(scenario.world.size, sens.psr, sens.odsr, scenario.maps)
+        rng_hw, rng_aw, rng_ps = rng.spawn(3)
+        f = self.fields
+        behaviors = [
+            ObstacleAvoidance(
+                f["obstacle_repulsive"],
+                f["obstacle_tangential"],
+                cfg.tangent_boundary_points,
+                cfg.tangent_boundary_gap,
+            ),
+            EnvironmentMonitor(f["environment_monitor"], scenario.world.banned),
+            RobotSeparation(f["robot_separation"], sens.rsdsr),
+            TargetReaching(f["target_reaching"]),
+            Communication(f["communication"]),
+            AdaptiveWander(
+                f["adaptive_wander"], self.maps, rng_aw, cfg, retry=scenario.maps.update_period
+            ),
+            HeuristicWander(
+                f["heuristic_wander"],
+                rng_hw,
+                math.radians(cfg.wander_theta_max),
+                math.radians(cfg.wander_theta_res),
+                cfg.wander_dwell_time,
+            ),
+        ]
+        self.units = {b.name: BehaviorUnit(b) for b in behaviors}
+        self.coordinator = Coordinator(
+            self.units,
+            scenario.controller.strategy,
+            goal_exception=cfg.evaluator1_goal_exception,
+            goal_inhibits_heuristic=cfg.evaluator3_goal_inhibits,
+        )
+        self.state_evaluation = StateEvaluation(cfg.disabled)
+        self.situation = PhysicalSituation(
+            rng_ps,
+            cfg.stuck_window,
+            cfg.stuck_distance,
+            cfg.stuck_slip_speed,
+            cfg.stuck_escape_time,
+            cfg.stuck_noise,
+            drive.wheel_radius,
+            cfg.noise_always,
+        )
+        self._speed_sum = 0.0
+        self._speed_n = 0
+        self.last_planner_output = PlannerOutput()
+
+    @property
+    def mean_speed(self) -> float:
+        """E{v_r} in m/s: mean measured speed over the ticks it was free to move (the maximum
+        speed before any), at least 20 % of the maximum."""
+        v = self._speed_sum / self._speed_n if self._speed_n else self.drive.max_speed
+        return max(v, 0.2 * self.drive.max_speed)
+
+    def coverage(self) -> float:
+        """The robot's coverage over the last fitness window (fraction of all cells, 0-1)."""
+        return self.maps.fitness_coverage.fraction_occupied()
+
+    def memory(self) -> dict[str, tuple[int, int]]:
+        """Map memory now: name → (entries, bytes)."""
+        return self.maps.memory()
+
+    def _goals(
+        self, p: Perception, out: PlannerOutput
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        if self.planner is None:
+            t = nearest_target(p.position, p.targets, p.primary_type)
+            return (None if t is None else np.asarray(t.position, dtype=float)), None
+        if out.goal is None:
+            return None, None
+        goal = np.asarray(out.goal, dtype=float)
+        if out.goal_kind == "communication":
+            return None, goal
+        return goal, None
+
+    def step(self, perception: Perception, inbox: Sequence) -> ControlOutput:
+        """One control tick: perception and messages in, wheel command and messages out."""
+        p = perception
+        targets = np.array([t.position for t in p.targets], dtype=float).reshape(-1, 3)
+        self.maps.update(p.time, p.position, p.obstacle_points, targets)
+        coverage = self.coverage()
+        out = self.planner.step(p, inbox, coverage) if self.planner is not None else PlannerOutput()
+        self.last_planner_output = out
+        target_goal, comm_goal = self._goals(p, out)
+        hold = bool(out.hold)
+        exempt = (
+            hold
+            or self._at_goal(p.position, target_goal, "target_reaching")
+            or self._at_goal(p.position, comm_goal, "communication")
+        )
+        situation = self.situation.update(p, exempt)
+        buses = self.state_evaluation.evaluate(hold, situation)
+        stimulus = Stimulus(p, target_goal, comm_goal, self.mean_speed)
+        result = self.coordinator.step(stimulus, buses, situation.noise)
+        if hold:
+            wheels = WheelCommand(0.0, 0.0)
+        else:
+            wheels = command_from_force(result.force, p, self.drive)
+            self._speed_sum += float(np.linalg.norm(p.velocity))
+            self._speed_n += 1
+        activity = result.activity | {
+            "physical_situation": float(situation.stuck),
+            "state_evaluation": float(hold),
+            "fitness_coverage": coverage,
+        }
+        return ControlOutput(
+            wheels=wheels,
+            outbox=tuple(out.outbox),
+            force=result.force,
+            behavior_forces=result.behavior_forces,
+            activity=activity,
+            engaged_task=out.engaged_task,
+            role=out.role,
+            fitness=dict(out.fitness),
+        )
+
+    def _at_goal(self, position: np.ndarray, goal: np.ndarray | None, field: str) -> bool:
+        """Within the constant-force region R1 (x1) of the goal: the robot is at it."""
+        return goal is not None and float(np.linalg.norm(goal - position)) < self.fields[field].x1

@@ -1,0 +1,231 @@
+"""Behavior coordination (thesis §3.2.1.1, Figs 9-11; strategies of §5.3).
+
+``hybrid`` (the thesis's architecture):
+
+- subsumption layer, highest first:
+  1. obstacle avoidance ∥ environment monitor, equal priority, fused by Evaluator 1: if either is
+     active the layer outputs their sum and target reaching, communication and adaptive wander
+     are inhibited (with ``goal_exception``, a goal nearer than the nearest obstacle is not
+     inhibited and its force joins the sum);
+  2. communication vs target reaching, Evaluator 2: communication wins if it was the winner at
+     the previous step, else the one whose location is nearer wins; the other is inhibited;
+  3. adaptive wander (inhibited whenever a higher level is active);
+- motor-schema layer: robot separation (always) plus heuristic wander, which Evaluator 3 lets
+  act when adaptive wander is not active and no goal (level 2) is being pursued — so obstacle
+  avoidance does not inhibit it;
+- final response = subsumption layer + motor-schema layer (+ physical-situation noise).
+
+``subsumption``: evaluators off, one behavior at a time by fixed priority (``PRIORITY``).
+``motor_schema``: evaluators off, the sum of every active behavior.
+
+In every strategy the state evaluation's bus lines (suppress, inhibit, reset) act first.
+Heuristic wander is run only when it can act and is reset when it starts acting again (it
+"generates a new wander direction at the beginning of the behavior", §3.2.3.4).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers.behaviors.base import QUIET, BehaviorOutput, BehaviorUnit, Stimulus
+from controllers.behaviors.state_evaluation import Buses
+
+OBSTACLE, MONITOR, SEPARATION = "obstacle_avoidance", "environment_monitor", "robot_separation"
+COMMUNICATION, TARGET = "communication", "target_reaching"
+ADAPTIVE, HEURISTIC = "adaptive_wander", "heuristic_wander"
+
+#: Fixed priority of the pure subsumption strategy, highest first.
+PRIORITY = (OBSTACLE, MONITOR, SEPARATION, COMMUNICATION, TARGET, ADAPTIVE, HEURISTIC)
+BEHAVIORS = PRIORITY
+STRATEGIES = ("hybrid", "subsumption", "motor_schema")
+
+
+@dataclass(frozen=True)
+class Evaluator1Out:
+    """Evaluator 1: ``active`` when obstacle avoidance or environment monitor is; ``force`` is
+    their summed response (the subsumption layer's output then); ``inhibits_goal`` whether it
+    inhibits target reaching and communication (adaptive wander is inhibited whenever active)."""
+
+    active: bool
+    force: np.ndarray
+    inhibits_goal: bool
+
+
+def evaluator1(
+    obstacle: BehaviorOutput,
+    monitor: BehaviorOutput,
+    goal_distance: float | None = None,
+    goal_exception: bool = False,
+) -> Evaluator1Out:
+    """Cooperative fusion of the two equal-priority top behaviors (§3.2.1.1).
+
+    With ``goal_exception`` a goal ``goal_distance`` m away that is nearer than the nearest
+    obstacle particle / slope point / banned region (their ``info["nearest"]``) is not
+    inhibited: nothing lies between the robot and it (a documented choice, thesis-notes).
+    """
+    active = obstacle.triggered or monitor.triggered
+    if not active:
+        return Evaluator1Out(False, np.zeros(3), False)
+    inhibits = True
+    if goal_exception and goal_distance is not None:
+        near = min(
+            obstacle.info.get("nearest", np.inf) if obstacle.triggered else np.inf,
+            monitor.info.get("nearest", np.inf) if monitor.triggered else np.inf,
+        )
+        inhibits = goal_distance >= near
+    return Evaluator1Out(True, obstacle.force + monitor.force, inhibits)
+
+
+def evaluator2(
+    target: BehaviorOutput, communication: BehaviorOutput, previous: str | None
+) -> str | None:
+    """Evaluator 2 (Fig 11): which of ``"communication"`` / ``"target_reaching"`` acts, or None.
+
+    Communication keeps priority if it won at the previous step; otherwise, when both are
+    active, the one with the smaller ``info["distance"]`` (m) wins (ties: target reaching).
+    """
+    if communication.triggered and (previous == COMMUNICATION or not target.triggered):
+        return COMMUNICATION
+    if not target.triggered:
+        return None
+    if not communication.triggered:
+        return TARGET
+    dc = communication.info.get("distance", np.inf)
+    dt = target.info.get("distance", np.inf)
+    return COMMUNICATION if dc < dt else TARGET
+
+
+def evaluator3(adaptive_active: bool, goal_active: bool) -> bool:
+    """Evaluator 3: True when heuristic wander may act — adaptive wander is not active (no
+    wander point, or inhibited) and no level-2 goal is being pursued (§3.2.1.1)."""
+    return not adaptive_active and not goal_active
+
+
+@dataclass(frozen=True)
+class CoordinationResult:
+    """Final ``force`` (3,), each active behavior's force by name, and the activity of the
+    behaviors and evaluators (name → 0/1, ``evaluator2``: 0 none, 1 target, 2 communication)."""
+
+    force: np.ndarray
+    behavior_forces: dict[str, np.ndarray] = field(default_factory=dict)
+    activity: dict[str, float] = field(default_factory=dict)
+
+
+class Coordinator:
+    """Runs the behavior units of one robot under a coordination ``strategy``."""
+
+    def __init__(
+        self,
+        units: Mapping[str, BehaviorUnit],
+        strategy: str = "hybrid",
+        *,
+        goal_exception: bool = True,
+        goal_inhibits_heuristic: bool = True,
+    ) -> None:
+        if strategy not in STRATEGIES:
+            raise ValueError(f"unknown strategy {strategy!r}; expected one of {STRATEGIES}")
+        missing = set(BEHAVIORS) - set(units)
+        if missing:
+            raise ValueError(f"missing behavior units: {sorted(missing)}")
+        self.units = dict(units)
+        self.strategy = strategy
+        self.previous_winner: str | None = None
+        self.heuristic_was_on = False
+        self.goal_exception = goal_exception
+        self.goal_inhibits_heuristic = goal_inhibits_heuristic
+
+    def _sense(self, name: str, stimulus: Stimulus, buses: Buses) -> BehaviorOutput:
+        return self.units[name].sense(
+            stimulus, suppress=name in buses.suppress, reset=name in buses.reset
+        )
+
+    def _heuristic(self, on: bool, stimulus: Stimulus, buses: Buses) -> BehaviorOutput:
+        unit = self.units[HEURISTIC]
+        on = on and HEURISTIC not in buses.inhibit and HEURISTIC not in buses.suppress
+        if not on:
+            unit.idle()
+            self.heuristic_was_on = False
+            return QUIET
+        fresh = HEURISTIC in buses.reset or not self.heuristic_was_on
+        unit.sense(stimulus, reset=fresh)
+        self.heuristic_was_on = True
+        return unit.emit()
+
+    def step(
+        self, stimulus: Stimulus, buses: Buses, noise: np.ndarray | None = None
+    ) -> CoordinationResult:
+        """Coordinate one tick; ``noise`` (3,) is added to the final response."""
+        evaluators = {"evaluator1": 0.0, "evaluator2": 0.0, "evaluator3": 0.0}
+        if self.strategy == "hybrid":
+            force = self._hybrid(stimulus, buses, evaluators)
+        elif self.strategy == "subsumption":
+            force = self._subsumption(stimulus, buses)
+        else:
+            force = self._motor_schema(stimulus, buses)
+        forces = {n: u.out.force for n, u in self.units.items() if u.active}
+        activity = {n: float(u.active) for n, u in self.units.items()} | evaluators
+        if noise is not None and np.any(noise):
+            force = force + noise
+            forces["physical_situation"] = np.asarray(noise, dtype=float)
+        return CoordinationResult(np.asarray(force, dtype=float), forces, activity)
+
+    def _hybrid(self, stimulus: Stimulus, buses: Buses, evaluators: dict[str, float]) -> np.ndarray:
+        u, inh = self.units, buses.inhibit
+        for name in (OBSTACLE, MONITOR, SEPARATION, TARGET, COMMUNICATION, ADAPTIVE):
+            self._sense(name, stimulus, buses)
+        # level 2 decision first (Evaluator 2 over what the state evaluation lets through)
+        tr = QUIET if TARGET in inh else u[TARGET].raw
+        cm = QUIET if COMMUNICATION in inh else u[COMMUNICATION].raw
+        winner = evaluator2(tr, cm, self.previous_winner)
+        self.previous_winner = winner
+        goal_distance = None if winner is None else u[winner].raw.info.get("distance")
+        # level 1: Evaluator 1
+        e1 = evaluator1(
+            u[OBSTACLE].emit(inhibit=OBSTACLE in inh),
+            u[MONITOR].emit(inhibit=MONITOR in inh),
+            goal_distance,
+            self.goal_exception,
+        )
+        u[TARGET].emit(inhibit=winner != TARGET or e1.inhibits_goal)
+        u[COMMUNICATION].emit(inhibit=winner != COMMUNICATION or e1.inhibits_goal)
+        goal_active = winner is not None and not e1.inhibits_goal
+        # level 3: adaptive wander, subsumed by both levels above
+        u[ADAPTIVE].emit(inhibit=ADAPTIVE in inh or e1.active or goal_active)
+        layer = e1.force
+        if goal_active:
+            layer = layer + u[winner].out.force
+        layer = layer + u[ADAPTIVE].out.force
+        # motor-schema layer: robot separation + heuristic wander through Evaluator 3
+        sep = u[SEPARATION].emit(inhibit=SEPARATION in inh)
+        hw_on = evaluator3(u[ADAPTIVE].active, goal_active and self.goal_inhibits_heuristic)
+        hw = self._heuristic(hw_on, stimulus, buses)
+        evaluators["evaluator1"] = float(e1.active)
+        evaluators["evaluator2"] = {None: 0.0, TARGET: 1.0, COMMUNICATION: 2.0}[winner]
+        evaluators["evaluator3"] = float(u[HEURISTIC].active)
+        return layer + sep.force + hw.force
+
+    def _subsumption(self, stimulus: Stimulus, buses: Buses) -> np.ndarray:
+        chosen: str | None = None
+        for name in PRIORITY:  # lower priorities still run (their state advances) but are inhibited
+            if name == HEURISTIC:
+                out = self._heuristic(chosen is None, stimulus, buses)
+            else:
+                self._sense(name, stimulus, buses)
+                out = self.units[name].emit(inhibit=name in buses.inhibit or chosen is not None)
+            if chosen is None and out.triggered:
+                chosen = name
+        return self.units[chosen].out.force if chosen else np.zeros(3)
+
+    def _motor_schema(self, stimulus: Stimulus, buses: Buses) -> np.ndarray:
+        total = np.zeros(3)
+        for name in PRIORITY:
+            if name == HEURISTIC:
+                out = self._heuristic(True, stimulus, buses)
+            else:
+                self._sense(name, stimulus, buses)
+                out = self.units[name].emit(inhibit=name in buses.inhibit)
+            total = total + out.force
+        return total

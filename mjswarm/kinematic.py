@@ -1,0 +1,332 @@
+"""Kinematic dynamics backend (``run.dynamics = "kinematic"``): the thesis's own motion model.
+
+Thesis §5.1 and §7.4: "there is no physical model of the robot dynamics in the simulator.
+Robots are simply assumed to be box shaped with perfect kinematics." Each control tick a robot
+moves exactly as its wheels command, along an arc on the terrain's tangent plane, and is put
+back on the surface: axle midpoint one wheel radius from the hfield triangle under it, chassis
+z axis on the triangle's normal, chassis x axis on the heading (whose plan-view azimuth is the
+robot's yaw). Bodies are placed through the free joints' ``qpos`` and ``mj_kinematics``, so the
+sensors cast their rays against the same MJCF world as with the MuJoCo backend.
+
+Kinematic equivalents of the dynamics-only features (docs/thesis-notes.md):
+
+- **collisions**: overlap is collision, tested with MuJoCo's own ``mj_collision`` on the
+  chassis boxes. A robot's *clearance* is the distance from its chassis to the nearest
+  obstacle, wall or other chassis. A move that translates the robot is refused when it would
+  bring the chassis closer than ``SKIN`` (and closer than it already was); a turn in place is
+  refused only when it would overlap. A refused robot turns in place if it can, else stays;
+  it has chassis contact this tick (so has any robot it was refused against), and contact
+  events are debounced as in ``MujocoBackend``. ``SKIN`` is the chassis's corner excess, so a
+  robot stopped face-on can always turn away.
+- **motor degradation**: ``speed_scale`` (n, 2) multiplies each wheel's commanded speed
+  (``scale_motor``, the call ``mjswarm.faults`` makes on either backend).
+- **energy**: the motor work needed to follow the kinematic path with the robot model's own
+  losses: wheel-hinge damping ``b·ω²`` per wheel, plus the size of every change of kinetic
+  (translation, yaw, wheel spin) and potential energy (motors both drive and brake, as
+  ``MujocoBackend`` counts ``|τ·ω|``). Masses and inertias come from the compiled model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
+from mjswarm.robot import CHASSIS_HALF_EXTENTS, TRACK_WIDTH, WHEEL_RADIUS
+from mjswarm.world.arena import World
+from mjswarm.world.groups import BIT_CHASSIS, BIT_OBSTACLE, GROUP_OBSTACLE
+
+GRAVITY = 9.81  # m/s², for the potential-energy term
+# m: how much further the chassis corners reach than its front face when it turns in place
+SKIN = math.hypot(CHASSIS_HALF_EXTENTS[0], CHASSIS_HALF_EXTENTS[1]) - CHASSIS_HALF_EXTENTS[0]
+_TOL = 1e-9  # m
+
+
+def twist_from_wheels(
+    wheels: np.ndarray, wheel_radius: float = WHEEL_RADIUS, track_width: float = TRACK_WIDTH
+) -> tuple[np.ndarray, np.ndarray]:
+    """Wheel speeds (n, 2) rad/s, left then right → forward speed v (n,) m/s and turn rate
+    ω (n,) rad/s about the terrain normal (inverse of ``controllers.lowlevel.wheels_from_twist``)."""
+    w = np.asarray(wheels, dtype=float)
+    v = 0.5 * wheel_radius * (w[:, 0] + w[:, 1])
+    omega = wheel_radius * (w[:, 1] - w[:, 0]) / track_width
+    return v, omega
+
+
+def standing_frames(
+    normal: np.ndarray, yaw: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Orientation of robots standing on surfaces with unit normals ``normal`` (k, 3), heading
+    azimuth ``yaw`` (k,) rad: quaternions (k, 4) w x y z, headings and lateral (left) axes
+    (k, 3). The rotation is Rz(yaw)·Ry(pitch)·Rx(roll) with pitch and roll such that the
+    chassis z axis is the normal."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    nx = c * normal[:, 0] + s * normal[:, 1]  # normal in the yawed frame
+    ny = c * normal[:, 1] - s * normal[:, 0]
+    nz = normal[:, 2]
+    pitch = np.arctan2(nx, nz)
+    roll = np.arctan2(-ny, np.hypot(nx, nz))
+    cp, sp, cr, sr = np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
+    heading = np.column_stack([c * cp, s * cp, -sp])
+    lateral = np.column_stack([c * sp * sr - s * cr, s * sp * sr + c * cr, cp * sr])
+    cy2, sy2 = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
+    cp2, sp2 = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
+    cr2, sr2 = np.cos(0.5 * roll), np.sin(0.5 * roll)
+    quat = np.column_stack(
+        [
+            cr2 * cp2 * cy2 + sr2 * sp2 * sy2,
+            sr2 * cp2 * cy2 - cr2 * sp2 * sy2,
+            cr2 * sp2 * cy2 + sr2 * cp2 * sy2,
+            cr2 * cp2 * sy2 - sr2 * sp2 * cy2,
+        ]
+    )
+    return quat, heading, lateral
+
+
+class KinematicBackend:
+    """Moves every robot kinematically (thesis §5.1) in a compiled world; same interface as
+    ``MujocoBackend`` (``model``, ``data``, ``n``, ``act``, ``set_wheels``, ``advance``,
+    ``state``, ``scale_motor``, ``energy`` J, ``collisions``), plus ``speed_scale`` (n, 2) and
+    ``place``.
+
+    The backend never steps physics: its model keeps contacts only between chassis and
+    obstacles, walls or other chassis, with a margin of ``SKIN`` on each chassis (the pairs
+    and distances the overlap test needs).
+    """
+
+    COLLISION_GAP = MujocoBackend.COLLISION_GAP  # s, same debounce as the MuJoCo backend
+
+    def __init__(self, world: World, model: mujoco.MjModel | None = None) -> None:
+        self.model = model if model is not None else world.compile()
+        self.data = mujoco.MjData(self.model)
+        self.terrain = world.terrain
+        m = self.model
+        n = len(world.robots)
+        self.n = n
+        names = [r.name for r in world.robots]
+        self.body = np.array([m.body(f"{s}/chassis").id for s in names], dtype=int)
+        root_jnt = np.array([m.body_jntadr[m.body(f"{s}/").id] for s in names], dtype=int)
+        self.qpos_adr = m.jnt_qposadr[root_jnt]
+        self.qvel_adr = m.jnt_dofadr[root_jnt]
+        self.act = np.array(
+            [[m.actuator(f"{s}/wheel_{side}").id for side in ("left", "right")] for s in names],
+            dtype=int,
+        ).reshape(n, 2)
+        wj = np.array(
+            [[m.joint(f"{s}/wheel_{side}").id for side in ("left", "right")] for s in names],
+            dtype=int,
+        ).reshape(n, 2)
+        self.wheel_dof = m.jnt_dofadr[wj]
+        self._wheel_qpos = m.jnt_qposadr[wj]
+        self._qidx = self.qpos_adr[:, None] + np.arange(7)
+        self._vidx = self.qvel_adr[:, None] + np.arange(6)
+        self.chassis_geom = np.array([m.geom(f"{s}/chassis").id for s in names], dtype=int)
+        self._geom_robot = np.full(m.ngeom, -1)
+        self._geom_robot[self.chassis_geom] = np.arange(n)
+        self._overlap_contacts_only()
+        # model constants for the energy equivalent (dof_M0: inertia per dof at qpos0)
+        self._mass = m.dof_M0[self.qvel_adr]
+        self._yaw_inertia = m.dof_M0[self.qvel_adr + 5]
+        self._wheel_inertia = m.dof_M0[self.wheel_dof].reshape(n, 2)
+        self._wheel_damping = m.dof_damping[self.wheel_dof].reshape(n, 2)
+        self._ctrl_range = m.actuator_ctrlrange[self.act].reshape(n, 2, 2)
+        self.speed_scale = np.ones((n, 2))
+        self.energy = np.zeros(n)
+        self.collisions = np.zeros(n, dtype=int)
+        self._last_contact = np.full(n, -np.inf)
+        self._tick_contact = np.zeros(n, dtype=bool)
+        self._wheels = np.zeros((n, 2))
+        self._applied = np.zeros((n, 2))
+        self._kinetic = np.zeros(n)
+        self.place(
+            np.array([[r.x, r.y] for r in world.robots], dtype=float).reshape(n, 2),
+            np.array([r.yaw for r in world.robots], dtype=float),
+        )
+
+    def _overlap_contacts_only(self) -> None:
+        """Collision bits only on chassis and obstacle geoms (terrain and wheels are followed
+        kinematically, never collided); a ``SKIN`` margin on chassis."""
+        m = self.model
+        keep = np.zeros(m.ngeom, dtype=bool)
+        keep[self.chassis_geom] = True
+        keep[m.geom_group == GROUP_OBSTACLE] = True
+        m.geom_contype[~keep] = 0
+        m.geom_conaffinity[~keep] = 0
+        m.geom_margin[self.chassis_geom] = SKIN
+
+    # -- placement on the terrain -----------------------------------------------------------
+    def _standing(
+        self, xy: np.ndarray, yaw: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Free-joint qpos rows (k, 7), headings and lateral axes (k, 3) of robots standing on
+        the terrain at plan positions ``xy`` (k, 2) m with heading azimuth ``yaw`` (k,) rad."""
+        x, y = xy[:, 0], xy[:, 1]
+        normal = np.asarray(self.terrain.normal(x, y)).reshape(-1, 3)
+        ground = np.asarray(self.terrain.height(x, y), dtype=float).reshape(-1)
+        quat, heading, lateral = standing_frames(normal, yaw)
+        q = np.empty((len(xy), 7))
+        q[:, 0], q[:, 1] = x, y
+        q[:, 2] = ground + WHEEL_RADIUS / normal[:, 2]  # one wheel radius from the triangle's plane
+        q[:, 3:] = quat
+        return q, heading, lateral
+
+    def place(self, xy: np.ndarray, yaw: np.ndarray) -> None:
+        """Put every robot at rest on the terrain at plan position ``xy`` (n, 2) m with heading
+        azimuth ``yaw`` (n,) rad (no collision test: overlaps are kept until moved out)."""
+        self._xy = np.array(xy, dtype=float).reshape(self.n, 2)
+        self._yaw = np.array(yaw, dtype=float).reshape(self.n)
+        q, self._heading, self._lateral = self._standing(self._xy, self._yaw)
+        self.data.qpos[self._qidx] = q
+        self.data.qvel[self._vidx] = 0.0
+        self._velocity = np.zeros((self.n, 3))
+        self._kinetic = np.zeros(self.n)
+        mujoco.mj_kinematics(self.model, self.data)
+        self._clear = self._clearance(np.ones(self.n, dtype=bool))[0]
+
+    # -- control ---------------------------------------------------------------------------
+    def set_wheels(self, wheels: np.ndarray) -> None:
+        """Commanded wheel speeds (n, 2) in rad/s, left then right, clamped to the actuators'
+        control range as MuJoCo clamps ``ctrl``; raises Unstable on a non-finite command."""
+        w = np.asarray(wheels, dtype=float).reshape(self.n, 2)
+        if not np.isfinite(w).all():
+            bad = int(np.flatnonzero(~np.isfinite(w).all(axis=1))[0])
+            raise Unstable(f"non-finite wheel command for robot {bad} at t={self.data.time:.3f} s")
+        self._wheels = np.clip(w, self._ctrl_range[:, :, 0], self._ctrl_range[:, :, 1])
+        self.data.ctrl[self.act] = self._wheels
+
+    def scale_motor(self, robot: int, wheels: np.ndarray, factor: float) -> None:
+        """Motor degradation (Table 17) as kinematics: the selected wheels (2,) bool of robot
+        ``robot`` turn at ``factor`` × their commanded speed (``speed_scale``); 1 restores."""
+        self.speed_scale[robot, np.asarray(wheels, dtype=bool)] = factor
+
+    def advance(self, substeps: int) -> None:
+        """Move every robot for one control tick (``substeps`` steps of ``model.opt.timestep``):
+        the exact arc at constant (v, ω) on the tangent plane, then back onto the terrain;
+        refused moves become turns in place or stops (see the module doc)."""
+        m, d = self.model, self.data
+        dt = substeps * m.opt.timestep
+        wheels = self._wheels * self.speed_scale
+        v, omega = twist_from_wheels(wheels)
+        xy0, yaw0, h0, l0 = self._xy, self._yaw, self._heading, self._lateral
+        q0 = d.qpos[self._qidx]
+        turn = omega * dt
+        small = np.abs(turn) < 1e-9
+        safe = np.where(small, 1.0, omega)
+        fwd = np.where(small, v * dt, v * np.sin(turn) / safe)
+        side = np.where(small, 0.5 * v * dt * turn, v * (1.0 - np.cos(turn)) / safe)
+        xy1 = xy0 + h0[:, :2] * fwd[:, None] + l0[:, :2] * side[:, None]
+        h_turned = h0 * np.cos(turn)[:, None] + l0 * np.sin(turn)[:, None]
+        yaw1 = np.arctan2(h_turned[:, 1], h_turned[:, 0])
+        q1, h1, l1 = self._standing(xy1, yaw1)
+        translating, rotating = v != 0.0, turn != 0.0
+        # level 0: the full move, 1: turn in place, 2: stay
+        level = np.where(translating | rotating, 0, 2)
+        heading, lateral = h1.copy(), l1.copy()
+        d.qpos[self._qidx] = q1
+        d.qpos[self._wheel_qpos] += wheels * dt
+        touched = np.zeros(self.n, dtype=bool)
+        active = level < 2  # robots whose pose changed since the last test
+        known = np.where(active, np.inf, self._clear)
+        if not active.any():
+            mujoco.mj_kinematics(m, d)
+        while active.any():
+            mujoco.mj_kinematics(m, d)
+            clear, pairs = self._clearance(active)
+            known[active] = np.inf
+            known = np.minimum(known, clear)
+            limit = np.where(level == 2, -np.inf, np.minimum(self._clear, 0.0))
+            limit = np.where((level == 0) & translating, np.minimum(self._clear, SKIN), limit)
+            refused = clear < limit - _TOL
+            touched |= refused
+            if len(pairs):
+                a, b, dist = pairs
+                touched[b[refused[a] & (dist < limit[a])]] = True
+                touched[a[refused[b] & (dist < limit[b])]] = True
+            level[refused] += 1
+            level[refused & (level == 1) & ~rotating] = 2
+            spin = np.flatnonzero(refused & (level == 1))
+            if spin.size:
+                q, heading[spin], lateral[spin] = self._standing(xy0[spin], yaw1[spin])
+                d.qpos[self._qidx[spin]] = q
+            stay = np.flatnonzero(refused & (level == 2))
+            d.qpos[self._qidx[stay]] = q0[stay]
+            heading[stay], lateral[stay] = h0[stay], l0[stay]
+            active = refused
+        self._clear = known
+        moved = level == 0
+        self._xy = np.where(moved[:, None], xy1, xy0)
+        self._yaw = np.where(level < 2, yaw1, yaw0)
+        self._heading, self._lateral = heading, lateral
+        pos = d.qpos[self._qidx[:, :3]]
+        self._velocity = (pos - q0[:, :3]) / dt
+        achieved_omega = np.where(level < 2, omega, 0.0)
+        self._account_energy(
+            wheels, np.where(moved, v, 0.0), achieved_omega, pos[:, 2] - q0[:, 2], dt
+        )
+        self._applied = wheels
+        d.qvel[self._vidx[:, :3]] = self._velocity
+        d.qvel[self.qvel_adr + 5] = achieved_omega
+        d.qvel[self.wheel_dof] = wheels
+        d.time += dt
+        self._tick_contact = touched
+        self.collisions += touched & (d.time - self._last_contact > self.COLLISION_GAP)
+        self._last_contact[touched] = d.time
+
+    def _clearance(self, active: np.ndarray) -> tuple[np.ndarray, tuple]:
+        """Clearance (n,) m of every robot (inf beyond the margin; negative: overlap) from the
+        contacts ``mj_collision`` finds at the current poses, counting only contacts of
+        ``active`` robots (n,) bool, and the robot-robot contacts ``(a, b, distance)``.
+
+        Inactive chassis only receive contacts (contype 0, conaffinity = chassis bit), so
+        the cost follows the number of active robots."""
+        m, d = self.model, self.data
+        m.geom_contype[self.chassis_geom] = np.where(active, BIT_CHASSIS, 0)
+        m.geom_conaffinity[self.chassis_geom] = np.where(
+            active, BIT_CHASSIS | BIT_OBSTACLE, BIT_CHASSIS
+        )
+        mujoco.mj_collision(m, d)
+        clear = np.full(self.n, np.inf)
+        k = d.ncon
+        if not k:
+            return clear, ()
+        robot = self._geom_robot[d.contact.geom[:k]]  # (k, 2), -1: not a chassis
+        dist = d.contact.dist[:k]
+        for side in (0, 1):
+            sel = robot[:, side] >= 0
+            np.minimum.at(clear, robot[sel, side], dist[sel])
+        both = (robot >= 0).all(axis=1)
+        if not both.any():
+            return clear, ()
+        return clear, (robot[both, 0], robot[both, 1], dist[both])
+
+    def _account_energy(
+        self, wheels: np.ndarray, v: np.ndarray, omega: np.ndarray, dz: np.ndarray, dt: float
+    ) -> None:
+        """Add this tick's motor work (J): damping losses + |Δ kinetic| + |Δ potential|."""
+        damping = (self._wheel_damping * wheels**2).sum(axis=1) * dt
+        kinetic = 0.5 * (
+            self._mass * v**2
+            + self._yaw_inertia * omega**2
+            + (self._wheel_inertia * wheels**2).sum(axis=1)
+        )
+        self.energy += damping + np.abs(kinetic - self._kinetic) + self._mass * GRAVITY * np.abs(dz)
+        self._kinetic = kinetic
+
+    # -- state -----------------------------------------------------------------------------
+    def state(self) -> RobotState:
+        """Poses read back from ``MjData`` (as ``MujocoBackend`` does); velocity is this tick's
+        displacement over its duration; wheel speeds are the applied (scaled) commands."""
+        d = self.data
+        pos = d.xpos[self.body].copy()
+        heading = d.xmat[self.body].reshape(-1, 3, 3)[:, :, 0].copy()
+        yaw = np.arctan2(heading[:, 1], heading[:, 0])
+        return RobotState(
+            pos,
+            yaw,
+            heading,
+            self._velocity.copy(),
+            self._applied.copy(),
+            self._tick_contact.copy(),
+        )

@@ -1,0 +1,315 @@
+"""Figures of a finished run, in the thesis's plot kinds (``mjswarm plot RUN_DIR``).
+
+Reads ``summary.json``, ``trajectory.npz`` and ``timeseries.npz``/``.json`` (the run log) and
+writes PNGs into ``RUN_DIR/figures/``:
+
+- ``paths.png``: robot paths over the top view with obstacles, banned regions and task sources
+  (Figs 47-59);
+- ``coverage_map.png``: the team coverage map as a height map, cell height = visits, at half
+  time and at the end (Figs 22-23, 60);
+- ``fitness.png``: each fitness term per robot over time, faulty robots in red (Figs 82, 91);
+- ``tasks.png``: tasks completed per robot and in total, each robot's percentage of them, and
+  each robot's sum of fitness excluding distance, over time (Fig 83).
+
+A figure whose data the run lacks (no fitness, no tasks) is skipped with a one-line note.
+Figures are drawn with matplotlib's object API (no pyplot state, no display needed).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Polygon, Rectangle
+
+from mjswarm.record.run_log import load_run_log
+
+FAULTY_COLOR = "#d62728"
+_DPI = 120
+# Fitness terms whose sum excludes distance (§4.2.2.7.4: F_success − F_failure).
+_SUCCESS_TERMS = ("trf", "oas", "coverage")
+_FAILURE_TERMS = ("cff", "oaf")
+
+
+@dataclass
+class PlotReport:
+    """What ``make_figures`` wrote and what it skipped (one line each)."""
+
+    written: list[Path] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class RunData:
+    """A finished run's outputs as arrays (see :class:`mjswarm.record.run_log.RunLog`)."""
+
+    summary: dict[str, Any]
+    time: np.ndarray  # (T,) s, trajectory samples
+    poses: np.ndarray  # (T, n, 4) x, y, z m, yaw rad
+    log: dict[str, np.ndarray] | None
+    meta: dict[str, Any] | None
+
+    @property
+    def n(self) -> int:
+        return self.poses.shape[1]
+
+    def faulty(self) -> np.ndarray:
+        """(n,) bool: robots that were faulty at some sample."""
+        if self.log is None or self.meta is None or "faulty" not in self.meta["robot_states"]:
+            return np.zeros(self.n, dtype=bool)
+        code = self.meta["robot_states"].index("faulty")
+        return (
+            (self.log["state"] == code).any(axis=0)
+            if len(self.log["state"])
+            else np.zeros(self.n, dtype=bool)
+        )
+
+
+def load_run(run_dir: Path | str) -> RunData:
+    """Read a run folder; FileNotFoundError when summary.json or trajectory.npz is missing."""
+    run_dir = Path(run_dir)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    with np.load(run_dir / "trajectory.npz") as tr:
+        time, poses = tr["time"], tr["poses"]
+    loaded = load_run_log(run_dir)
+    log, meta = loaded if loaded is not None else (None, None)
+    return RunData(
+        summary, np.asarray(time, dtype=float), np.asarray(poses, dtype=float), log, meta
+    )
+
+
+def _robot_colors(data: RunData) -> list:
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    faulty = data.faulty()
+    return [
+        FAULTY_COLOR if faulty[i] else cmap((i if i < 3 else i + 1) % 10) for i in range(data.n)
+    ]
+
+
+def _save(fig: Figure, path: Path, report: PlotReport) -> None:
+    fig.savefig(path, dpi=_DPI, metadata={"Software": None})
+    report.written.append(path)
+
+
+# -- paths (Figs 47-59) ------------------------------------------------------------------------
+def _draw_scenery(ax, data: RunData) -> None:
+    log = data.log
+    x0, y0, x1, y1 = log["region"]
+    heights = log["terrain_heights"]
+    if np.ptp(heights) > 1e-9:
+        tx0, ty0, tx1, ty1 = log["terrain_region"]
+        xs, ys = np.linspace(tx0, tx1, heights.shape[1]), np.linspace(ty0, ty1, heights.shape[0])
+        cs = ax.contourf(xs, ys, heights, levels=12, cmap="gist_earth", alpha=0.45)
+        ax.figure.colorbar(cs, ax=ax, shrink=0.8, label="terrain height (m)")
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=1.0, ec="k"))
+    for kind, cx, cy, hx, hy, yaw, _h in log["obstacles"]:
+        if int(kind) == 1:
+            ax.add_patch(Circle((cx, cy), hx, fc="0.35", ec="0.1", lw=0.5))
+            continue
+        c, s = math.cos(yaw), math.sin(yaw)
+        corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]]) @ np.array(
+            [[c, s], [-s, c]]
+        ) + (cx, cy)
+        ax.add_patch(Polygon(corners, closed=True, fc="0.35", ec="0.1", lw=0.5))
+    for bx0, by0, bx1, by1, start, stop in log["banned"]:
+        label = (
+            f"banned {start:g}–{stop:g} s" if math.isfinite(stop) else f"banned from {start:g} s"
+        )
+        ax.add_patch(
+            Rectangle(
+                (bx0, by0), bx1 - bx0, by1 - by0, fill=False, hatch="//", ec=FAULTY_COLOR, lw=0.8
+            )
+        )
+        ax.annotate(label, (bx0, by1), fontsize=7, color=FAULTY_COLOR, va="bottom")
+    tasks = log["task_samples"]
+    if len(tasks):
+        _ids, first = np.unique(tasks[:, 1], return_index=True)
+        ax.scatter(
+            tasks[first, 3],
+            tasks[first, 4],
+            marker="*",
+            s=90,
+            c="gold",
+            ec="k",
+            lw=0.5,
+            zorder=4,
+            label="task sources",
+        )
+
+
+def plot_paths(data: RunData) -> Figure:
+    """Robot paths over the top view (Figs 47-59)."""
+    fig = Figure(figsize=(8.2, 6.5), layout="constrained")
+    ax = fig.add_subplot()
+    if data.log is not None:
+        _draw_scenery(ax, data)
+        x0, y0, x1, y1 = data.log["region"]
+    else:
+        xy = data.poses[..., :2].reshape(-1, 2)
+        (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
+    colors = _robot_colors(data)
+    for i in range(data.n):
+        p = data.poses[:, i, :2]
+        ax.plot(p[:, 0], p[:, 1], lw=1.0, color=colors[i], label=f"robot {i}")
+        ax.plot(*p[0], "o", mfc="none", mec=colors[i], ms=6)
+        ax.plot(*p[-1], "s", color=colors[i], ms=5)
+    pad = 0.02 * max(x1 - x0, y1 - y0, 1.0)
+    ax.set_xlim(x0 - pad, x1 + pad)
+    ax.set_ylim(y0 - pad, y1 + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    t_end = data.time[-1] if len(data.time) else 0.0
+    title = f"{data.summary.get('scenario', '')}: robot paths, 0–{t_end:g} s (o start, ■ end)"
+    if data.log is not None and len(data.log["coverage"]):
+        title += f", coverage {100 * data.log['coverage'][-1]:.0f}%"
+    ax.set_title(title, fontsize=9)
+    if data.n <= 12:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return fig
+
+
+# -- coverage map (Figs 22-23, 60) -------------------------------------------------------------
+def plot_coverage_map(data: RunData) -> Figure:
+    """Team coverage map as a height map at half time and at the end (Figs 22-23, 60)."""
+    log = data.log
+    snaps, snap_t, cell = (
+        log["coverage_snapshots"],
+        log["coverage_snapshot_time"],
+        float(log["coverage_cell"]),
+    )
+    picks = sorted({int(np.searchsorted(snap_t, snap_t[-1] / 2.0)), len(snap_t) - 1})
+    fig = Figure(figsize=(6 * len(picks), 5))
+    zmax = max(1, int(snaps[picks[-1]].max()))
+    for k, s in enumerate(picks):
+        counts = snaps[s]
+        m = counts.shape[0]
+        ax = fig.add_subplot(1, len(picks), k + 1, projection="3d")
+        gi, gj = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+        x, y, dz = gi.ravel() * cell, gj.ravel() * cell, counts.ravel().astype(float)
+        if m <= 40:
+            ax.bar3d(
+                x,
+                y,
+                np.zeros_like(dz),
+                0.9 * cell,
+                0.9 * cell,
+                dz,
+                color="tab:green",
+                shade=True,
+                alpha=0.9,
+            )
+        else:
+            ax.plot_surface(gi * cell, gj * cell, counts.astype(float), cmap="viridis")
+        covered = np.count_nonzero(counts)
+        ax.set_title(
+            f"t = {snap_t[s]:g} s: C = {covered}/{counts.size} = {100 * covered / counts.size:.0f}%",
+            fontsize=9,
+        )
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_zlabel("visits")
+        ax.set_zlim(0, zmax)
+    fig.suptitle(f"coverage map (cell {cell:g} m)", fontsize=10)
+    return fig
+
+
+# -- fitness (Figs 82, 91) ---------------------------------------------------------------------
+def plot_fitness(data: RunData) -> Figure:
+    """Each fitness term per robot over time; faulty robots in red (Figs 82, 91)."""
+    names = data.meta["fitness_terms"]
+    t, fit = data.log["time"], data.log["fitness"]
+    cols = 2 if len(names) > 1 else 1
+    rows = math.ceil(len(names) / cols)
+    fig = Figure(figsize=(6 * cols, 2.4 * rows + 0.6))
+    colors = _robot_colors(data)
+    for k, name in enumerate(names):
+        ax = fig.add_subplot(rows, cols, k + 1)
+        for i in range(data.n):
+            ax.plot(t, fit[:, i, k], lw=0.9, color=colors[i], label=f"robot {i}")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("time (s)", fontsize=8)
+        ax.tick_params(labelsize=7)
+    fig.axes[0].legend(fontsize=6, ncol=2)
+    fig.suptitle("fitness terms per robot", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def fitness_sum_excluding_distance(data: RunData) -> np.ndarray | None:
+    """(T, n) F_success − F_failure (§4.2.2.7.4, Fig 83), or None when the terms are missing."""
+    names = data.meta["fitness_terms"] if data.meta else []
+    fit = data.log["fitness"] if data.log is not None else None
+    if "net" in names:
+        return fit[:, :, names.index("net")]
+    if all(n in names for n in _SUCCESS_TERMS + _FAILURE_TERMS):
+        s = sum(fit[:, :, names.index(n)] for n in _SUCCESS_TERMS)
+        return s - sum(fit[:, :, names.index(n)] for n in _FAILURE_TERMS)
+    return None
+
+
+# -- tasks (Fig 83) ----------------------------------------------------------------------------
+def plot_tasks(data: RunData) -> Figure:
+    """Tasks per robot and in total, percentage per robot, sum of fitness w/o distance (Fig 83)."""
+    t, done = data.log["time"], data.log["tasks_completed"].astype(float)
+    fsum = fitness_sum_excluding_distance(data)
+    panels = 3 if fsum is not None else 2
+    fig = Figure(figsize=(7, 2.6 * panels + 0.4))
+    colors = _robot_colors(data)
+    ax = fig.add_subplot(panels, 1, 1)
+    total = done.sum(axis=1)
+    for i in range(data.n):
+        ax.plot(t, done[:, i], color=colors[i], lw=1.0, label=f"robot {i}")
+    ax.plot(t, total, "k--", lw=1.0, label="total")
+    ax.set_ylabel("tasks reached")
+    ax.legend(fontsize=6, ncol=3)
+    ax = fig.add_subplot(panels, 1, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        pct = np.where(total[:, None] > 0, 100.0 * done / total[:, None], np.nan)
+    for i in range(data.n):
+        ax.plot(t, pct[:, i], color=colors[i], lw=1.0)
+    ax.axhline(100.0 / data.n, color="0.5", lw=0.8, ls=":")
+    ax.set_ylabel("% of tasks")
+    if fsum is not None:
+        ax = fig.add_subplot(panels, 1, 3)
+        for i in range(data.n):
+            ax.plot(t, fsum[:, i], color=colors[i], lw=1.0)
+        ax.set_ylabel("Σ fitness w/o distance")
+    fig.axes[-1].set_xlabel("time (s)")
+    fig.suptitle("task allocation over time", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+# -- all ---------------------------------------------------------------------------------------
+def make_figures(run_dir: Path | str, out_dir: Path | str | None = None) -> PlotReport:
+    """Draw every figure the run's data allows into ``out_dir`` (default ``RUN_DIR/figures``)."""
+    data = load_run(run_dir)
+    out = Path(out_dir) if out_dir is not None else Path(run_dir) / "figures"
+    out.mkdir(parents=True, exist_ok=True)
+    report = PlotReport()
+    _save(plot_paths(data), out / "paths.png", report)
+    if data.log is None:
+        report.notes.append(
+            "no timeseries.npz (run log): no obstacles drawn; coverage, fitness, tasks skipped"
+        )
+        return report
+    _save(plot_coverage_map(data), out / "coverage_map.png", report)
+    if data.meta["fitness_terms"] and len(data.log["time"]):
+        _save(plot_fitness(data), out / "fitness.png", report)
+    else:
+        report.notes.append("fitness.png skipped: the run logged no fitness terms")
+    if "tasks_completed" in data.log and len(data.log["time"]):
+        if fitness_sum_excluding_distance(data) is None:
+            report.notes.append("tasks.png: no fitness terms, so no sum-of-fitness panel")
+        _save(plot_tasks(data), out / "tasks.png", report)
+    else:
+        report.notes.append("tasks.png skipped: the run has no tasks")
+    return report

@@ -1,0 +1,449 @@
+"""Tasks in the world (thesis §4.1): deployment, execution progress and completion.
+
+A task is a tree. Leaves are subtasks {τ, κ, Λ, Q}: they need ``kappa`` robots of primary type
+``sensor_type`` present together for ``execution_time`` s. Composites combine subtasks:
+*correlated* (each subtask on its own, §4.1.2), *synchronously correlated* (all subtasks
+executing at the same time for Λ; an interruption restarts it, §4.1.3) and *sequentially
+correlated* (subtask Q waits for Q − 1, §4.1.4). A subtask may itself be a composite
+(nesting, which the thesis describes in §4.1.5 but never implemented); a sync composite's
+subtasks are leaves. A top-level leaf is an uncorrelated task (§4.1.1).
+
+A robot counts as present at a leaf only when it is within the arrival radius (horizontal
+distance), of the leaf's sensor type and engaged on that leaf's id; the first κ to arrive are
+its staff. Progress needs the whole staff continuously: losing it restarts the leaf (or the
+sync composite) from zero. The world does not read messages: the protocol of §4.2 decides who
+engages, this module only checks the physical conditions.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from mjswarm.allocation_metrics import fairness
+from mjswarm.scenario import TasksConfig, TaskSpec
+from mjswarm.types import TaskKind
+
+__all__ = ["TaskSource", "TaskEvent", "TaskManager"]
+
+_KINDS = {
+    "uncorrelated": TaskKind.UNCORRELATED,
+    "correlated": TaskKind.CORRELATED,
+    "sync": TaskKind.SYNC_CORRELATED,
+    "sequential": TaskKind.SEQ_CORRELATED,
+}
+_PLACEMENT_TRIES = 500
+_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class TaskSource:
+    """A detectable (not done) leaf: the world-side fields of a ``TargetDetection``.
+
+    ``kind`` is the kind of the composite the leaf belongs to (UNCORRELATED for a top-level
+    leaf); ``order`` its Q in a sequential parent (1-based, 0 otherwise); ``ready`` False while
+    a predecessor is not done; ``position`` (3,) m.
+    """
+
+    task_id: int
+    root_id: int
+    kind: TaskKind
+    sensor_type: int
+    kappa: int
+    execution_time: float
+    order: int
+    ready: bool
+    position: np.ndarray
+
+
+@dataclass(frozen=True)
+class TaskEvent:
+    """Something that happened to a task node at ``time`` s.
+
+    ``kind``: ``spawn`` (a root appeared), ``progress`` (a leaf or sync composite became fully
+    staffed and started executing), ``complete``, ``restart`` (staff lost, progress reset),
+    ``timeout`` (a root released, §4.1.3). ``robots`` are those involved; ``progress`` the
+    execution time (s) accumulated when it happened.
+    """
+
+    kind: Literal["spawn", "progress", "complete", "restart", "timeout"]
+    time: float
+    task_id: int
+    root_id: int
+    robots: tuple[int, ...] = ()
+    progress: float = 0.0
+
+
+class _Node:
+    """A task tree node (mutable world state; never handed to controllers)."""
+
+    __slots__ = (
+        "id",
+        "root",
+        "parent",
+        "kind",
+        "sensor_type",
+        "kappa",
+        "execution_time",
+        "order",
+        "children",
+        "position",
+        "done",
+        "progress",
+        "present",
+        "staff",
+        "spec",
+        "spawn_time",
+        "engaged_since",
+        "banned",
+    )
+
+    def __init__(
+        self, node_id: int, kind: str, spec: TaskSpec, parent: _Node | None, order: int
+    ) -> None:
+        self.id = node_id
+        self.kind = kind
+        self.spec = spec
+        self.parent = parent
+        self.root: _Node = parent.root if parent is not None else self
+        self.sensor_type = spec.sensor_type
+        self.kappa = spec.kappa
+        self.execution_time = spec.execution_time
+        self.order = order
+        self.children: list[_Node] = []
+        self.position = np.zeros(3)
+        self.done = False
+        self.progress = 0.0
+        self.present: dict[int, float] = {}  # robot -> time it arrived (leaves)
+        self.staff: tuple[int, ...] = ()
+        self.spawn_time = 0.0
+        self.engaged_since: float | None = None  # roots: first engagement, for the timeout
+        self.banned: set[int] = set()  # roots: robots released by a timeout until they disengage
+
+    def leaves(self) -> list[_Node]:
+        if self.kind == "uncorrelated":
+            return [self]
+        return [leaf for child in self.children for leaf in child.leaves()]
+
+    @property
+    def leaf_kind(self) -> TaskKind:
+        return _KINDS[self.parent.kind] if self.parent is not None else TaskKind.UNCORRELATED
+
+
+class TaskManager:
+    """Deploys tasks and runs their execution in the world.
+
+    ``region`` is the side of the square region in m (or an (x0, y0, x1, y1) rectangle);
+    ``free_point(rng)`` samples an obstacle-free (x, y, z) point on the terrain; ``height_at``
+    (optional) gives the terrain height at (x, y) for fixed positions (0 when absent).
+    Tasks are deployed at construction; the first ``step`` returns their spawn events.
+    """
+
+    def __init__(
+        self,
+        config: TasksConfig,
+        region: float | Sequence[float],
+        rng: np.random.Generator,
+        free_point: Callable[[np.random.Generator], np.ndarray],
+        height_at: Callable[[float, float], float] | None = None,
+    ) -> None:
+        self.config = config
+        self.region = (
+            (0.0, 0.0, float(region), float(region))
+            if np.isscalar(region)
+            else tuple(map(float, region))
+        )
+        self.rng = rng
+        self.free_point = free_point
+        self.height_at = height_at
+        self._next_id = 1
+        self._roots: list[_Node] = []
+        self._leaves: dict[int, _Node] = {}
+        self._pending: list[TaskEvent] = []
+        self.completed = np.zeros(0, dtype=np.int64)
+        self.completion_log: list[tuple[float, int, int, int]] = []  # (t, robot, leaf, root)
+        self._counts = {
+            "spawned": 0,
+            "completed_tasks": 0,
+            "completed_subtasks": 0,
+            "restarts": 0,
+            "timeouts": 0,
+        }
+        self._completion_times: list[float] = []
+        for spec in config.specs:
+            for k in range(spec.count):
+                self._spawn(spec, 0.0, spec.positions[k] if config.deployment == "fixed" else None)
+
+    # -- deployment -------------------------------------------------------------------------
+
+    def _new_id(self) -> int:
+        self._next_id += 1
+        return self._next_id - 1
+
+    def _build(self, spec: TaskSpec, parent: _Node | None, order: int) -> _Node:
+        node = _Node(self._new_id(), spec.kind, spec, parent, order)
+        q = 0
+        for sub in spec.subtasks:
+            for _ in range(sub.count):
+                q += 1
+                node.children.append(self._build(sub, node, q if spec.kind == "sequential" else 0))
+        if spec.kind == "sync":
+            node.execution_time = max(c.execution_time for c in node.children)
+        return node
+
+    def _inside(self, p: np.ndarray) -> bool:
+        x0, y0, x1, y1 = self.config.region if self.config.deployment == "regional" else self.region
+        return bool(x0 <= p[0] <= x1 and y0 <= p[1] <= y1)
+
+    def _sample_position(self) -> np.ndarray:
+        """A free point (regional: inside the region) at least ``min_separation`` m from every
+        other task; when none is found the farthest candidate tried."""
+        others = np.array([r.position[:2] for r in self._roots]).reshape(-1, 2)
+        best, best_gap = None, -1.0
+        for _ in range(_PLACEMENT_TRIES):
+            p = np.asarray(self.free_point(self.rng), dtype=float).reshape(3)
+            if not self._inside(p):
+                continue
+            gap = float(np.min(np.linalg.norm(others - p[:2], axis=1))) if len(others) else math.inf
+            if gap >= self.config.min_separation:
+                return p
+            if gap > best_gap:
+                best, best_gap = p, gap
+        if best is None:
+            raise RuntimeError(f"no free point found inside the task region {self.config.region}")
+        return best
+
+    def _spawn(self, spec: TaskSpec, t: float, fixed: tuple[float, float] | None = None) -> _Node:
+        root = self._build(spec, None, 0)
+        if fixed is not None:
+            z = self.height_at(*fixed) if self.height_at is not None else 0.0
+            root.position = np.array([fixed[0], fixed[1], z], dtype=float)
+        else:
+            root.position = self._sample_position()
+        root.spawn_time = t
+        leaves = root.leaves()
+        for k, leaf in enumerate(leaves):
+            if len(leaves) == 1 or self.config.spread == 0:
+                leaf.position = root.position.copy()
+            else:
+                a = 2.0 * math.pi * k / len(leaves)
+                leaf.position = root.position + self.config.spread * np.array(
+                    [math.cos(a), math.sin(a), 0.0]
+                )
+            self._leaves[leaf.id] = leaf
+        self._roots.append(root)
+        self._counts["spawned"] += 1
+        self._pending.append(TaskEvent("spawn", t, root.id, root.id))
+        return root
+
+    # -- queries ----------------------------------------------------------------------------
+
+    def sources(self) -> list[TaskSource]:
+        """Every leaf that is not done, with its readiness (§4.1.4)."""
+        out = []
+        for root in self._roots:
+            self._collect(root, True, out)
+        return out
+
+    def _collect(self, node: _Node, ready: bool, out: list[TaskSource]) -> None:
+        if node.done:
+            return
+        if node.kind == "uncorrelated":
+            out.append(
+                TaskSource(
+                    node.id,
+                    node.root.id,
+                    node.leaf_kind,
+                    node.sensor_type,
+                    node.kappa,
+                    node.execution_time,
+                    node.order,
+                    ready,
+                    node.position.copy(),
+                )
+            )
+            return
+        for child in node.children:
+            self._collect(child, ready and self._predecessors_done(child), out)
+
+    @staticmethod
+    def _predecessors_done(child: _Node) -> bool:
+        parent = child.parent
+        if parent is None or parent.kind != "sequential":
+            return True
+        return all(c.done for c in parent.children if c.order < child.order)
+
+    def progress(self, task_id: int) -> float:
+        """Execution time (s) a leaf has accumulated (its sync parent's, under sync)."""
+        leaf = self._leaves[task_id]
+        return (
+            leaf.parent.progress
+            if leaf.parent is not None and leaf.parent.kind == "sync"
+            else leaf.progress
+        )
+
+    @property
+    def active_count(self) -> int:
+        """Roots deployed and not complete."""
+        return len(self._roots)
+
+    # -- execution --------------------------------------------------------------------------
+
+    def step(
+        self,
+        t: float,
+        dt: float,
+        positions: np.ndarray,
+        sensor_types: np.ndarray,
+        engaged: Sequence[int | None],
+    ) -> list[TaskEvent]:
+        """Advance every task by ``dt`` s at time ``t`` s given the robots' ``positions`` (n, 3) m,
+        primary ``sensor_types`` (n,) and the (sub)task id each is ``engaged`` on (or None)."""
+        positions = np.asarray(positions, dtype=float)
+        n = len(positions)
+        if len(self.completed) < n:
+            self.completed = np.concatenate(
+                [self.completed, np.zeros(n - len(self.completed), dtype=np.int64)]
+            )
+        events, self._pending = self._pending, []
+        by_leaf: dict[int, list[int]] = {}
+        for i, task_id in enumerate(engaged):
+            if task_id is not None and task_id in self._leaves:
+                by_leaf.setdefault(task_id, []).append(i)
+        for root in list(self._roots):
+            self._step_root(root, t, dt, positions, np.asarray(sensor_types), by_leaf, events)
+        return events
+
+    def _step_root(
+        self,
+        root: _Node,
+        t: float,
+        dt: float,
+        positions: np.ndarray,
+        types: np.ndarray,
+        by_leaf: dict[int, list[int]],
+        events: list[TaskEvent],
+    ) -> None:
+        leaves = [leaf for leaf in root.leaves() if not leaf.done]
+        engaged_here = {i for leaf in leaves for i in by_leaf.get(leaf.id, ())}
+        root.banned &= engaged_here  # a released robot counts again once it disengaged
+        r2 = self.config.arrival_radius**2
+        for leaf in leaves:
+            ids = [
+                i
+                for i in by_leaf.get(leaf.id, ())
+                if i not in root.banned and types[i] == leaf.sensor_type
+            ]
+            if ids:
+                d2 = np.sum((positions[ids, :2] - leaf.position[:2]) ** 2, axis=1)
+                ids = [i for i, ok in zip(ids, d2 <= r2, strict=True) if ok]
+            leaf.present = {i: leaf.present.get(i, t) for i in ids}
+            leaf.staff = tuple(
+                sorted(leaf.present, key=lambda i: (leaf.present[i], i))[: leaf.kappa]
+            )
+        anyone = any(leaf.present for leaf in leaves)
+        if anyone and root.engaged_since is None:
+            root.engaged_since = t
+        elif not anyone:
+            root.engaged_since = None
+        self._advance(root, True, t, dt, events)
+        if root.done:
+            self._finish(root, t, events)
+        elif (
+            root.engaged_since is not None and t - root.engaged_since >= self.config.timeout - _EPS
+        ):
+            robots = tuple(sorted({i for leaf in leaves for i in leaf.present}))
+            self._reset(root)
+            root.banned |= set(robots)
+            root.engaged_since = None
+            self._counts["timeouts"] += 1
+            events.append(TaskEvent("timeout", t, root.id, root.id, robots))
+
+    def _advance(
+        self, node: _Node, ready: bool, t: float, dt: float, events: list[TaskEvent]
+    ) -> None:
+        if node.done:
+            return
+        if node.kind in ("uncorrelated", "sync"):
+            group = [node] if node.kind == "uncorrelated" else node.children
+            staffed = ready and all(len(leaf.staff) >= leaf.kappa for leaf in group)
+            robots = tuple(i for leaf in group for i in leaf.staff)
+            if staffed:
+                if node.progress == 0.0:
+                    events.append(TaskEvent("progress", t, node.id, node.root.id, robots))
+                node.progress += dt
+                if node.progress >= node.execution_time - _EPS:
+                    for leaf in group:
+                        self._complete_leaf(leaf, t, events)
+                    node.done = True
+                    if node.kind == "sync" and node.parent is not None:
+                        events.append(
+                            TaskEvent("complete", t, node.id, node.root.id, robots, node.progress)
+                        )
+            elif node.progress > 0.0:  # §4.1.3: an interruption restarts the (sync) task
+                events.append(TaskEvent("restart", t, node.id, node.root.id, robots, node.progress))
+                self._counts["restarts"] += 1
+                node.progress = 0.0
+            return
+        for child in node.children:
+            self._advance(child, ready and self._predecessors_done(child), t, dt, events)
+        if all(c.done for c in node.children):
+            node.done = True
+            if node.parent is not None:
+                events.append(TaskEvent("complete", t, node.id, node.root.id))
+
+    def _complete_leaf(self, leaf: _Node, t: float, events: list[TaskEvent]) -> None:
+        leaf.done = True
+        progress = (
+            leaf.parent.progress
+            if leaf.parent is not None and leaf.parent.kind == "sync"
+            else leaf.progress
+        )
+        for i in leaf.staff:
+            self.completed[i] += 1
+            self.completion_log.append((t, i, leaf.id, leaf.root.id))
+        self._counts["completed_subtasks"] += 1
+        self._leaves.pop(leaf.id, None)
+        if leaf.parent is not None:  # a root leaf's completion is reported by _finish
+            events.append(TaskEvent("complete", t, leaf.id, leaf.root.id, leaf.staff, progress))
+
+    def _reset(self, node: _Node) -> None:
+        if node.done:
+            return
+        node.progress = 0.0
+        node.present = {}
+        node.staff = ()
+        for child in node.children:
+            self._reset(child)
+
+    def _finish(self, root: _Node, t: float, events: list[TaskEvent]) -> None:
+        robots = tuple(sorted({i for leaf in root.leaves() for i in leaf.staff}))
+        events.append(TaskEvent("complete", t, root.id, root.id, robots, t - root.spawn_time))
+        self._roots.remove(root)
+        self._counts["completed_tasks"] += 1
+        self._completion_times.append(t - root.spawn_time)
+        if self.config.deployment == "constant_density" or self.config.respawn:
+            fixed = (
+                (float(root.position[0]), float(root.position[1]))
+                if self.config.deployment == "fixed"
+                else None
+            )
+            self._spawn(root.spec, t, fixed)
+            events.append(self._pending.pop())
+
+    # -- reporting --------------------------------------------------------------------------
+
+    def summary(self) -> dict:
+        """The "tasks" object of summary.json."""
+        times = self._completion_times
+        return {
+            **self._counts,
+            "active": len(self._roots),
+            "per_robot_completed": self.completed.tolist(),
+            "fairness": fairness(self.completed) if self.completed.sum() > 0 else None,
+            "mean_time_to_complete": float(np.mean(times)) if times else None,
+        }

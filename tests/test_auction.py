@@ -1,0 +1,370 @@
+"""The market-based task allocation protocol (§4.2.2), scripted without physics.
+
+A small harness moves point robots straight at their planner's goal and runs the real
+TaskManager and Medium, so every check below is an outcome of the protocol itself.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from controllers.planner.auction import TaskAllocator, draw_clock_offsets
+from mjswarm.comms import Medium
+from mjswarm.messages import (
+    ReportStatus,
+    TaskAcknowledgePacket,
+    TaskReportPacket,
+    TaskRequestPacket,
+    TaskResponsePacket,
+    make_message,
+)
+from mjswarm.scenario import AllocationConfig, CommsConfig, TasksConfig, TaskSpec
+from mjswarm.tasks import TaskManager
+from mjswarm.types import Perception, TargetDetection
+
+DT = 0.1
+PSR = 10.0
+SYNC2 = TaskSpec(kind="sync", subtasks=(TaskSpec(count=2, execution_time=5.0),))
+CFG = AllocationConfig(fitness="table6", clock_offset_spread=0.0)
+COMMS = CommsConfig(range=50.0)
+
+
+def detection(src, position) -> TargetDetection:
+    return TargetDetection(
+        src.task_id,
+        src.root_id,
+        src.kind,
+        src.sensor_type,
+        src.kappa,
+        src.execution_time,
+        src.order,
+        src.ready,
+        src.position,
+        float(np.linalg.norm(src.position[:2] - position[:2])),
+    )
+
+
+class World:
+    """Point robots, real tasks and medium; robots drive at ``speed`` m/s towards their goal."""
+
+    def __init__(
+        self,
+        specs,
+        robots,
+        *,
+        types=None,
+        offsets=None,
+        config=CFG,
+        comms=COMMS,
+        speed=2.5,
+        lock_ok=None,
+        has_unit=None,
+        seed=0,
+    ):
+        n = len(robots)
+        self.tm = TaskManager(
+            TasksConfig(specs=specs, deployment="fixed"),
+            100.0,
+            np.random.default_rng(seed),
+            lambda rng: np.zeros(3),
+        )
+        self.medium = Medium(comms, np.random.default_rng(seed + 1))
+        self.pos = np.array([[x, y, 0.0] for x, y in robots], dtype=float)
+        self.types = np.zeros(n, int) if types is None else np.asarray(types)
+        offsets = np.zeros(n) if offsets is None else offsets
+        self.speed = np.full(n, speed) if np.isscalar(speed) else np.asarray(speed, float)
+        self.has_unit = np.ones(n, bool) if has_unit is None else np.asarray(has_unit)
+        lock_ok = lock_ok or {}
+        self.robots = [
+            TaskAllocator(
+                i,
+                int(self.types[i]),
+                config,
+                np.random.default_rng(seed + 10 + i),
+                offsets[i],
+                communication_range=comms.range,
+                lock_ok=lock_ok.get(i),
+            )
+            for i in range(n)
+        ]
+        self.t = 0.0
+        self.outboxes = [[] for _ in range(n)]
+        self.events, self.sent = [], []  # task events; (t, sender, packet)
+        self.outputs = []
+
+    def tick(self, inject=None):
+        self.t += DT
+        inboxes = self.medium.deliver(self.t, self.outboxes, self.pos, self.has_unit)
+        for i, msgs in (inject or {}).items():
+            inboxes[i] = list(inboxes[i]) + list(msgs)
+        sources = self.tm.sources()
+        engaged, self.outboxes, self.outputs = [], [], []
+        for i, planner in enumerate(self.robots):
+            seen = tuple(
+                detection(s, self.pos[i])
+                for s in sources
+                if np.linalg.norm(s.position[:2] - self.pos[i, :2]) <= PSR
+            )
+            perception = Perception(
+                i,
+                self.t,
+                self.pos[i].copy(),
+                0.0,
+                np.array([1.0, 0, 0]),
+                np.zeros(3),
+                np.array([0, 0, 1.0]),
+                int(self.types[i]),
+                bool(self.has_unit[i]),
+                targets=seen,
+            )
+            out = planner.step(perception, inboxes[i], coverage=0.6)
+            self.outputs.append(out)
+            self.outboxes.append(list(out.outbox))
+            self.sent += [(self.t, i, m.packet()) for m in out.outbox]
+            engaged.append(out.engaged_task)
+            if out.goal is not None and not out.hold:
+                step = out.goal[:2] - self.pos[i, :2]
+                d = np.linalg.norm(step)
+                if d > 1e-9:
+                    self.pos[i, :2] += step / d * min(d, self.speed[i] * DT)
+        self.events += self.tm.step(self.t, DT, self.pos, self.types, engaged)
+
+    def run(self, seconds, until=None):
+        for _ in range(round(seconds / DT)):
+            self.tick()
+            if until is not None and until(self):
+                return True
+        return False
+
+    def packets(self, cls, sender=None):
+        return [
+            (t, i, p)
+            for t, i, p in self.sent
+            if isinstance(p, cls) and (sender is None or i == sender)
+        ]
+
+    def roots_done(self):
+        return [e for e in self.events if e.kind == "complete" and e.task_id == e.root_id]
+
+
+def sync_at(x, y, spec=SYNC2):
+    return dataclasses.replace(spec, positions=((x, y),))
+
+
+def test_two_robots_complete_a_sync_task_through_the_auction_with_unsynchronised_clocks():
+    w = World([sync_at(50, 50)], [(45, 50), (50, 85)], offsets=np.array([4.0, -3.0]))
+    assert w.run(120.0, until=lambda w: w.roots_done())
+    assert w.tm.completed.tolist() == [1, 1]
+    assert w.robots[0].stats["managed"] == 1 and w.robots[1].stats["allocated"] == 1
+    assert [p.requested_fitness for _t, _i, p in w.packets(TaskRequestPacket)] == [0.0]
+    ((t_ack, _, ack),) = w.packets(TaskAcknowledgePacket, sender=0)
+    assert ack.worker_id == 1
+    # TAP times are on the manager's clock (offset +4 s)
+    assert ack.acknowledge_time == pytest.approx(t_ack + 4.0)
+    w.run(1.0)  # the robots notice the task is gone and are released
+    assert all(r.state == "free" for r in w.robots)
+    assert w.robots[0].fitness.targets_reached == w.robots[1].fitness.targets_reached == 1
+
+
+def test_uncorrelated_task_is_executed_alone_without_messages():
+    w = World([TaskSpec(execution_time=4.0, positions=((20.0, 20.0),))], [(15, 20), (20, 25)])
+    assert w.run(30.0, until=lambda w: w.roots_done())
+    assert w.tm.completed.sum() == 1 and w.medium.messages_sent.sum() == 0
+
+
+def test_trp_expires_and_is_reannounced_with_lower_fitness_until_the_timeout():
+    cfg = dataclasses.replace(
+        CFG, trp_expiration=2.0, fitness_decrement=1.5, request_timeout=8.0, avoid_time=30.0
+    )
+    w = World([sync_at(50, 50)], [(45, 50), (5, 5)], config=cfg)  # robot 1 is out of range (> 50 m)
+    w.run(20.0)
+    trps = w.packets(TaskRequestPacket, sender=0)
+    assert [round(t, 1) for t, _i, _p in trps] == [0.1, 2.1, 4.1, 6.1]
+    assert [p.requested_fitness for _t, _i, p in trps] == [0.0, -1.5, -3.0, -4.5]
+    assert len({p.packet_id for _t, _i, p in trps}) == 4
+    assert all(p.expiration_time == pytest.approx(p.request_time + 2.0) for _t, _i, p in trps)
+    # after the request timeout the manager releases the task and keeps away from it
+    assert w.robots[0].state == "free" and not w.roots_done()
+    assert w.robots[0].fitness.communication_failures == 0
+
+
+def test_negative_fitness_robot_neither_bids_nor_is_acknowledged():
+    w = World([sync_at(50, 50)], [(45, 50), (50, 58), (50, 90)])
+    w.robots[1].fitness.communication_failure(
+        0.0
+    )  # robot 1 (nearest candidate) is punished: F_cff = 50
+    assert w.run(150.0, until=lambda w: w.roots_done())
+    assert not w.packets(TaskResponsePacket, sender=1)
+    assert [p.worker_id for _t, _i, p in w.packets(TaskAcknowledgePacket)] == [2]
+    assert w.tm.completed.tolist() == [1, 0, 1]
+
+
+def test_manager_never_acknowledges_a_response_with_negative_net_fitness():
+    w = World([sync_at(50, 50)], [(45, 50)])
+    w.tick()
+    ((_t, _i, trp),) = w.packets(TaskRequestPacket)
+    d_fit = w.robots[0].fitness.distance(10.0)
+    bad = TaskResponsePacket(
+        trp.packet_id, 7, 0, 0, 0.1, -d_fit - 1.0, (50.0, 60.0, 0.0)
+    )  # net = -1
+    w.tick(inject={0: [make_message(bad, 7, 1, to=0)]})
+    w.run(2.5)
+    assert not w.packets(TaskAcknowledgePacket)
+    assert [p.requested_fitness for _t, _i, p in w.packets(TaskRequestPacket)] == [
+        0.0,
+        -2.0,
+    ]  # re-announced
+    ok = TaskResponsePacket(trp.packet_id + 0, 8, 0, 0, 2.2, -d_fit + 1.0, (50.0, 60.0, 0.0))
+    second = w.packets(TaskRequestPacket)[-1][2]
+    w.tick(
+        inject={0: [make_message(dataclasses.replace(ok, packet_id=second.packet_id), 8, 1, to=0)]}
+    )
+    w.run(2.5)
+    assert [p.worker_id for _t, _i, p in w.packets(TaskAcknowledgePacket)] == [8]
+
+
+def test_worker_answers_one_request_and_never_holds_two_acknowledgements():
+    far = TaskSpec(
+        kind="sync", subtasks=(TaskSpec(count=2, execution_time=5.0),), positions=((80.0, 50.0),)
+    )
+    w = World([sync_at(20, 50), far], [(15, 50), (85, 50), (50, 50)])
+    w.run(0.4)  # both managers announce; robot 2 hears both and answers one
+    responses = w.packets(TaskResponsePacket, sender=2)
+    assert len(responses) == 1
+    chosen = responses[0][2].manager_id
+    other = 1 - chosen
+    other_trp = next(p for _t, i, p in w.packets(TaskRequestPacket) if i == other)
+    # a forged acknowledge from the other manager is refused with an error report
+    forged = TaskAcknowledgePacket(
+        999,
+        other_trp.packet_id,
+        other,
+        2,
+        w.t,
+        w.t + 60.0,
+        other_trp.source_id,
+        other_trp.task_position,
+    )
+    w.tick(inject={2: [make_message(forged, other, 99, to=2)]})
+    refusals = [p for _t, i, p in w.packets(TaskReportPacket, sender=2) if p.manager_id == other]
+    assert [p.status for p in refusals] == [ReportStatus.ERROR]
+    assert w.robots[2].manager_of == chosen
+    w.run(60.0, until=lambda w: len(w.roots_done()) == 1)
+    assert w.robots[2].manager_of in (None, chosen)
+    assert w.robots[2].stats["allocated"] == 1
+    assert sum(2 in r.team for r in w.robots) <= 1
+
+
+def test_a_busy_swarm_never_commits_a_worker_to_two_managers():
+    specs = [sync_at(x, y) for x, y in ((20, 20), (50, 50), (80, 80), (20, 80))]
+    robots = [(15, 20), (55, 50), (80, 75), (20, 75), (50, 20), (50, 80), (80, 20)]
+    w = World(
+        specs, robots, offsets=draw_clock_offsets(AllocationConfig(), 7, np.random.default_rng(2))
+    )
+    for _ in range(1500):
+        w.tick()
+        teams = [r.team for r in w.robots]
+        members = [x for team in teams for x in team]
+        assert len(members) == len(set(members))
+        for r in w.robots:
+            if r.state == "worker":
+                assert (
+                    r.robot_id in teams[r.manager_of] or w.robots[r.manager_of].state != "manager"
+                )
+    assert len(w.roots_done()) == 4
+
+
+def test_lock_fault_on_an_allocated_task_is_a_communication_failure_and_is_reallocated():
+    faulty = {
+        1: lambda t, task_id, allocated: not allocated
+    }  # Table 19: cannot lock allocated tasks
+    w = World([sync_at(50, 50)], [(45, 50), (50, 56), (50, 95)], lock_ok=faulty)
+    assert w.run(200.0, until=lambda w: w.roots_done())
+    r1 = w.robots[1]
+    assert r1.fitness.communication_failures == 1 and r1.stats["responses"] == 1
+    assert r1.fitness.terms(r1.now, 0.6).net < 0.0
+    assert w.tm.completed.tolist() == [1, 0, 1]
+    assert [p.worker_id for _t, _i, p in w.packets(TaskAcknowledgePacket)] == [1, 2]
+
+
+def test_worker_that_cannot_reach_the_task_in_time_fails_and_is_released():
+    cfg = dataclasses.replace(CFG, arrival_timeout=10.0)
+    w = World(
+        [sync_at(50, 50)], [(45, 50), (50, 80)], config=cfg, speed=[2.5, 0.25]
+    )  # §6.5.3.3: 10 % speed
+    w.run(20.0)
+    assert w.robots[1].fitness.communication_failures == 1
+    assert all(r.state in ("free", "manager") for r in w.robots) and not w.roots_done()
+    assert w.robots[1].state == "free"
+
+
+def test_sequential_task_is_executed_in_order_through_the_protocol():
+    seq = TaskSpec(
+        kind="sequential",
+        subtasks=(TaskSpec(execution_time=3.0), TaskSpec(execution_time=3.0)),
+        positions=((50.0, 50.0),),
+    )
+    w = World([seq], [(45, 50), (50, 75)])
+    assert w.run(120.0, until=lambda w: w.roots_done())
+    leaf_done = [e for e in w.events if e.kind == "complete" and e.task_id != e.root_id]
+    assert len(leaf_done) == 2 and leaf_done[1].time - leaf_done[0].time == pytest.approx(
+        3.0, abs=0.3
+    )
+    assert w.tm.completed.tolist() == [1, 1]
+
+
+def test_two_managers_of_the_same_task_settle_on_one():
+    w = World([sync_at(50, 50)], [(45, 50), (55, 50)])
+    assert w.run(60.0, until=lambda w: w.roots_done())
+    assert w.tm.completed.tolist() == [1, 1]
+    acks = w.packets(TaskAcknowledgePacket)
+    assert len(acks) == 1 and acks[0][1] == 0  # the lower id keeps the task
+
+
+def test_robot_without_a_comm_unit_does_uncorrelated_tasks_only():
+    specs = [sync_at(50, 50), TaskSpec(execution_time=2.0, positions=((20.0, 20.0),))]
+    w = World(specs, [(45, 50), (20, 25)], has_unit=[False, False])
+    w.run(40.0)
+    assert w.tm.completed.tolist() == [0, 1] and w.medium.messages_sent.sum() == 0
+
+
+def test_nested_task_is_allocated_and_completed_through_the_protocol():
+    # R = t1 -> (t2 <-> t3): the manager requests robots for every subtask it senses
+    nested = TaskSpec(
+        kind="sequential",
+        subtasks=(
+            TaskSpec(execution_time=2.0),
+            TaskSpec(kind="sync", subtasks=(TaskSpec(count=2, execution_time=2.0),)),
+        ),
+        positions=((50.0, 50.0),),
+    )
+    w = World([nested], [(45, 50), (50, 70), (70, 50)])
+    assert w.run(150.0, until=lambda w: w.roots_done())
+    assert sorted(w.tm.completed.tolist()) == [1, 1, 1]
+    assert len(w.packets(TaskAcknowledgePacket)) == 2
+
+
+def test_protocol_completes_tasks_over_a_lossy_medium():
+    lossy = CommsConfig(range=50.0, loss=0.3)
+    specs = [sync_at(30, 50), sync_at(70, 50)]
+    w = World(specs, [(25, 50), (50, 50), (75, 50), (50, 40)], comms=lossy, seed=4)
+    assert w.run(400.0, until=lambda w: len(w.roots_done()) == 2)
+    assert w.medium.dropped["loss"] > 0
+    assert w.tm.completed.sum() == 4
+
+
+def test_same_seed_gives_the_same_allocation():
+    def history(seed):
+        w = World(
+            [sync_at(30, 50), sync_at(70, 50)],
+            [(25, 50), (50, 50), (75, 50)],
+            comms=CommsConfig(range=50.0, loss=0.2),
+            seed=seed,
+        )
+        w.run(60.0)
+        return [(round(e.time, 6), e.kind, e.task_id, e.robots) for e in w.events], len(w.sent)
+
+    assert history(7) == history(7)

@@ -1,0 +1,300 @@
+"""Behaviors of thesis §3.2.3 on constructed inputs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.behaviors.base import BehaviorUnit, Stimulus
+from controllers.behaviors.environment_monitor import EnvironmentMonitor
+from controllers.behaviors.heuristic_wander import HeuristicWander, quantised_angle, rotate_about
+from controllers.behaviors.obstacle_avoidance import (
+    ObstacleAvoidance,
+    boundary_points,
+    boundary_tangent,
+)
+from controllers.behaviors.physical_situation import (
+    LOCAL_MINIMUM,
+    NOT_STUCK,
+    PHYSICAL_STUCK,
+    PhysicalSituation,
+)
+from controllers.behaviors.robot_separation import RobotSeparation
+from controllers.behaviors.state_evaluation import StateEvaluation
+from controllers.behaviors.target_reaching import TargetReaching, nearest_target
+from controllers.fields import field_force, force_magnitude, table1
+from mjswarm.scenario import BannedRegion
+from mjswarm.types import Perception, RobotDetection, TargetDetection, TaskKind
+
+T1 = table1(psr=10.0, odsr=10.0, rsdsr=5.0, cr=50.0)
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def perception(pos=(0.0, 0.0), heading_deg=0.0, t=0.0, **kw) -> Perception:
+    h = math.radians(heading_deg)
+    defaults = dict(
+        robot_id=0,
+        time=t,
+        position=np.array([pos[0], pos[1], 0.0]),
+        yaw=h,
+        heading=np.array([math.cos(h), math.sin(h), 0.0]),
+        velocity=np.zeros(3),
+        terrain_normal=UP,
+        primary_type=0,
+        has_comm_unit=True,
+    )
+    return Perception(**(defaults | kw))
+
+
+def target(tid, xy, sensor_type=0, ready=True) -> TargetDetection:
+    p = np.array([xy[0], xy[1], 0.0])
+    return TargetDetection(
+        tid, tid, TaskKind.UNCORRELATED, sensor_type, 1, 10.0, 0, ready, p, float(np.linalg.norm(p))
+    )
+
+
+def wall(x, y0, y1, step=0.25) -> np.ndarray:
+    y = np.arange(y0, y1 + 1e-9, step)
+    return np.stack([np.full_like(y, x), y, np.zeros_like(y)], axis=1)
+
+
+# --- target reaching (§3.2.3.1) -------------------------------------------------------------
+
+
+def test_nearest_detected_target_it_can_serve_is_chosen():
+    ts = (
+        target(1, (6.0, 0.0)),
+        target(2, (3.0, 0.0), sensor_type=1),
+        target(3, (4.0, 0.0), ready=False),
+        target(4, (5.0, 1.0)),
+    )
+    assert nearest_target(np.zeros(3), ts, primary_type=0).task_id == 4
+    assert nearest_target(np.zeros(3), ts, primary_type=None).task_id == 2
+    assert nearest_target(np.zeros(3), (), 0) is None
+
+
+def test_target_reaching_attracts_with_eq1_magnitude_and_is_silent_beyond_x3():
+    tr = TargetReaching(T1["target_reaching"])
+    out = tr.respond(Stimulus(perception(), target_goal=np.array([0.0, 5.0, 0.0])))
+    assert out.triggered
+    np.testing.assert_allclose(out.force, [0.0, force_magnitude(5.0, T1["target_reaching"]), 0.0])
+    far = tr.respond(Stimulus(perception(), target_goal=np.array([9.0, 0.0, 0.0])))
+    assert not far.triggered and not np.any(far.force)
+    assert not tr.respond(Stimulus(perception())).triggered
+
+
+# --- robot separation (§3.2.3.3) ------------------------------------------------------------
+
+
+def test_robot_separation_repels_from_robots_inside_rsdsr_only():
+    rs = RobotSeparation(T1["robot_separation"], rsdsr=5.0)
+    robots = (
+        RobotDetection(1, np.array([2.5, 0.0, 0.0]), 2.5),
+        RobotDetection(2, np.array([0.0, 7.0, 0.0]), 7.0),
+    )
+    out = rs.respond(Stimulus(perception(robots=robots)))
+    assert out.triggered and out.info["count"] == 1
+    np.testing.assert_allclose(out.force, [-11.0, 0.0, 0.0])  # F2 = 11 at x2 = RSDSR − 2.5
+
+
+# --- environment monitor (§3.2.2.7, §3.2.3.7) -----------------------------------------------
+
+
+def test_environment_monitor_repels_from_slope_over_limit_points():
+    em = EnvironmentMonitor(T1["environment_monitor"])
+    steep = np.array([[0.0, 3.0, 0.0]])
+    out = em.respond(Stimulus(perception(steep_points=steep)))
+    assert out.triggered
+    assert out.force[1] == pytest.approx(-force_magnitude(3.0, T1["environment_monitor"]))
+
+
+def test_banned_region_repels_only_inside_its_time_window():
+    region = BannedRegion(rect=(2.0, -5.0, 10.0, 5.0), start=100.0, stop=200.0)
+    em = EnvironmentMonitor(T1["environment_monitor"], (region,))
+    before = em.respond(Stimulus(perception(t=50.0)))
+    during = em.respond(Stimulus(perception(t=150.0)))
+    after = em.respond(Stimulus(perception(t=200.0)))
+    assert not before.triggered and not after.triggered
+    assert during.triggered
+    np.testing.assert_allclose(during.force, [-40.0, 0.0, 0.0])  # 2 m away: F1 region boundary
+
+
+def test_robot_inside_a_banned_region_is_pushed_out_through_the_nearest_edge():
+    region = BannedRegion(rect=(-1.0, -10.0, 10.0, 10.0), start=0.0)
+    out = EnvironmentMonitor(T1["environment_monitor"], (region,)).respond(
+        Stimulus(perception(t=1.0))
+    )
+    np.testing.assert_allclose(out.force, [-40.0, 0.0, 0.0])
+
+
+# --- obstacle avoidance (§3.2.3.2) ----------------------------------------------------------
+
+
+def test_tangential_force_turns_along_a_wall_ahead():
+    # wall x = 1.2 m ahead; robot heading 30° left of the wall normal
+    oa = ObstacleAvoidance(T1["obstacle_repulsive"], T1["obstacle_tangential"], n_points=7, gap=1.0)
+    pts = wall(1.2, -4.0, 4.0)
+    for heading, side in ((30.0, 1.0), (-30.0, -1.0)):
+        out = oa.respond(Stimulus(perception(heading_deg=heading, obstacle_points=pts)))
+        assert out.triggered
+        repulsive, _ = field_force(np.zeros(3), pts, T1["obstacle_repulsive"], attract=False)
+        tangential = out.force - repulsive
+        # along the wall (y) in the heading's sense, magnitude |F_tan|·sin(30°)
+        mag = force_magnitude(1.2, T1["obstacle_tangential"])
+        np.testing.assert_allclose(tangential, [0.0, side * mag * 0.5, 0.0], atol=1e-9)
+        assert out.info["tangential"] == pytest.approx(mag * 0.5)
+
+
+def test_total_avoidance_force_steers_a_robot_heading_into_a_wall_sideways():
+    oa = ObstacleAvoidance(T1["obstacle_repulsive"], T1["obstacle_tangential"])
+    out = oa.respond(Stimulus(perception(heading_deg=20.0, obstacle_points=wall(1.5, -4.0, 4.0))))
+    assert out.force[0] < 0 and out.force[1] > 0  # away from the wall and along it to the left
+
+
+def test_boundary_curve_tangent_follows_a_curved_obstacle():
+    # circle of radius 3 centred at (4, 0): nearest point (1, 0) has a vertical tangent,
+    # the point at 30° around has tangent perpendicular to its radius
+    ang = np.radians(np.arange(120, 241, 5))
+    pts = np.stack([4 + 3 * np.cos(ang), 3 * np.sin(ang)], axis=1)
+    idx = boundary_points(pts, int(np.argmin(np.linalg.norm(pts, axis=1))), 7, 1.0)
+    t = boundary_tangent(pts[idx], np.zeros(2))
+    assert abs(t[0]) < 1e-6 and abs(abs(t[1]) - 1) < 1e-6
+    robot = np.array([4 + 5 * np.cos(np.radians(150)), 5 * np.sin(np.radians(150))])
+    k = int(np.argmin(np.linalg.norm(pts - robot, axis=1)))
+    t2 = boundary_tangent(pts[boundary_points(pts, k, 7, 1.0)], robot)
+    radius = pts[k] - np.array([4.0, 0.0])
+    assert abs(np.dot(t2, radius / np.linalg.norm(radius))) < 0.02
+
+
+def test_boundary_points_do_not_mix_in_a_second_obstacle():
+    near = wall(1.0, -1.0, 1.0)[:, :2]
+    other = wall(3.0, -1.0, 1.0)[:, :2]
+    pts = np.concatenate([near, other])
+    idx = boundary_points(pts, 4, 20, gap=0.5)
+    assert set(idx.tolist()) <= set(range(len(near)))
+    assert len(idx) == len(near)
+
+
+# --- heuristic wander (§3.2.3.4) ------------------------------------------------------------
+
+
+def test_wander_angle_is_uniform_in_theta_max_and_quantised_to_theta_res():
+    rng = np.random.default_rng(3)
+    tmax, tres = math.radians(45), math.radians(5)
+    a = np.array([quantised_angle(rng, tmax, tres) for _ in range(4000)])
+    k = a / tres
+    np.testing.assert_allclose(k, np.round(k), atol=1e-9)
+    assert a.max() <= tmax + 1e-12 and a.min() >= -tmax - 1e-12
+    assert len(np.unique(np.round(k))) == 19  # every multiple −9…9 is drawn
+    assert abs(a.mean()) < 0.03
+
+
+def test_heuristic_wander_holds_its_direction_for_the_dwell_time():
+    hw = HeuristicWander(
+        T1["heuristic_wander"],
+        np.random.default_rng(0),
+        math.radians(60),
+        math.radians(10),
+        dwell=4.0,
+    )
+    first = hw.respond(Stimulus(perception(t=0.0)))
+    assert np.linalg.norm(first.force) == pytest.approx(40.0)
+    held = hw.respond(Stimulus(perception(heading_deg=90.0, t=3.9)))
+    np.testing.assert_allclose(held.force, first.force)
+    fresh = hw.respond(Stimulus(perception(heading_deg=90.0, t=4.0)))
+    turn = math.degrees(math.atan2(fresh.force[1], fresh.force[0])) - 90.0  # from the new heading
+    assert abs(turn) <= 60.0 + 1e-9
+    assert turn / 10.0 == pytest.approx(round(turn / 10.0), abs=1e-9)
+
+
+def test_wander_direction_is_rotated_about_the_terrain_normal():
+    n = np.array([0.0, math.sin(0.3), math.cos(0.3)])  # tilted terrain
+    heading = np.array([1.0, 0.0, 0.0])
+    w = rotate_about(heading, n, math.radians(40))
+    assert abs(np.dot(w, n)) < 1e-12  # stays in the tangent plane
+    assert np.dot(w, heading) == pytest.approx(math.cos(math.radians(40)))
+    hw = HeuristicWander(
+        T1["heuristic_wander"], np.random.default_rng(1), math.radians(45), math.radians(5), 5.0
+    )
+    out = hw.respond(Stimulus(perception(terrain_normal=n)))
+    assert abs(np.dot(out.force, n)) < 1e-9
+
+
+# --- physical situation (§3.2.4) and state evaluation (§3.2.2.8) ----------------------------
+
+
+def _situation(**kw) -> PhysicalSituation:
+    args = dict(
+        window=5.0,
+        distance=0.5,
+        slip_speed=0.5,
+        escape_time=3.0,
+        noise=(10.0, 10.0, 10.0),
+        wheel_radius=0.1,
+    )
+    return PhysicalSituation(np.random.default_rng(0), **(args | kw))
+
+
+def test_robot_that_does_not_move_is_detected_stuck_and_gets_bounded_noise():
+    ps = _situation()
+    states = [
+        ps.update(perception(pos=(0.005 * k, 0.0), t=0.1 * k), exempt=False) for k in range(52)
+    ]
+    onset = [k for k, s in enumerate(states) if s.onset]
+    assert onset == [50]  # the first tick the 5 s window is full
+    s = states[50]
+    assert s.stuck == LOCAL_MINIMUM
+    assert np.all(np.abs(s.noise) <= 10.0) and np.any(s.noise)
+    assert states[49].stuck == NOT_STUCK and not np.any(states[49].noise)
+    later = [
+        ps.update(perception(pos=(1.0, 0.0), t=5.0 + 0.1 * k), exempt=False) for k in range(1, 40)
+    ]
+    assert later[25].stuck == LOCAL_MINIMUM and later[32].stuck == NOT_STUCK  # escape lasts 3 s
+
+
+def test_wheels_turning_without_motion_is_physical_stuck_and_moving_robot_is_not_stuck():
+    ps = _situation()
+    spin = np.array([20.0, 20.0])  # 2 m/s at the rim
+    s = [ps.update(perception(t=0.1 * k, wheel_speeds=spin), exempt=False) for k in range(51)]
+    assert s[-1].stuck == PHYSICAL_STUCK
+    moving = _situation()
+    s2 = [
+        moving.update(perception(pos=(0.2 * k, 0.0), t=0.1 * k), exempt=False) for k in range(200)
+    ]
+    assert all(x.stuck == NOT_STUCK for x in s2)
+    holding = _situation()
+    s3 = [holding.update(perception(t=0.1 * k), exempt=True) for k in range(200)]
+    assert all(x.stuck == NOT_STUCK for x in s3)
+
+
+def test_state_evaluation_raises_the_bus_lines():
+    se = StateEvaluation(disabled=("adaptive_wander",))
+    free = _situation().update(perception(), exempt=False)
+    b = se.evaluate(hold=True, situation=free)
+    assert {"target_reaching", "communication", "heuristic_wander"} <= b.suppress
+    assert b.inhibit == {"adaptive_wander"}
+    released = se.evaluate(hold=False, situation=free)
+    assert released.reset == {"adaptive_wander", "heuristic_wander"} and not released.suppress
+    ps = _situation(window=0.2)
+    stuck = [ps.update(perception(t=0.1 * k), exempt=False) for k in range(3)][-1]
+    b2 = se.evaluate(hold=False, situation=stuck)
+    assert {"target_reaching", "communication", "adaptive_wander"} <= b2.inhibit
+    assert "heuristic_wander" in b2.reset
+
+
+def test_behavior_unit_lines_suppress_input_inhibit_output_and_reset_state():
+    unit = BehaviorUnit(
+        HeuristicWander(T1["heuristic_wander"], np.random.default_rng(0), 1.0, 0.1, 100.0)
+    )
+    unit.sense(Stimulus(perception(t=0.0)))
+    assert unit.emit().triggered and unit.active
+    first = unit.behavior.direction.copy()
+    unit.sense(Stimulus(perception(t=1.0)))
+    assert not unit.emit(inhibit=True).triggered and not unit.active
+    np.testing.assert_allclose(unit.raw.force, 40.0 * first)  # it ran; only its output was blocked
+    unit.sense(Stimulus(perception(t=2.0)), suppress=True)
+    assert not unit.raw.triggered and unit.suppressed
+    unit.sense(Stimulus(perception(heading_deg=180.0, t=3.0)), reset=True)
+    assert unit.behavior.direction[0] < 0  # re-drawn from the new heading

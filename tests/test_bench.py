@@ -1,0 +1,70 @@
+"""The benchmark suite runs and reports its fields (no timing asserts: timings are for BENCHMARKS.md)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mjswarm.bench import bench_obstacles, bench_scenario, scaling_exponents
+from mjswarm.world.obstacles import covered_fraction, shape_primitives
+
+CASE_FIELDS = {
+    "robots": int,
+    "dynamics": str,
+    "robot_seconds_per_wall_second": float,
+    "raw_robot_seconds_per_wall_second": float,
+    "overhead_ratio": float,
+    "sense_us_per_robot_tick": float,
+    "peak_rss_mb": float,
+}
+
+
+def test_bench_json_has_every_case_field_for_both_backends():
+    cmd = [
+        sys.executable,
+        "-m",
+        "mjswarm.bench",
+        "--robots",
+        "3",
+        "--seconds",
+        "0.5",
+        "--dynamics",
+        "mujoco",
+        "kinematic",
+        "--json",
+    ]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=True)
+    report = json.loads(out.stdout)
+    cases = report["cases"]
+    assert [(c["robots"], c["dynamics"]) for c in cases] == [(3, "mujoco"), (3, "kinematic")]
+    for case in cases:
+        for key, kind in CASE_FIELDS.items():
+            assert isinstance(case[key], kind), key
+        assert case["status"] == "ok"
+        assert case["robot_seconds_per_wall_second"] > 0
+        assert case["overhead_ratio"] > 0
+        assert case["peak_rss_mb"] > 10
+    assert report["machine"]["cpu_count"] >= 1
+
+
+def test_bench_world_is_the_thesis_region_with_the_same_obstacles_for_every_robot_count():
+    small, large = bench_scenario(5, 1.0), bench_scenario(50, 1.0, "kinematic")
+    assert small.world.size == 100.0
+    assert small.world.obstacles.items == large.world.obstacles.items
+    assert large.run.dynamics == "kinematic"
+    prims = [p for spec in bench_obstacles() for p in shape_primitives(spec)]
+    assert covered_fraction(prims, 100.0) == pytest.approx(0.105, abs=0.002)  # thesis §6.5.1.2
+
+
+def test_scaling_exponent_is_the_log_log_slope_per_backend():
+    cases = [
+        {"robots": n, "dynamics": d, "status": "ok", "wall_s_per_tick": 1e-4 * n**k}
+        for d, k in (("mujoco", 1.0), ("kinematic", 0.5))
+        for n in (5, 50, 200)
+    ]
+    got = scaling_exponents(cases)
+    assert got["mujoco"] == pytest.approx(1.0)
+    assert got["kinematic"] == pytest.approx(0.5)

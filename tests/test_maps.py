@@ -1,0 +1,264 @@
+"""Time-varying maps, adaptive wander point selection and the coverage metric (§3.2.3.5, §6.2)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from controllers.behaviors.adaptive_wander import (
+    AdaptiveWander,
+    angle_check,
+    crash_density,
+    free_cells,
+    next_wander_point,
+    ring_offsets,
+)
+from controllers.behaviors.base import Stimulus
+from controllers.coverage import CoverageMeter, time_to_coverage
+from controllers.fields import FieldParams
+from controllers.maps import GridSpec, TimedGridMap, WanderMaps, coverage_grid, obstacle_grid
+from mjswarm.scenario import BehaviorsConfig, MapsConfig
+from mjswarm.types import Perception
+
+
+def test_map_cells_are_two_rho_times_the_sensor_range():
+    cov = coverage_grid(100.0, psr=10.0)
+    assert cov.cell == pytest.approx(16.0) and cov.cells == 7 and cov.count == 49
+    obs = obstacle_grid(100.0, odsr=5.0)
+    assert obs.cell == pytest.approx(8.0) and obs.cells == 13
+    assert GridSpec(96.0, 16.0).cells == 6
+    np.testing.assert_array_equal(
+        cov.ij(np.array([[0.0, 15.9], [16.0, 99.9], [-3.0, 150.0]])), [[0, 0], [1, 6], [0, 6]]
+    )
+
+
+def test_timeouts_default_to_the_thesis_ratios():
+    cfg = MapsConfig()
+    assert (cfg.coverage_timeout, cfg.to_obs, cfg.to_tar) == (400.0, 600.0, 100.0)
+    assert MapsConfig(coverage_timeout=200.0, obstacle_timeout=300.0).to_obs == 300.0
+
+
+def test_entries_expire_exactly_when_older_than_the_timeout():
+    m = TimedGridMap(coverage_grid(100.0, 10.0), timeout=400.0)
+    m.add(0.1, np.array([[5.0, 5.0, 0.0]]))
+    m.add(0.3, np.array([[5.0, 5.0, 0.0], [50.0, 50.0, 0.0]]))
+    assert m.counts[0, 0] == 2 and m.counts[3, 3] == 1 and m.entries == 3
+    assert m.expire(400.1) == 0  # T_curr − T1 = TO exactly: kept
+    assert m.counts[0, 0] == 2
+    assert m.expire(np.nextafter(400.1, 1e9)) == 1  # just past: deleted
+    assert m.counts[0, 0] == 1 and m.entries == 2
+    assert m.expire(400.3) == 0
+    assert m.expire(400.31) == 2
+    assert m.entries == 0 and not m.counts.any()
+
+
+def test_memory_is_reported_in_entries_and_bytes():
+    m = TimedGridMap(coverage_grid(100.0, 10.0), timeout=10.0)
+    for k in range(50):
+        m.add(float(k), np.array([[k * 2.0, 1.0, 0.0]]))
+    assert m.entries == 50 and m.memory_bytes == 50 * TimedGridMap.ENTRY_BYTES
+    m.expire(49.0)  # keeps entries with time ≥ 39
+    assert m.entries == 11 and m.memory_bytes == 11 * TimedGridMap.ENTRY_BYTES
+    assert m.counts.sum() == 11
+    t, p = m.live()
+    np.testing.assert_array_equal(t, np.arange(39.0, 50.0))
+
+
+def test_steady_state_memory_is_proportional_to_the_timeout():
+    # Fig 25: steady-state memory of TO = 3000 s is 1.5× that of 2000 s and 3× that of 1000 s
+    entries = {}
+    for to in (1000.0, 2000.0, 3000.0):
+        m = TimedGridMap(coverage_grid(100.0, 10.0), to)
+        for k in range(8000):
+            m.add(float(k), np.array([[50.0, 50.0, 0.0]]))
+            m.expire(float(k))
+        entries[to] = m.entries
+    assert entries[3000.0] / entries[2000.0] == pytest.approx(1.5, rel=1e-3)
+    assert entries[3000.0] / entries[1000.0] == pytest.approx(3.0, rel=1e-3)
+
+
+def test_obstacle_map_takes_one_entry_per_touched_cell():
+    m = TimedGridMap(obstacle_grid(100.0, 5.0), 600.0)
+    pts = np.array([[1.0, 1.0, 0.0], [3.0, 1.0, 0.0], [9.0, 1.0, 0.0]])
+    m.add_per_cell(2.0, pts)
+    assert m.entries == 2 and m.counts[0, 0] == 1 and m.counts[1, 0] == 1
+    _, pos = m.live()
+    np.testing.assert_allclose(sorted(pos[:, 0]), [2.0, 9.0])
+
+
+def test_a_full_map_costs_no_more_per_update_than_an_empty_one():
+    def per_tick(prefill: int) -> float:
+        m = TimedGridMap(coverage_grid(100.0, 10.0), timeout=1e9)
+        rows = np.stack([np.arange(1000) % 100, np.full(1000, 7.0), np.zeros(1000)], axis=1)
+        for k in range(prefill // 1000):
+            m.add(float(k), rows)
+        t0 = prefill
+        best = math.inf
+        for rep in range(5):
+            start = time.perf_counter()
+            for k in range(300):
+                now = float(t0 + rep * 300 + k)
+                m.add(now, np.array([[3.0, 3.0, 0.0]]))
+                m.expire(now)
+            best = min(best, time.perf_counter() - start)
+        return best
+
+    assert per_tick(200_000) < 3.0 * per_tick(0)
+
+
+# --- adaptive wander fusion (§3.2.3.5.2) ----------------------------------------------------
+
+
+def _maps(size=100.0) -> WanderMaps:
+    return WanderMaps(size, psr=10.0, odsr=5.0, maps_cfg=MapsConfig())
+
+
+def test_search_rings_are_squares_of_eight_times_depth_cells():
+    for d in (1, 2, 5):
+        off = ring_offsets(d)
+        assert len(off) == 8 * d and len({tuple(o) for o in off}) == 8 * d
+        assert np.all(np.abs(off).max(axis=1) == d)
+
+
+def test_ring_search_finds_the_free_cells_nearest_first_and_skips_obstacle_cells():
+    maps = _maps()
+    cov = maps.coverage
+    cov.counts[:] = 1  # everything visited …
+    cov.counts[5, 3] = 0  # … except a depth-2 cell
+    cov.counts[3, 6] = 0  # … and a depth-3 cell
+    robot = np.array([56.0, 56.0])  # cell (3, 3)
+    found = free_cells(cov, maps.obstacle, robot, min_depth=1, max_depth=6, enough=1)
+    np.testing.assert_allclose(found, [[88.0, 56.0]])  # stops at depth 2 with enough cells
+    both = free_cells(cov, maps.obstacle, robot, 1, 6, enough=2)
+    assert len(both) == 2
+    # an obstacle seen in the depth-2 cell's centre makes it not free
+    maps.obstacle.add(0.0, np.array([[88.0, 56.0, 0.0]]))
+    found = free_cells(cov, maps.obstacle, robot, 1, 6, enough=1)
+    np.testing.assert_allclose(
+        found, [[56.0, 98.0]]
+    )  # centre of the edge cell's part in the region
+    assert len(free_cells(cov, maps.obstacle, robot, 1, 1, enough=1)) == 0  # depth limit
+
+
+def test_ring_search_is_clipped_at_the_region_boundary():
+    maps = _maps()
+    corner = free_cells(maps.coverage, maps.obstacle, np.array([1.0, 1.0]), 1, 1, 1)
+    assert len(corner) == 3  # the depth-1 ring of a corner cell has 3 cells in the grid
+
+
+def test_angle_check_keeps_points_within_the_threshold():
+    pts = np.array([[10.0, 0.0], [10.0, 10.0], [0.0, 10.0], [-10.0, 1.0]])
+    keep = angle_check(np.zeros(2), np.array([1.0, 0.0]), pts, math.radians(50))
+    np.testing.assert_array_equal(keep, [True, True, False, False])
+
+
+def test_crash_density_counts_obstacle_rows_of_the_robot_wander_point_rectangle():
+    # Fig 30: 7 rows, 4 of them holding obstacles → 0.57
+    maps = _maps()
+    obs = maps.obstacle  # 8 m cells
+    robot = np.array([4.0, 4.0])  # row 0
+    wp = np.array([60.0, 52.0])  # row 6 → 7 rows
+    for row in (1, 2, 4, 5):
+        obs.add(0.0, np.array([[30.0, 8.0 * row + 4.0, 0.0]]))
+    obs.add(0.0, np.array([[90.0, 20.0, 0.0]]))  # outside the rectangle: ignored
+    d = crash_density(obs, robot, np.array([wp, [60.0, 4.0]]))
+    assert d[0] == pytest.approx(4 / 7) and d[1] == 0.0
+
+
+def _cfg(**kw) -> BehaviorsConfig:
+    return BehaviorsConfig(**kw)
+
+
+def test_wander_point_is_a_random_pick_among_the_points_that_pass_both_checks():
+    maps = _maps()
+    maps.coverage.counts[:] = 1
+    for ij in ((4, 3), (2, 3), (4, 5)):  # ahead (+x), behind, ahead but walled
+        maps.coverage.counts[ij] = 0
+    robot = np.array([56.0, 56.0])  # cell (3, 3), heading +x
+    for y in np.arange(64.0, 100.0, 8.0):  # a wall of obstacle entries between robot and (4, 5)
+        maps.obstacle.add(0.0, np.array([[64.5, y, 0.0]]))
+    cfg = _cfg(adaptive_enough_cells=10, adaptive_max_depth=3, adaptive_row_density=0.5)
+    rng = np.random.default_rng(0)
+    picks = {
+        tuple(
+            np.round(
+                next_wander_point(maps, robot, np.array([1.0, 0.0]), rng, cfg, math.radians(90))[0]
+            )
+        )
+        for _ in range(20)
+    }
+    assert picks == {(72.0, 56.0)}
+    # with a looser density threshold both ahead points are picked, uniformly
+    cfg2 = _cfg(adaptive_enough_cells=10, adaptive_max_depth=3, adaptive_row_density=1.0)
+    got = [
+        tuple(next_wander_point(maps, robot, np.array([1.0, 0.0]), rng, cfg2, math.radians(90))[0])
+        for _ in range(400)
+    ]
+    counts = {p: got.count(p) for p in set(got)}
+    assert len(counts) == 2 and min(counts.values()) > 150
+    # nothing passes when everything is visited → None (heuristic wander takes over)
+    maps.coverage.counts[:] = 1
+    point, info = next_wander_point(maps, robot, np.array([1.0, 0.0]), rng, cfg, math.radians(90))
+    assert point is None and info["free"] == 0
+
+
+def test_adaptive_wander_holds_its_point_for_the_estimated_travel_time():
+    maps = _maps()
+    cfg = _cfg(adaptive_arrive_distance=1.0)
+    aw = AdaptiveWander(FieldParams(40.0), maps, np.random.default_rng(2), cfg, retry=0.5)
+
+    def at(t, xy):
+        return Stimulus(
+            Perception(
+                0,
+                t,
+                np.array([xy[0], xy[1], 0.0]),
+                0.0,
+                np.array([1.0, 0.0, 0.0]),
+                np.zeros(3),
+                np.array([0.0, 0.0, 1.0]),
+                0,
+                True,
+            ),
+            mean_speed=2.0,
+        )
+
+    out = aw.respond(at(0.0, (56.0, 56.0)))
+    assert out.triggered and np.linalg.norm(out.force) == pytest.approx(40.0)
+    point = aw.point.copy()
+    t_est = np.linalg.norm(point - 56.0) / 2.0
+    assert aw.t_est == pytest.approx(t_est)
+    aw.respond(at(t_est - 0.1, (56.0, 56.0)))
+    np.testing.assert_array_equal(aw.point, point)
+    maps.coverage.counts[:] = 1  # all visited: after t_est the behavior has nothing to offer
+    assert not aw.respond(at(t_est + 0.1, (56.0, 56.0))).triggered
+    assert aw.point is None
+
+
+# --- coverage metric (§6.2) -----------------------------------------------------------------
+
+
+def test_coverage_is_covered_cells_over_all_cells_per_robot_and_team():
+    meter = CoverageMeter(coverage_grid(100.0, 10.0), n_robots=2)
+    meter.update(np.array([[1.0, 1.0], [1.0, 1.0]]))
+    meter.update(np.array([[20.0, 1.0], [1.0, 20.0]]))
+    meter.update(np.array([[21.0, 2.0], [90.0, 90.0]]))
+    np.testing.assert_allclose(meter.robot(), [2 / 49, 3 / 49])
+    assert meter.team() == pytest.approx(4 / 49)
+    assert time_to_coverage([1, 2, 3, 4], [0.1, 0.5, 0.96, 1.0], 0.95) == 3
+    assert time_to_coverage([1, 2], [0.1, 0.2], 0.95) == math.inf
+
+
+def test_wander_maps_update_at_their_period_and_report_memory():
+    maps = _maps()
+    for k in range(30):  # 3 s at 10 Hz, update period 0.5 s → 6 updates
+        maps.update(
+            0.1 * k, np.array([50.0, 50.0, 0.0]), np.array([[51.0, 50.0, 0.0]]), np.zeros((0, 3))
+        )
+    mem = maps.memory()
+    assert mem["coverage"] == (6, 6 * TimedGridMap.ENTRY_BYTES)
+    assert mem["obstacle"][0] == 6 and mem["target"] == (0, 0)
+    assert maps.fitness_coverage.fraction_occupied() == pytest.approx(1 / 49)

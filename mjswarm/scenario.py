@@ -180,10 +180,12 @@ class SensorsConfig:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """``name``: the controller every robot runs. ``waypoint`` is the simple built-in one
-    (drives through ``waypoints``, m). ``strategy`` picks the behavior coordination (§5.3)."""
+    """``name``: the controller every robot runs — ``behavior`` (the thesis's hybrid
+    behavior-based brain with the auction planner, default) or ``waypoint`` (a simple
+    built-in one that drives through ``waypoints``, m). ``strategy`` picks the behavior
+    coordination (§5.3)."""
 
-    name: Literal["behavior", "waypoint"] = "waypoint"
+    name: Literal["behavior", "waypoint"] = "behavior"
     strategy: Literal["hybrid", "subsumption", "motor_schema"] = "hybrid"
     waypoints: tuple[tuple[float, float], ...] = ()
     waypoint_tolerance: float = field(default=0.5, metadata=rng(gt=0))

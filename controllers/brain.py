@@ -93,6 +93,7 @@ class Brain:
                 f["obstacle_tangential"],
                 cfg.tangent_boundary_points,
                 cfg.tangent_boundary_gap,
+                sens.obstacle_rays,
             ),
             EnvironmentMonitor(f["environment_monitor"], scenario.world.banned),
             RobotSeparation(f["robot_separation"], sens.rsdsr),
@@ -115,6 +116,7 @@ class Brain:
             scenario.controller.strategy,
             goal_exception=cfg.evaluator1_goal_exception,
             goal_inhibits_heuristic=cfg.evaluator3_goal_inhibits,
+            goal_clearance=cfg.evaluator1_goal_clearance,
         )
         self.state_evaluation = StateEvaluation(cfg.disabled)
         self.situation = PhysicalSituation(
@@ -126,6 +128,9 @@ class Brain:
             cfg.stuck_noise,
             drive.wheel_radius,
             cfg.noise_always,
+            cfg.stuck_progress_window,
+            cfg.stuck_progress_distance,
+            cfg.stuck_progress_escape_time,
         )
         self._speed_sum = 0.0
         self._speed_n = 0
@@ -174,7 +179,7 @@ class Brain:
             or self._at_goal(p.position, target_goal, "target_reaching")
             or self._at_goal(p.position, comm_goal, "communication")
         )
-        situation = self.situation.update(p, exempt)
+        situation = self.situation.update(p, exempt, self._reaching_goal(p, target_goal, comm_goal))
         buses = self.state_evaluation.evaluate(hold, situation)
         stimulus = Stimulus(p, target_goal, comm_goal, self.mean_speed)
         result = self.coordinator.step(stimulus, buses, situation.noise)
@@ -199,6 +204,17 @@ class Brain:
             role=out.role,
             fitness=dict(out.fitness),
         )
+
+    def _reaching_goal(
+        self, p: Perception, target: np.ndarray | None, communication: np.ndarray | None
+    ) -> np.ndarray | None:
+        """The goal whose field pulls the robot now (for the progress check), or None."""
+        for goal, field in ((target, "target_reaching"), (communication, "communication")):
+            if goal is not None:
+                d = float(np.linalg.norm(goal - p.position))
+                if float(self.fields[field].magnitude(d)) > 0.0:
+                    return goal
+        return None
 
     def _at_goal(self, position: np.ndarray, goal: np.ndarray | None, field: str) -> bool:
         """Within the constant-force region R1 (x1) of the goal: the robot is at it."""

@@ -5,8 +5,9 @@
 - subsumption layer, highest first:
   1. obstacle avoidance ∥ environment monitor, equal priority, fused by Evaluator 1: if either is
      active the layer outputs their sum and target reaching, communication and adaptive wander
-     are inhibited (with ``goal_exception``, a goal nearer than the nearest obstacle is not
-     inhibited and its force joins the sum);
+     are inhibited (with ``goal_exception``, a goal with nothing in between — nearer than the
+     nearest obstacle, or no obstacle particle near the straight path to it — is not inhibited
+     and its force joins the sum);
   2. communication vs target reaching, Evaluator 2: communication wins if it was the winner at
      the previous step, else the one whose location is nearer wins; the other is inhibited;
   3. adaptive wander (inhibited whenever a higher level is active);
@@ -54,28 +55,47 @@ class Evaluator1Out:
     inhibits_goal: bool
 
 
+def path_clear(
+    position: np.ndarray, goal: np.ndarray, points: np.ndarray, half_width: float
+) -> bool:
+    """True when no obstacle particle of ``points`` (k, 3) lies between ``position`` and
+    ``goal`` (both (3,), m) within ``half_width`` m of the straight path, in plan view."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    d = np.asarray(goal, dtype=float)[:2] - position[:2]
+    length = float(np.linalg.norm(d))
+    if len(pts) == 0 or length < 1e-9:
+        return True
+    u = d / length
+    rel = pts[:, :2] - position[:2]
+    along = rel @ u
+    across = np.abs(rel @ np.array([-u[1], u[0]]))
+    return not bool(np.any((along > 0.0) & (along < length) & (across < half_width)))
+
+
 def evaluator1(
     obstacle: BehaviorOutput,
     monitor: BehaviorOutput,
     goal_distance: float | None = None,
     goal_exception: bool = False,
+    goal_path_clear: bool = False,
 ) -> Evaluator1Out:
     """Cooperative fusion of the two equal-priority top behaviors (§3.2.1.1).
 
-    With ``goal_exception`` a goal ``goal_distance`` m away that is nearer than the nearest
-    obstacle particle / slope point / banned region (their ``info["nearest"]``) is not
-    inhibited: nothing lies between the robot and it (a documented choice, thesis-notes).
+    With ``goal_exception`` a goal ``goal_distance`` m away is not inhibited when nothing lies
+    between the robot and it (a documented choice, thesis-notes): it is nearer than the nearest
+    slope point / banned region (environment monitor's ``info["nearest"]``) and either nearer
+    than the nearest obstacle particle or ``goal_path_clear`` (no particle near the straight
+    path to it, :func:`path_clear`).
     """
     active = obstacle.triggered or monitor.triggered
     if not active:
         return Evaluator1Out(False, np.zeros(3), False)
     inhibits = True
     if goal_exception and goal_distance is not None:
-        near = min(
-            obstacle.info.get("nearest", np.inf) if obstacle.triggered else np.inf,
-            monitor.info.get("nearest", np.inf) if monitor.triggered else np.inf,
-        )
-        inhibits = goal_distance >= near
+        near_obstacle = obstacle.info.get("nearest", np.inf) if obstacle.triggered else np.inf
+        near_monitor = monitor.info.get("nearest", np.inf) if monitor.triggered else np.inf
+        clear = goal_distance < near_obstacle or goal_path_clear
+        inhibits = not (goal_distance < near_monitor and clear)
     return Evaluator1Out(True, obstacle.force + monitor.force, inhibits)
 
 
@@ -115,7 +135,12 @@ class CoordinationResult:
 
 
 class Coordinator:
-    """Runs the behavior units of one robot under a coordination ``strategy``."""
+    """Runs the behavior units of one robot under a coordination ``strategy``.
+
+    ``goal_exception`` and ``goal_clearance`` (m, half-width of the path checked by
+    :func:`path_clear`; 0 turns the path check off) shape Evaluator 1's goal exception;
+    ``goal_inhibits_heuristic`` is Evaluator 3's goal rule.
+    """
 
     def __init__(
         self,
@@ -124,6 +149,7 @@ class Coordinator:
         *,
         goal_exception: bool = True,
         goal_inhibits_heuristic: bool = True,
+        goal_clearance: float = 0.0,
     ) -> None:
         if strategy not in STRATEGIES:
             raise ValueError(f"unknown strategy {strategy!r}; expected one of {STRATEGIES}")
@@ -136,6 +162,7 @@ class Coordinator:
         self.heuristic_was_on = False
         self.goal_exception = goal_exception
         self.goal_inhibits_heuristic = goal_inhibits_heuristic
+        self.goal_clearance = goal_clearance
 
     def _sense(self, name: str, stimulus: Stimulus, buses: Buses) -> BehaviorOutput:
         return self.units[name].sense(
@@ -182,12 +209,20 @@ class Coordinator:
         winner = evaluator2(tr, cm, self.previous_winner)
         self.previous_winner = winner
         goal_distance = None if winner is None else u[winner].raw.info.get("distance")
+        goal = stimulus.target_goal if winner == TARGET else stimulus.communication_goal
+        p = stimulus.perception
+        clear = (
+            self.goal_clearance > 0
+            and goal is not None
+            and path_clear(p.position, goal, p.obstacle_points, self.goal_clearance)
+        )
         # level 1: Evaluator 1
         e1 = evaluator1(
             u[OBSTACLE].emit(inhibit=OBSTACLE in inh),
             u[MONITOR].emit(inhibit=MONITOR in inh),
             goal_distance,
             self.goal_exception,
+            clear,
         )
         u[TARGET].emit(inhibit=winner != TARGET or e1.inhibits_goal)
         u[COMMUNICATION].emit(inhibit=winner != COMMUNICATION or e1.inhibits_goal)

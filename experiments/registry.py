@@ -3,19 +3,18 @@ metrics to collect and the report keys to put beside the thesis's values (thesis
 
 An :class:`Experiment` has one or more :class:`Part` s (sub-studies with their own overrides and
 :class:`Axis` es); its grid is the concatenation of every part's Cartesian product, then
-repeated per dynamics backend (``run.dynamics``: MuJoCo first, then kinematic where it exists),
-so that adding a backend later only appends points. :class:`Scale` s (``tiny`` for tests,
+repeated per dynamics backend (``run.dynamics``: MuJoCo, then the thesis's kinematic model). :class:`Scale` s (``tiny`` for tests,
 ``small`` for minutes on 2 cores, ``full`` for the thesis's protocol) choose runs per point,
 overrides (e.g. a shorter ``run.duration``) and, per axis, which values are swept.
 
-``requires`` names the features a study needs (see :func:`available_features`); the runner
-refuses an experiment whose features are missing.
+A part may run from its own scenario file (``base``) and only at some scales (``scales``); an
+experiment may stop a run early (``stop_when``, e.g. once no task is left), checked every
+``stop_check_s`` s of simulated time.
 """
 
 from __future__ import annotations
 
 import functools
-import importlib.util
 import itertools
 import json
 import math
@@ -33,8 +32,6 @@ __all__ = [
     "Point",
     "all_experiments",
     "get_experiment",
-    "available_features",
-    "missing_features",
     "SCALES",
 ]
 
@@ -93,11 +90,20 @@ class Axis:
 @dataclass(frozen=True)
 class Part:
     """A sub-study: its ``name`` (the ``part`` column), overrides on top of the experiment's,
-    and its axes (none: a single point)."""
+    and its axes (none: a single point). ``base`` (a scenario file relative to the repository)
+    replaces the experiment's for this part; ``scales`` are the scales the part runs at (empty:
+    all of them); ``scaled`` adds overrides at some scales (scale → overrides)."""
 
     name: str
     overrides: tuple[str, ...] = ()
     axes: tuple[Axis, ...] = ()
+    base: str | None = None
+    scales: tuple[str, ...] = ()
+    scaled: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def runs_at(self, scale: str) -> bool:
+        """Whether this part is swept at ``scale``."""
+        return not self.scales or scale in self.scales
 
 
 @dataclass(frozen=True)
@@ -121,7 +127,8 @@ class Metric:
 
 @dataclass(frozen=True)
 class ReportKey:
-    """A named number in report.json: ``stat`` (mean, std, min, max, median, count) of
+    """A named number in report.json: ``stat`` (mean, std, min, max, median, count, or
+    ``all``: true when the metric is non-zero in every finished run, a JSON boolean) of
     ``metric`` over the finished runs matching ``where`` (column → value). ``key`` may be
     dotted (``"concave.reached"``) for a nested object. ``thesis`` is the thesis's value (None
     where it states none); ``note`` says where the value comes from."""
@@ -130,23 +137,27 @@ class ReportKey:
     metric: str
     stat: str = "mean"
     where: Mapping[str, Any] = field(default_factory=dict)
-    thesis: float | None = None
+    thesis: float | bool | None = None
     unit: str = ""
     note: str = ""
 
 
 @dataclass(frozen=True)
 class Point:
-    """One grid point: its id (index in the grid), part, column values and scenario overrides."""
+    """One grid point: its id (index in the grid), part, column values, scenario overrides and
+    the scenario file they apply to (None: the embedded default, thesis Table 11)."""
 
     id: int
     part: str
     params: Mapping[str, Any]
     overrides: tuple[str, ...]
+    base: str | None = None
 
 
 DerivedFn = Callable[[list[dict[str, Any]]], dict[str, tuple[float | None, float | None]]]
 FigureFn = Callable[["Experiment", dict[str, list[dict[str, Any]]], Any], list[tuple[str, str]]]
+StopFn = Callable[[Any], bool]  # (Simulation) -> True once the run has what its metrics need
+ControllerFactory = Callable[..., Any]  # (robot id, Scenario, DiffDriveParams, Generator) -> brain
 
 
 @dataclass(frozen=True)
@@ -154,7 +165,11 @@ class Experiment:
     """A study: see the module docstring. ``derived(rows)`` (optional) returns extra report keys
     ``{key: (value, thesis value)}`` computed from one backend's finished rows (e.g. the §6.4.1
     network's test error); ``figures(exp, rows_by_dynamics, out_dir)`` (optional) writes study
-    figures and returns ``(file name, caption)`` pairs."""
+    figures and returns ``(file name, caption)`` pairs. ``stop_when(sim)`` (optional) ends a
+    run before ``run.duration`` once it holds, checked every ``stop_check_s`` simulated s.
+    ``controller`` (optional, a module-level function) builds each robot's controller instead
+    of the scenario's (``Simulation(controller_factory=...)``). ``dynamics`` are the backends
+    every point runs on (MuJoCo first)."""
 
     name: str
     description: str
@@ -165,10 +180,12 @@ class Experiment:
     scales: Mapping[str, Scale] = field(default_factory=dict)
     base: str | None = None
     overrides: tuple[str, ...] = ()
-    requires: tuple[str, ...] = ()
     dynamics: tuple[str, ...] = DYNAMICS
     derived: DerivedFn | None = None
     figures: FigureFn | None = None
+    stop_when: StopFn | None = None
+    stop_check_s: float = 10.0
+    controller: ControllerFactory | None = None
 
     def scale(self, name: str) -> Scale:
         if name not in self.scales:
@@ -184,12 +201,14 @@ class Experiment:
             names += [a.name for a in part.axes if a.name not in names]
         return names
 
-    def points(self, scale: str, dynamics: Sequence[str]) -> list[Point]:
-        """The grid at ``scale``: every part's product of axis values, once per backend in
-        ``dynamics`` (the outer loop, so a backend added later appends ids)."""
+    def points(self, scale: str, dynamics: Sequence[str] | None = None) -> list[Point]:
+        """The grid at ``scale``: the product of axis values of every part swept at ``scale``,
+        once per backend in ``dynamics`` (default: the experiment's; the outer loop)."""
         out: list[Point] = []
-        for dyn in dynamics:
+        for dyn in self.dynamics if dynamics is None else dynamics:
             for part in self.parts:
+                if not part.runs_at(scale):
+                    continue
                 axes = part.axes
                 for combo in itertools.product(*(a.at(scale) for a in axes)):
                     params = {
@@ -197,108 +216,19 @@ class Experiment:
                         **{a.name: v for a, v in zip(axes, combo, strict=True)},
                         "dynamics": dyn,
                     }
-                    over = part.overrides + tuple(
-                        o for a, v in zip(axes, combo, strict=True) for o in a.overrides(v)
+                    over = (
+                        part.overrides
+                        + tuple(part.scaled.get(scale, ()))
+                        + tuple(o for a, v in zip(axes, combo, strict=True) for o in a.overrides(v))
                     )
                     over += (f"run.dynamics={toml_value(dyn)}",)
-                    out.append(Point(len(out), part.name, params, over))
+                    base = part.base if part.base is not None else self.base
+                    out.append(Point(len(out), part.name, params, over, base))
         return out
 
     def overrides_at(self, scale: str) -> tuple[str, ...]:
         """Experiment-wide overrides at ``scale`` (base overrides, then the scale's)."""
         return self.overrides + self.scale(scale).overrides
-
-
-# -- features ---------------------------------------------------------------------------------
-
-
-def _probe_sim(overrides: tuple[str, ...]):
-    from mjswarm.scenario import default_scenario
-    from mjswarm.sim import Simulation
-
-    base = ("swarm.count=1", "world.size=10", "world.obstacles.walls=false", "run.duration=0.1")
-    return Simulation(default_scenario(base + overrides))
-
-
-def _has_behavior() -> bool:
-    """The behavior-based brain (§3.2): ``default_controller`` builds ``controller.name = "behavior"``."""
-    import numpy as np
-
-    from mjswarm.robot import drive_params
-    from mjswarm.scenario import default_scenario
-    from mjswarm.sim import default_controller
-
-    scenario = default_scenario(["swarm.count=1", 'controller.name="behavior"'])
-    drive = drive_params(scenario.swarm.max_speed, scenario.swarm.max_turn_rate)
-    try:
-        default_controller(0, scenario, drive, np.random.default_rng(0))
-    except NotImplementedError:
-        return False
-    return True
-
-
-def _has_tasks() -> bool:
-    """Tasks in the world (§4.1): the simulation builds a TaskManager when tasks are configured."""
-    return (
-        _probe_sim(
-            ('tasks.specs=[{kind="uncorrelated", count=1}]', "tasks.min_separation=0.0")
-        ).tasks
-        is not None
-    )
-
-
-def _has_kinematic() -> bool:
-    """The thesis's kinematic backend (§5.1): ``run.dynamics = "kinematic"`` is not MuJoCo's."""
-    return type(_probe_sim(('run.dynamics="kinematic"',)).backend).__name__ != "MujocoBackend"
-
-
-def _has_auction() -> bool:
-    """Market-based allocation (§4.2): the planner's auction module."""
-    return importlib.util.find_spec("controllers.planner.auction") is not None
-
-
-def _has_faults() -> bool:
-    """Fault injection (§6.5.3): ``mjswarm.faults`` and a ``faults`` table in the scenario."""
-    from mjswarm.scenario import Scenario
-
-    return (
-        importlib.util.find_spec("mjswarm.faults") is not None
-        and "faults" in Scenario.__dataclass_fields__
-    )
-
-
-FEATURE_PROBES: dict[str, Callable[[], bool]] = {
-    "behavior": _has_behavior,
-    "tasks": _has_tasks,
-    "auction": _has_auction,
-    "faults": _has_faults,
-    "kinematic": _has_kinematic,
-}
-
-
-@functools.cache
-def available_features() -> frozenset[str]:
-    """Features of the simulator that exist now, found by probing it (cached per process)."""
-    found = set()
-    for name, probe in FEATURE_PROBES.items():
-        try:
-            if probe():
-                found.add(name)
-        except Exception:  # noqa: BLE001 - a probe that fails means the feature is not usable
-            pass
-    return frozenset(found)
-
-
-def missing_features(exp: Experiment) -> list[str]:
-    """The features ``exp`` requires that are not available."""
-    have = available_features()
-    return [f for f in exp.requires if f not in have]
-
-
-def run_dynamics(exp: Experiment) -> tuple[str, ...]:
-    """The backends ``exp`` runs on now: MuJoCo, and kinematic where it exists."""
-    have = available_features()
-    return tuple(d for d in exp.dynamics if d == "mujoco" or d in have)
 
 
 # -- the catalogue ----------------------------------------------------------------------------

@@ -18,12 +18,12 @@ import numpy as np
 
 from experiments.registry import Experiment, ReportKey
 
-STATS = ("mean", "std", "min", "max", "median", "count")
+STATS = ("mean", "std", "min", "max", "median", "count", "all")
 
 
-def _clean(x: Any) -> float | None:
-    if x is None:
-        return None
+def _clean(x: Any) -> float | bool | None:
+    if x is None or isinstance(x, bool):
+        return x
     x = float(x)
     return x if math.isfinite(x) else None
 
@@ -38,11 +38,14 @@ def select(
     ]
 
 
-def aggregate(values: Sequence[float], stat: str) -> float | None:
-    """``stat`` of the finite ``values`` (None when there are none; std is the sample σ, n−1)."""
+def aggregate(values: Sequence[float], stat: str) -> float | bool | None:
+    """``stat`` of the finite ``values`` (None when there are none; std is the sample σ, n−1;
+    ``all``: whether every value is non-zero)."""
     v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
     if stat == "count":
         return float(len(v))
+    if stat == "all":
+        return bool(np.all(v != 0.0)) if len(v) else None
     if len(v) == 0 or (stat == "std" and len(v) < 2):
         return None
     fn = {
@@ -62,7 +65,7 @@ def _put(tree: dict[str, Any], dotted: str, value: Any) -> None:
     tree[parts[-1]] = value
 
 
-def key_value(key: ReportKey, rows: Sequence[dict[str, Any]]) -> float | None:
+def key_value(key: ReportKey, rows: Sequence[dict[str, Any]]) -> float | bool | None:
     """One report key over one backend's rows."""
     return aggregate([r[key.metric] for r in select(rows, dict(key.where))], key.stat)
 
@@ -73,7 +76,7 @@ def numbers(
     """(values, thesis values, flat {dotted key: (value, thesis)}) of one backend's rows."""
     values: dict[str, Any] = {}
     thesis: dict[str, Any] = {}
-    flat: dict[str, tuple[float | None, float | None]] = {}
+    flat: dict[str, tuple[Any, Any]] = {}
     for key in exp.report:
         v = key_value(key, rows)
         flat[key.key] = (v, key.thesis)
@@ -118,7 +121,9 @@ def build_report(
 # -- report.md ----------------------------------------------------------------------------------
 
 
-def _num(x: float | None, digits: int = 4) -> str:
+def _num(x: float | bool | None, digits: int = 4) -> str:
+    if isinstance(x, bool):
+        return "yes" if x else "no"
     if x is None or not math.isfinite(x):
         return "–"
     return f"{x:.{digits}g}"
@@ -132,7 +137,8 @@ def _results_table(exp: Experiment, by_dyn: dict[str, list[dict[str, Any]]]) -> 
     head = ["key", "unit", "thesis", *dyns, "MuJoCo − thesis", "note"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for k, (v, t) in flats.get("mujoco", {}).items():
-        diff = v - t if v is not None and t is not None else None
+        numeric = not isinstance(v, bool) and not isinstance(t, bool)
+        diff = v - t if numeric and v is not None and t is not None else None
         cells = [
             f"`{k}`",
             units.get(k, ""),

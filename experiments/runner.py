@@ -16,8 +16,11 @@ Backends: ``local`` runs in this process (``--workers 1``) or on a pool of spawn
 ``ray`` submits each run as a Ray task to a local Ray it starts (``--workers`` CPUs) or to the
 cluster at ``--ray-address``, whose nodes need mjswarm installed (``pip install -e .[ray]``).
 
+An experiment with ``stop_when`` runs in slices of ``stop_check_s`` simulated seconds and
+stops once the rule holds (e.g. no task left), so that ``run.duration`` is only a cap.
+
 Exit status: 0 the sweep is complete (unstable runs are results), 1 some run raised an error,
-2 bad input or an experiment whose features are not available, 130 interrupted.
+2 bad input, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -37,16 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from experiments.registry import (
-    SCALES,
-    Experiment,
-    Point,
-    all_experiments,
-    available_features,
-    get_experiment,
-    missing_features,
-    run_dynamics,
-)
+from experiments.registry import SCALES, Experiment, Point, all_experiments, get_experiment
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 FINAL = ("ok", "unstable", "error")
@@ -55,8 +49,7 @@ EXPERIMENT_HELP = (
     "Run a thesis study (chapter 6) as a sweep: every grid point x seeds, on a local process pool "
     "or Ray. Writes DIR/results.csv as runs finish (re-running the same command resumes), then "
     "DIR/report.md and DIR/report.json beside the thesis's values. Exit status: 0 complete, "
-    "1 some run raised an error, 2 bad input or a study whose features are not available yet, "
-    "130 interrupted."
+    "1 some run raised an error, 2 bad input, 130 interrupted."
 )
 
 
@@ -99,19 +92,33 @@ def scenario_overrides(
     return exp.overrides_at(scale) + tuple(extra) + point.overrides + (f"run.seed={seed}",)
 
 
-def _base_path(exp: Experiment) -> Path | None:
-    if exp.base is None:
+def _base_path(base: str | None) -> Path | None:
+    if base is None:
         return None
     from mjswarm.paths import ROOT
 
-    return ROOT / exp.base
+    return ROOT / base
 
 
 def build_scenario(exp: Experiment, point: Point, seed: int, scale: str, extra: Sequence[str] = ()):
     """The validated Scenario of one run (ScenarioError on a bad override)."""
     from mjswarm.scenario import load_scenario
 
-    return load_scenario(_base_path(exp), scenario_overrides(exp, point, seed, scale, extra))
+    return load_scenario(_base_path(point.base), scenario_overrides(exp, point, seed, scale, extra))
+
+
+def simulate(exp: Experiment, sim: Any):
+    """Run ``sim`` to its ``run.duration``, or, for an experiment with ``stop_when``, in slices of
+    ``stop_check_s`` s until the rule holds or the duration is used up. Returns the RunResult
+    (its summary has the simulated time actually run)."""
+    total = sim.scenario.run.duration
+    if exp.stop_when is None:
+        return sim.run()
+    while True:
+        left = total - sim.time
+        result = sim.run(min(exp.stop_check_s, left))
+        if result.status != "ok" or total - sim.time < 0.5 * sim.dt or exp.stop_when(sim):
+            return result
 
 
 def run_one(
@@ -138,8 +145,10 @@ def run_one(
     try:
         from mjswarm.sim import Simulation
 
-        sim = Simulation(build_scenario(exp, point, seed, scale, extra))
-        result = sim.run()
+        sim = Simulation(
+            build_scenario(exp, point, seed, scale, extra), controller_factory=exp.controller
+        )
+        result = simulate(exp, sim)
         status, reason = result.status, result.reason or ""
         if status == "ok":
             for metric in exp.metrics:
@@ -436,20 +445,14 @@ def run_sweep(
     from mjswarm.scenario import load_scenario
 
     extra = tuple(extra)
-    missing = missing_features(exp)
-    if missing:
-        raise SweepError(
-            f"experiment {exp.name!r} needs {', '.join(missing)}, which the simulator "
-            "does not have yet (mjswarm experiment --list shows what is available)"
-        )
     sc = exp.scale(scale)
     runs = sc.runs if runs is None else runs
     if runs < 1:
         raise SweepError(f"--runs: expected at least 1, got {runs}")
-    dynamics = run_dynamics(exp)
-    points = exp.points(scale, dynamics)
+    dynamics = exp.dynamics
+    points = exp.points(scale)
     _check_extra(exp, points, extra)
-    base_seed = load_scenario(_base_path(exp), exp.overrides_at(scale) + extra).run.seed
+    base_seed = load_scenario(_base_path(exp.base), exp.overrides_at(scale) + extra).run.seed
     seeds = [base_seed + r for r in range(runs)]
     for p in points:  # every point's scenario is valid before anything runs
         build_scenario(exp, p, seeds[0], scale, extra)
@@ -470,7 +473,8 @@ def run_sweep(
     bar = _progress(len(jobs), exp.name, skipped, quiet)
     try:
         for job, row in stream if jobs else ():
-            if row["status"] not in FINAL:
+            if row["status"] not in FINAL:  # a worker was interrupted: the sweep is not complete
+                interrupted = True
                 continue
             counts[row["status"]] += 1
             results.add(job.point, row)
@@ -523,7 +527,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--list",
         action="store_true",
-        help="list the experiments, whether each can run now, and stop",
+        help="list the experiments (section, backends, description) and stop",
     )
     p.add_argument(
         "--runs", type=int, metavar="K", help="seeds per grid point (default: the scale's)"
@@ -565,14 +569,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def list_experiments() -> str:
-    """The ``--list`` table: name, section, whether it can run now (or what it needs), description."""
-    have = available_features()
-    table = []
-    for name, exp in all_experiments().items():
-        missing = [f for f in exp.requires if f not in have]
-        backends = "+".join(run_dynamics(exp))
-        state = f"needs {', '.join(missing)}" if missing else f"available ({backends})"
-        table.append((name, exp.section, state, exp.description))
+    """The ``--list`` table: name, section, backends, description."""
+    table = [
+        (name, exp.section, "+".join(exp.dynamics), exp.description)
+        for name, exp in all_experiments().items()
+    ]
     widths = [max(len(row[i]) for row in table) for i in range(3)]
     return "\n".join(
         "  ".join(c.ljust(w) for c, w in zip(row[:3], widths, strict=True)) + "  " + row[3]

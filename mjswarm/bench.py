@@ -12,7 +12,9 @@ advanced twice from the same initial state:
 
 Their ratio ``overhead_ratio`` (full/raw wall time) is the cost of everything above physics.
 Rates are robot-seconds simulated per wall-second on one core (each case is one
-single-threaded process); ``robot_seconds_per_cpu_second`` is the same rate per CPU second.
+single-threaded process); the ``*_cpu_*`` fields are the same per CPU second of the process,
+and the per-phase costs (``sense_us_per_robot_tick`` …) are CPU time, so that other work on a
+shared machine inflates neither (``load_average`` records how busy it was).
 """
 
 from __future__ import annotations
@@ -38,9 +40,10 @@ BENCH_DENSITY = 0.105  # thesis §6.5.1.2 obstacle density
 BENCH_OBSTACLE_SEED = 7
 DEFAULT_ROBOTS = (5, 50, 200, 1000)
 DEFAULT_DYNAMICS = ("mujoco", "kinematic")
-# The controller every robot runs. "waypoint": random waypoints (below); switch to "behavior"
-# (the scenario's real brain, controllers/brain.py) once it exists.
-BENCH_CONTROLLER = "waypoint"
+# The controller every robot runs: "behavior" is the scenario's real brain (controllers/brain.py:
+# behaviors, coordination, auction); "waypoint" drives random waypoints (no brain cost).
+BENCH_CONTROLLER = "behavior"
+CONTROLLERS = ("behavior", "waypoint")
 PHASES = ("detect", "decide", "deliver", "move", "account")
 _ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -75,9 +78,13 @@ def bench_obstacles(
     )
 
 
-def bench_scenario(robots: int, seconds: float, dynamics: str = "mujoco"):
-    """The benchmark world: thesis 100 × 100 m region, walls, the fixed 10.5 % obstacle field,
-    ``robots`` robots at random obstacle-free starts, ``seconds`` s long."""
+def bench_scenario(
+    robots: int, seconds: float, dynamics: str = "mujoco", controller: str = BENCH_CONTROLLER
+):
+    """The benchmark world: the default scenario (Table 11 tasks, allocation, communication) in
+    the thesis 100 × 100 m region with walls and the fixed 10.5 % obstacle field, ``robots``
+    robots at random obstacle-free starts, ``seconds`` s long, every robot running
+    ``controller``."""
     from mjswarm.scenario import default_scenario
 
     sc = default_scenario(
@@ -87,12 +94,11 @@ def bench_scenario(robots: int, seconds: float, dynamics: str = "mujoco"):
             f"run.duration={seconds}",
             f"run.dynamics='{dynamics}'",
             "run.seed=1",
-            f"controller.name='{BENCH_CONTROLLER}'",
+            f"controller.name='{controller}'",
         ]
     )
-    obstacles = dataclasses.replace(
-        sc.world.obstacles, density=0.0, items=bench_obstacles(sc.world.size)
-    )
+    items = bench_obstacles(sc.world.size)
+    obstacles = dataclasses.replace(sc.world.obstacles, density=0.0, items=items)
     return dataclasses.replace(sc, world=dataclasses.replace(sc.world, obstacles=obstacles))
 
 
@@ -105,9 +111,9 @@ def _wander_factory(robot_id, scenario, drive, rng):
     return WaypointController(pts, drive, tolerance=1.0)
 
 
-def _raw_wall(sim, seconds: float) -> float:
-    """Wall time (s) of the backend alone for ``seconds`` s from the sim's initial state, on a
-    copy of its model, every wheel at half its top speed."""
+def _raw_times(sim, seconds: float) -> tuple[float, float]:
+    """Wall and CPU time (s) of the backend alone for ``seconds`` s from the sim's initial
+    state, on a copy of its model, every wheel at half its top speed."""
     m = copy.copy(sim.model)
     wheel = 0.5 * sim.drive.max_wheel_speed
     if sim.scenario.run.dynamics == "kinematic":
@@ -116,32 +122,54 @@ def _raw_wall(sim, seconds: float) -> float:
         backend = KinematicBackend(sim.world, m)
         backend.set_wheels(np.full((sim.n, 2), wheel))
         ticks = int(round(seconds * sim.scenario.run.control_hz))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(ticks):
             backend.advance(sim.substeps)
-        return time.perf_counter() - t0
+        return time.perf_counter() - t0, time.process_time() - c0
     import mujoco
 
     d = mujoco.MjData(m)
     d.qpos[:] = sim.data.qpos
     d.ctrl[sim.backend.act] = wheel
     steps = int(round(seconds / m.opt.timestep))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(steps):
         mujoco.mj_step(m, d)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
-def _case(robots: int, seconds: float, dynamics: str, profile: str | None = None) -> dict[str, Any]:
+class _ProcessClock:
+    """Stands in for the ``time`` module inside ``mjswarm.sim`` during a case, so that the
+    per-phase times it accumulates are this process's CPU time: on a shared machine, other
+    processes' work then does not inflate them."""
+
+    perf_counter = staticmethod(time.process_time)
+
+
+def _phases_in_cpu_time() -> None:
+    import mjswarm.sim
+
+    mjswarm.sim.time = _ProcessClock
+
+
+def _case(
+    robots: int,
+    seconds: float,
+    dynamics: str,
+    controller: str = BENCH_CONTROLLER,
+    profile: str | None = None,
+) -> dict[str, Any]:
     from mjswarm.sim import Simulation
 
+    load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    scenario = bench_scenario(robots, seconds, dynamics)
-    factory = _wander_factory if BENCH_CONTROLLER == "waypoint" else None
+    scenario = bench_scenario(robots, seconds, dynamics, controller)
+    factory = _wander_factory if controller == "waypoint" else None
     sim = Simulation(scenario, controller_factory=factory, trajectory_stride=10)
     build_s = time.perf_counter() - t0
-    raw_wall = _raw_wall(sim, seconds)
-    cpu0 = time.process_time()
+    raw_wall, raw_cpu = _raw_times(sim, seconds)
+    _phases_in_cpu_time()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     if profile:
         import cProfile
 
@@ -150,37 +178,39 @@ def _case(robots: int, seconds: float, dynamics: str, profile: str | None = None
         prof.dump_stats(profile)
     else:
         result = sim.run()
-    cpu = time.process_time() - cpu0
-    full_wall = result.wall_time
+    full_wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     ticks = max(sim.tick, 1)
-    per_robot_tick = {
-        f"{p}_us_per_robot_tick": 1e6 * sim.phase_time[p] / (ticks * robots) for p in PHASES
-    }
+    phase = {p: 1e6 * sim.phase_time[p] / (ticks * robots) for p in PHASES}
     rss_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return {
         "robots": robots,
         "dynamics": dynamics,
-        "controller": BENCH_CONTROLLER,
+        "controller": controller,
         "status": result.status,
         "sim_seconds": result.sim_time,
         "robot_seconds_per_wall_second": robots * result.sim_time / full_wall,
         "robot_seconds_per_cpu_second": robots * result.sim_time / cpu if cpu > 0 else None,
         "raw_robot_seconds_per_wall_second": robots * seconds / raw_wall,
+        "raw_robot_seconds_per_cpu_second": robots * seconds / raw_cpu if raw_cpu > 0 else None,
         "raw_loop": "kinematic_advance" if dynamics == "kinematic" else "mj_step",
         "overhead_ratio": full_wall / raw_wall,
+        "overhead_ratio_cpu": cpu / raw_cpu if raw_cpu > 0 else None,
         "real_time_factor": result.sim_time / full_wall,
-        "sense_us_per_robot_tick": per_robot_tick["detect_us_per_robot_tick"],
-        **{k: v for k, v in per_robot_tick.items() if k != "detect_us_per_robot_tick"},
+        "sense_us_per_robot_tick": phase["detect"],
+        **{f"{p}_us_per_robot_tick": phase[p] for p in PHASES if p != "detect"},
         "wall_s_per_tick": full_wall / ticks,
+        "cpu_s_per_tick": cpu / ticks,
         "build_s": build_s,
         "collisions": int(np.sum(sim.backend.collisions)),
         "peak_rss_mb": rss_kb / 1024.0,
+        "load_average": [load0, os.getloadavg()[0]],  # 1-min load at start and end (others' work)
     }
 
 
 def scaling_exponents(cases: Sequence[dict[str, Any]]) -> dict[str, float]:
-    """Per dynamics, the slope of log(wall time per tick) against log(robots), fitted over the
-    cases with more than one robot (1 = linear)."""
+    """Per dynamics, the slope of log(CPU time per tick) against log(robots), fitted over the
+    cases with more than one robot (1 = linear); CPU time, so that other processes on the
+    machine do not bend it."""
     out = {}
     for dyn in dict.fromkeys(c["dynamics"] for c in cases):
         good = [
@@ -188,7 +218,7 @@ def scaling_exponents(cases: Sequence[dict[str, Any]]) -> dict[str, float]:
         ]
         if len({c["robots"] for c in good}) >= 2:
             x = np.log([c["robots"] for c in good])
-            y = np.log([c["wall_s_per_tick"] for c in good])
+            y = np.log([c.get("cpu_s_per_tick") or c["wall_s_per_tick"] for c in good])
             out[dyn] = float(np.polyfit(x, y, 1)[0])
     return out
 
@@ -198,6 +228,7 @@ def run_bench(
     seconds: float = 10.0,
     dynamics: Sequence[str] = ("mujoco",),
     profile_dir: str | None = None,
+    controller: str = BENCH_CONTROLLER,
 ) -> dict[str, Any]:
     """Run every case in its own single-threaded process; returns
     ``{"machine": ..., "cases": [...], "scaling_exponent": {dynamics: slope}}``. With
@@ -210,7 +241,7 @@ def run_bench(
         for n in robot_counts:
             prof = os.path.join(profile_dir, f"{dyn}-{n}.prof") if profile_dir else None
             with ctx.Pool(1) as pool:
-                cases.append(pool.apply(_case, (n, seconds, dyn, prof)))
+                cases.append(pool.apply(_case, (n, seconds, dyn, controller, prof)))
     import mujoco
 
     return {
@@ -228,21 +259,23 @@ def run_bench(
 
 
 def format_table(report: dict[str, Any]) -> str:
-    """A plain-text table of a bench report."""
+    """A plain-text table of a bench report (rates in robot-seconds per second, costs in µs per
+    robot per tick, wall-clock phases)."""
     head = (
-        f"{'robots':>6} {'dyn':>9} {'robot-s/s':>10} {'raw r-s/s':>10} {'full/raw':>8} "
-        f"{'sense us':>9} {'decide us':>9} {'move us':>8} {'RT x':>6} {'RSS MB':>7}"
+        f"{'robots':>6} {'dyn':>9} {'r-s/wall-s':>10} {'r-s/cpu-s':>9} {'raw/cpu-s':>9} "
+        f"{'full/raw':>8} {'sense':>7} {'decide':>7} {'move':>7} {'RT x':>6} {'RSS MB':>6}"
     )
     rows = [head]
     for c in report["cases"]:
         rows.append(
             f"{c['robots']:>6} {c['dynamics']:>9} {c['robot_seconds_per_wall_second']:>10.0f} "
-            f"{c['raw_robot_seconds_per_wall_second']:>10.0f} {c['overhead_ratio']:>8.2f} "
-            f"{c['sense_us_per_robot_tick']:>9.1f} {c['decide_us_per_robot_tick']:>9.1f} "
-            f"{c['move_us_per_robot_tick']:>8.1f} {c['real_time_factor']:>6.2f} {c['peak_rss_mb']:>7.0f}"
+            f"{c['robot_seconds_per_cpu_second'] or 0:>9.0f} "
+            f"{c['raw_robot_seconds_per_cpu_second'] or 0:>9.0f} {c['overhead_ratio_cpu'] or 0:>8.2f} "
+            f"{c['sense_us_per_robot_tick']:>7.1f} {c['decide_us_per_robot_tick']:>7.1f} "
+            f"{c['move_us_per_robot_tick']:>7.1f} {c['real_time_factor']:>6.2f} {c['peak_rss_mb']:>6.0f}"
         )
     for dyn, k in report.get("scaling_exponent", {}).items():
-        rows.append(f"scaling exponent ({dyn}, wall time per tick vs robots): {k:.2f}")
+        rows.append(f"scaling exponent ({dyn}, CPU time per tick vs robots): {k:.2f}")
     return "\n".join(rows)
 
 
@@ -259,6 +292,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=list(DEFAULT_DYNAMICS),
         help="dynamics backends to measure",
     )
+    p.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        default=BENCH_CONTROLLER,
+        help="controller every robot runs (default: %(default)s)",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument(
         "--profile-dir", metavar="DIR", help="write a cProfile of each case's full loop to DIR"
@@ -269,7 +308,7 @@ def main(args: argparse.Namespace) -> int:
     """Run the suite for parsed ``args`` and print the report; returns the exit status."""
     if args.profile_dir:
         os.makedirs(args.profile_dir, exist_ok=True)
-    report = run_bench(args.robots, args.seconds, args.dynamics, args.profile_dir)
+    report = run_bench(args.robots, args.seconds, args.dynamics, args.profile_dir, args.controller)
     print(json.dumps(report, indent=2) if args.json else format_table(report))
     return 0
 

@@ -7,7 +7,6 @@ Exit status: 0 success, 1 the run itself failed (unstable, interrupted), 2 bad i
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -89,12 +88,13 @@ def _recorders(args: argparse.Namespace, out: Path) -> list:
 
 
 def _add_bench(sub: argparse._SubParsersAction) -> None:
+    from mjswarm.bench import add_arguments
+
     p = sub.add_parser("bench", help="measure simulation speed", description=(
-        "Robot-seconds simulated per wall-second per core for 5, 50 and 200 robots, and the "
-        "ratio of the full loop to raw mj_step on the same model, measured side by side."))
-    p.add_argument("--robots", type=int, nargs="+", default=[5, 50, 200], help="robot counts")
-    p.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per case")
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+        "Robot-seconds simulated per wall-second per core for 5, 50, 200 and 1,000 robots on "
+        "each backend, and the ratio of the full loop to raw mj_step on the same model, "
+        "measured side by side in one process per case."))
+    add_arguments(p)
     p.set_defaults(func=cmd_bench)
 
 
@@ -174,11 +174,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from mjswarm.bench import format_table, run_bench
+    from mjswarm.bench import main as bench_main
 
-    report = run_bench(args.robots, args.seconds)
-    print(json.dumps(report, indent=2) if args.json else format_table(report))
-    return EXIT_OK
+    return bench_main(args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

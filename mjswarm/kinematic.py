@@ -34,7 +34,7 @@ import mujoco
 import numpy as np
 
 from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
-from mjswarm.robot import CHASSIS_HALF_EXTENTS, TRACK_WIDTH, WHEEL_RADIUS
+from mjswarm.robot import CHASSIS_HALF_EXTENTS, TRACK_WIDTH, WHEEL_RADIUS, standing_frames
 from mjswarm.world.arena import World
 from mjswarm.world.groups import BIT_CHASSIS, BIT_OBSTACLE, GROUP_OBSTACLE
 
@@ -42,6 +42,9 @@ GRAVITY = 9.81  # m/s², for the potential-energy term
 # m: how much further the chassis corners reach than its front face when it turns in place
 SKIN = math.hypot(CHASSIS_HALF_EXTENTS[0], CHASSIS_HALF_EXTENTS[1]) - CHASSIS_HALF_EXTENTS[0]
 _TOL = 1e-9  # m
+# m: longest move per collision test, under the 1.1 m a chassis (0.6 m) must jump to pass a
+# 0.5 m wall; a tick at 2.5 m/s and 10 Hz is one 0.25 m move
+MAX_STEP = 0.5
 
 
 def twist_from_wheels(
@@ -53,36 +56,6 @@ def twist_from_wheels(
     v = 0.5 * wheel_radius * (w[:, 0] + w[:, 1])
     omega = wheel_radius * (w[:, 1] - w[:, 0]) / track_width
     return v, omega
-
-
-def standing_frames(
-    normal: np.ndarray, yaw: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Orientation of robots standing on surfaces with unit normals ``normal`` (k, 3), heading
-    azimuth ``yaw`` (k,) rad: quaternions (k, 4) w x y z, headings and lateral (left) axes
-    (k, 3). The rotation is Rz(yaw)·Ry(pitch)·Rx(roll) with pitch and roll such that the
-    chassis z axis is the normal."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    nx = c * normal[:, 0] + s * normal[:, 1]  # normal in the yawed frame
-    ny = c * normal[:, 1] - s * normal[:, 0]
-    nz = normal[:, 2]
-    pitch = np.arctan2(nx, nz)
-    roll = np.arctan2(-ny, np.hypot(nx, nz))
-    cp, sp, cr, sr = np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
-    heading = np.column_stack([c * cp, s * cp, -sp])
-    lateral = np.column_stack([c * sp * sr - s * cr, s * sp * sr + c * cr, cp * sr])
-    cy2, sy2 = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
-    cp2, sp2 = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
-    cr2, sr2 = np.cos(0.5 * roll), np.sin(0.5 * roll)
-    quat = np.column_stack(
-        [
-            cr2 * cp2 * cy2 + sr2 * sp2 * sy2,
-            sr2 * cp2 * cy2 - cr2 * sp2 * sy2,
-            cr2 * sp2 * cy2 + sr2 * cp2 * sy2,
-            cr2 * cp2 * sy2 - sr2 * sp2 * cy2,
-        ]
-    )
-    return quat, heading, lateral
 
 
 class KinematicBackend:
@@ -204,11 +177,31 @@ class KinematicBackend:
     def advance(self, substeps: int) -> None:
         """Move every robot for one control tick (``substeps`` steps of ``model.opt.timestep``):
         the exact arc at constant (v, ω) on the tangent plane, then back onto the terrain;
-        refused moves become turns in place or stops (see the module doc)."""
+        refused moves become turns in place or stops (see the module doc). A tick whose fastest
+        robot would move more than ``MAX_STEP`` is split into equal moves (no tunnelling)."""
         m, d = self.model, self.data
         dt = substeps * m.opt.timestep
         wheels = self._wheels * self.speed_scale
         v, omega = twist_from_wheels(wheels)
+        parts = max(1, math.ceil(float(np.max(np.abs(v), initial=0.0)) * dt / MAX_STEP))
+        pos0 = d.qpos[self._qidx[:, :3]]
+        touched = np.zeros(self.n, dtype=bool)
+        for _ in range(parts):
+            touched |= self._move(wheels, v, omega, dt / parts)
+        pos = d.qpos[self._qidx[:, :3]]
+        self._velocity = (pos - pos0) / dt
+        self._applied = wheels
+        d.qvel[self._vidx[:, :3]] = self._velocity
+        d.qvel[self.wheel_dof] = wheels
+        d.time += dt
+        self._tick_contact = touched
+        gap = max(self.COLLISION_GAP, dt + _TOL)  # contact in consecutive ticks continues
+        self.collisions += touched & (d.time - self._last_contact > gap)
+        self._last_contact[touched] = d.time
+
+    def _move(self, wheels: np.ndarray, v: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
+        """One move of ``dt`` s at (v, ω) (n,) with overlap refusal; returns chassis contact (n,)."""
+        m, d = self.model, self.data
         xy0, yaw0, h0, l0 = self._xy, self._yaw, self._heading, self._lateral
         q0 = d.qpos[self._qidx]
         turn = omega * dt
@@ -259,20 +252,11 @@ class KinematicBackend:
         self._xy = np.where(moved[:, None], xy1, xy0)
         self._yaw = np.where(level < 2, yaw1, yaw0)
         self._heading, self._lateral = heading, lateral
-        pos = d.qpos[self._qidx[:, :3]]
-        self._velocity = (pos - q0[:, :3]) / dt
         achieved_omega = np.where(level < 2, omega, 0.0)
-        self._account_energy(
-            wheels, np.where(moved, v, 0.0), achieved_omega, pos[:, 2] - q0[:, 2], dt
-        )
-        self._applied = wheels
-        d.qvel[self._vidx[:, :3]] = self._velocity
+        dz = d.qpos[self._qidx[:, 2]] - q0[:, 2]
+        self._account_energy(wheels, np.where(moved, v, 0.0), achieved_omega, dz, dt)
         d.qvel[self.qvel_adr + 5] = achieved_omega
-        d.qvel[self.wheel_dof] = wheels
-        d.time += dt
-        self._tick_contact = touched
-        self.collisions += touched & (d.time - self._last_contact > self.COLLISION_GAP)
-        self._last_contact[touched] = d.time
+        return touched
 
     def _clearance(self, active: np.ndarray) -> tuple[np.ndarray, tuple]:
         """Clearance (n,) m of every robot (inf beyond the margin; negative: overlap) from the

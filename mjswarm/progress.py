@@ -17,9 +17,11 @@ class ProgressBar:
         self._shown = 0.0
 
     def update(self, sim_t: float, wall_s: float) -> None:
+        sim_t = min(sim_t, self._bar.total)
         step = round(sim_t - self._shown, 3)
         if step <= 0:
             return
+        step = min(step, round(self._bar.total - self._bar.n, 3))
         self._shown = sim_t
         if wall_s > 0:
             self._bar.set_postfix_str(f"RTF {sim_t / wall_s:.1f}x", refresh=False)

@@ -67,10 +67,45 @@ def robot_mjcf(spec: RobotSpec, max_speed: float) -> mjcf.RootElement:
     return root
 
 
-def attach_robot(arena: mjcf.RootElement, spec: RobotSpec, z: float, max_speed: float) -> mjcf.Element:
-    """Attach a robot at (x, y, z) with heading ``yaw`` and a free joint; returns the frame."""
+def attach_robot(arena: mjcf.RootElement, spec: RobotSpec, ground: float, normal: np.ndarray,
+                 max_speed: float) -> mjcf.Element:
+    """Attach a robot standing on the terrain at (x, y) — ground height ``ground`` m, unit
+    surface normal ``normal`` (3,) — with heading ``yaw`` and a free joint; returns the frame.
+    The chassis z axis is the normal and the axle one wheel radius off the surface (plus 5 mm),
+    so a robot on a slope starts at rest instead of falling onto it."""
     frame = arena.attach(robot_mjcf(spec, max_speed))
-    frame.pos = (spec.x, spec.y, z)
-    frame.quat = (np.cos(spec.yaw / 2), 0.0, 0.0, np.sin(spec.yaw / 2))
+    quat, _, _ = standing_frames(np.asarray(normal, dtype=float)[None], np.array([spec.yaw]))
+    frame.pos = (spec.x, spec.y, ground + (AXLE_HEIGHT + 0.005) / float(normal[2]))
+    frame.quat = tuple(quat[0])
     frame.add("freejoint")
     return frame
+
+
+def standing_frames(
+    normal: np.ndarray, yaw: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Orientation of robots standing on surfaces with unit normals ``normal`` (k, 3), heading
+    azimuth ``yaw`` (k,) rad: quaternions (k, 4) w x y z, headings and lateral (left) axes
+    (k, 3). The rotation is Rz(yaw)·Ry(pitch)·Rx(roll) with pitch and roll such that the
+    chassis z axis is the normal."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    nx = c * normal[:, 0] + s * normal[:, 1]  # normal in the yawed frame
+    ny = c * normal[:, 1] - s * normal[:, 0]
+    nz = normal[:, 2]
+    pitch = np.arctan2(nx, nz)
+    roll = np.arctan2(-ny, np.hypot(nx, nz))
+    cp, sp, cr, sr = np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
+    heading = np.column_stack([c * cp, s * cp, -sp])
+    lateral = np.column_stack([c * sp * sr - s * cr, s * sp * sr + c * cr, cp * sr])
+    cy2, sy2 = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
+    cp2, sp2 = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
+    cr2, sr2 = np.cos(0.5 * roll), np.sin(0.5 * roll)
+    quat = np.column_stack(
+        [
+            cr2 * cp2 * cy2 + sr2 * sp2 * sy2,
+            sr2 * cp2 * cy2 - cr2 * sp2 * sy2,
+            cr2 * sp2 * cy2 + sr2 * cp2 * sy2,
+            cr2 * cp2 * sy2 - sr2 * sp2 * cy2,
+        ]
+    )
+    return quat, heading, lateral

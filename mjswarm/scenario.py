@@ -172,7 +172,7 @@ class SensorsConfig:
 
     psr: float = field(default=10.0, metadata=rng(gt=0))
     odsr: float = field(default=5.0, metadata=rng(gt=0))
-    rsdsr: float = field(default=5.0, metadata=rng(gt=0))
+    rsdsr: float = field(default=8.0, metadata=rng(gt=0))
     noise: float = field(default=0.05, metadata=rng(ge=0, lt=1))
     obstacle_rays: int = field(default=32, metadata=rng(ge=1, le=1024))
     slope_limit: float = field(default=30.0, metadata=rng(gt=0, lt=90))
@@ -261,7 +261,7 @@ class TasksConfig:
     min_separation: float = field(default=10.0, metadata=rng(ge=0))
     region: tuple[float, float, float, float] | None = None
     arrival_radius: float = field(default=2.5, metadata=rng(gt=0))
-    spread: float = field(default=1.0, metadata=rng(ge=0))
+    spread: float = field(default=2.5, metadata=rng(ge=0))
     timeout: float = field(default=math.inf, metadata=rng(gt=0))
 
     def check(self) -> list[tuple[str, str]]:
@@ -376,10 +376,16 @@ class BehaviorsConfig:
     robot moved less than ``stuck_distance`` m in ``stuck_window`` s (physically stuck when its
     wheels meanwhile turned faster than ``stuck_slip_speed`` m/s at the rim); then noise uniform
     in ±``stuck_noise`` is added for ``stuck_escape_time`` s (always, if ``noise_always``).
+    A goal minimum (§3.2.2.9 "local minima detection", our progress check): the best distance to
+    a goal whose field reaches the robot has not shrunk by ``stuck_progress_distance`` m for
+    ``stuck_progress_window`` s (0: off); then target reaching and communication are inhibited
+    for ``stuck_progress_escape_time`` s and the robot wanders.
     Coordination choices (§3.2.1.1): ``evaluator1_goal_exception`` lets target reaching or
-    communication act beside obstacle avoidance while the goal is nearer than the nearest
-    obstacle (False: Evaluator 1 always inhibits them, the literal text);
-    ``evaluator3_goal_inhibits`` keeps heuristic wander off while a goal is pursued.
+    communication act beside obstacle avoidance while nothing lies between the robot and the
+    goal: it is nearer than the nearest obstacle, or no obstacle particle is within
+    ``evaluator1_goal_clearance`` m of the straight path to it (0: only the first test) (False:
+    Evaluator 1 always inhibits them, the literal text); ``evaluator3_goal_inhibits`` keeps
+    heuristic wander off while a goal is pursued.
     """
 
     disabled: tuple[BehaviorName, ...] = ()
@@ -402,7 +408,11 @@ class BehaviorsConfig:
     stuck_escape_time: float = field(default=3.0, metadata=rng(ge=0))
     stuck_noise: tuple[float, float, float] = field(default=(10.0, 10.0, 10.0), metadata=rng(ge=0))
     noise_always: bool = False
+    stuck_progress_window: float = field(default=10.0, metadata=rng(ge=0))
+    stuck_progress_distance: float = field(default=1.0, metadata=rng(gt=0))
+    stuck_progress_escape_time: float = field(default=20.0, metadata=rng(ge=0))
     evaluator1_goal_exception: bool = True
+    evaluator1_goal_clearance: float = field(default=1.0, metadata=rng(ge=0))
     evaluator3_goal_inhibits: bool = True
 
     def check(self) -> list[tuple[str, str]]:

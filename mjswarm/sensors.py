@@ -15,17 +15,34 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from dm_control import mjcf
 from scipy.spatial import cKDTree
 
 from mjswarm.dynamics import RobotState
 from mjswarm.scenario import SensorsConfig
 from mjswarm.types import Perception, RobotDetection, TargetDetection, TaskKind
+from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.arena import World
 from mjswarm.world.groups import GROUP_OBSTACLE, group_mask
 
 SENSOR_HEIGHT = 0.15  # m above the axle midpoint: where rays start
 STEEP_RADIUS = 4.0  # m: environment-monitor reach (Table 1, x3 of the environment monitor)
 _OBSTACLE_MASK = np.array(group_mask(GROUP_OBSTACLE), dtype=np.uint8)
+
+
+def obstacle_ray_model(world: World) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """A model holding only the world's obstacles and walls (the same geoms as the world's).
+
+    ``mj_ray``/``mj_multiRay`` test every geom of a model, masked ones included, so casting the
+    obstacle sensor against the full world costs more with every robot; against this static
+    copy it costs the same at 5 or 1,000 robots (measured 4-45x faster, BENCHMARKS.md)."""
+    root = mjcf.RootElement(model="obstacle_rays")
+    if world.obstacles:
+        obstacle_lib.add_to(root, world.obstacles, world.terrain.height)
+    model = mujoco.MjModel.from_xml_string(root.to_xml_string(), root.get_assets())
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return model, data
 
 
 @dataclass
@@ -47,7 +64,14 @@ class SensorHealth:
 
     @classmethod
     def healthy(cls, n: int) -> SensorHealth:
-        return cls(np.ones(n), np.zeros((n, 2)), np.ones(n), np.ones(n, bool), np.ones(n, bool), np.ones(n, bool))
+        return cls(
+            np.ones(n),
+            np.zeros((n, 2)),
+            np.ones(n),
+            np.ones(n, bool),
+            np.ones(n, bool),
+            np.ones(n, bool),
+        )
 
 
 @dataclass(frozen=True)
@@ -61,8 +85,14 @@ class TaskSourceView:
 class Sensors:
     """All robots' sensors over one compiled world."""
 
-    def __init__(self, world: World, model: mujoco.MjModel, data: mujoco.MjData, config: SensorsConfig,
-                 rngs: Sequence[np.random.Generator]) -> None:
+    def __init__(
+        self,
+        world: World,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        config: SensorsConfig,
+        rngs: Sequence[np.random.Generator],
+    ) -> None:
         self.world, self.model, self.data, self.cfg = world, model, data, config
         self.terrain = world.terrain
         self.n = len(world.robots)
@@ -72,10 +102,13 @@ class Sensors:
         self.comm_units = np.array([r.comm_unit for r in world.robots])
         k = config.obstacle_rays
         self.ray_angles = np.linspace(-np.pi, np.pi, k, endpoint=False)
-        self._ray_local = np.stack([np.cos(self.ray_angles), np.sin(self.ray_angles), np.zeros(k)], axis=1)
+        self._ray_local = np.stack(
+            [np.cos(self.ray_angles), np.sin(self.ray_angles), np.zeros(k)], axis=1
+        )
         self._geomid = np.zeros(k, dtype=np.int32)
         self._dist = np.zeros(k)
         self._body_root = np.array([model.body(f"{r.name}/chassis").id for r in world.robots])
+        self._ray_model, self._ray_data = obstacle_ray_model(world)
         self._steep = self._steep_points(config.slope_limit)
         self._steep_tree = cKDTree(self._steep[:, :2]) if len(self._steep) else None
 
@@ -88,7 +121,9 @@ class Sensors:
         gx, gy = np.meshgrid(xs, ys)
         slope = np.asarray(self.terrain.slope(gx, gy))
         sel = slope > np.radians(limit_deg)
-        pts = np.stack([gx[sel], gy[sel], np.asarray(self.terrain.height(gx[sel], gy[sel]))], axis=1)
+        pts = np.stack(
+            [gx[sel], gy[sel], np.asarray(self.terrain.height(gx[sel], gy[sel]))], axis=1
+        )
         return pts.reshape(-1, 3)
 
     # -- individual sensors -----------------------------------------------------------------
@@ -101,9 +136,23 @@ class Sensors:
         sigma = self.cfg.noise * h.noise_scale[i]
         reach = self.cfg.odsr * h.obstacle_range_scale[i]
         vec = self._ray_local @ xmat.T  # world directions
-        mujoco.mj_multiRay(self.model, self.data, origin, vec.reshape(-1), _OBSTACLE_MASK, 1, -1,
-                           self._geomid, self._dist, None, len(vec), reach * (1 + 4 * sigma) + 1e-6)
-        eff = reach * (1.0 + sigma * rng.standard_normal(len(vec)))  # §5.5 noisy range per direction
+        mujoco.mj_multiRay(
+            self._ray_model,
+            self._ray_data,
+            origin,
+            vec.reshape(-1),
+            _OBSTACLE_MASK,
+            1,
+            -1,
+            self._geomid,
+            self._dist,
+            None,
+            len(vec),
+            reach * (1 + 4 * sigma) + 1e-6,
+        )
+        eff = reach * (
+            1.0 + sigma * rng.standard_normal(len(vec))
+        )  # §5.5 noisy range per direction
         d = self._dist
         hit = (self._geomid >= 0) & (d >= 0) & (d < eff)
         start, width = h.dead_sector[i]
@@ -126,12 +175,16 @@ class Sensors:
             length = float(np.linalg.norm(v))
             if length < 1e-9:
                 continue
-            d = mujoco.mj_ray(self.model, self.data, p0[j], v / length, _OBSTACLE_MASK, 1, -1, gid)
+            d = mujoco.mj_ray(
+                self._ray_model, self._ray_data, p0[j], v / length, _OBSTACLE_MASK, 1, -1, gid
+            )
             if 0 <= d < length:
                 clear[j] = False
         return clear
 
-    def targets(self, i: int, origin: np.ndarray, sources: TaskSourceView) -> tuple[TargetDetection, ...]:
+    def targets(
+        self, i: int, origin: np.ndarray, sources: TaskSourceView
+    ) -> tuple[TargetDetection, ...]:
         """Task sources of robot i's type inside its noisy primary range with line of sight."""
         if not self.health.primary_ok[i] or len(sources.positions) == 0:
             return ()
@@ -139,7 +192,9 @@ class Sensors:
         sigma = self.cfg.noise * self.health.noise_scale[i]
         types = np.array([s.sensor_type for s in sources.detections])
         dist = np.linalg.norm(sources.positions - origin, axis=1)
-        cand = np.flatnonzero((types == self.primary_types[i]) & (dist < self.cfg.psr * (1 + 4 * sigma)))
+        cand = np.flatnonzero(
+            (types == self.primary_types[i]) & (dist < self.cfg.psr * (1 + 4 * sigma))
+        )
         if cand.size == 0:
             return ()
         eff = self.cfg.psr * (1.0 + sigma * rng.standard_normal(cand.size))
@@ -150,9 +205,20 @@ class Sensors:
         out = []
         for j in cand[clear]:
             tmpl = sources.detections[j]
-            out.append(TargetDetection(tmpl.task_id, tmpl.root_id, TaskKind(tmpl.kind), tmpl.sensor_type, tmpl.kappa,
-                                       tmpl.execution_time, tmpl.order, tmpl.ready, sources.positions[j].copy(),
-                                       float(dist[j])))
+            out.append(
+                TargetDetection(
+                    tmpl.task_id,
+                    tmpl.root_id,
+                    TaskKind(tmpl.kind),
+                    tmpl.sensor_type,
+                    tmpl.kappa,
+                    tmpl.execution_time,
+                    tmpl.order,
+                    tmpl.ready,
+                    sources.positions[j].copy(),
+                    float(dist[j]),
+                )
+            )
         return tuple(out)
 
     def robots(self, origins: np.ndarray, tree: cKDTree) -> list[tuple[RobotDetection, ...]]:
@@ -162,7 +228,7 @@ class Sensors:
         pairs = tree.query_pairs(self.cfg.rsdsr, output_type="ndarray")
         if len(pairs):
             clear = self._segment_clear(origins[pairs[:, 0]], origins[pairs[:, 1]])
-            for (a, b) in pairs[clear]:
+            for a, b in pairs[clear]:
                 dist = float(np.linalg.norm(origins[a] - origins[b]))
                 if self.health.robot_ok[a]:
                     out[a].append(RobotDetection(int(b), origins[b].copy(), dist))
@@ -182,18 +248,30 @@ class Sensors:
         """One Perception per robot for time ``t`` (s). Call after mj_forward/mj_step."""
         xmat = self.data.xmat[self._body_root].reshape(-1, 3, 3)
         origins = state.position + SENSOR_HEIGHT * xmat[:, :, 2]
-        normals = np.asarray(self.terrain.normal(state.position[:, 0], state.position[:, 1])).reshape(-1, 3)
+        normals = np.asarray(
+            self.terrain.normal(state.position[:, 0], state.position[:, 1])
+        ).reshape(-1, 3)
         tree = cKDTree(origins[:, :2])
         neighbours = self.robots(origins, tree)
         out = []
         for i in range(self.n):
-            out.append(Perception(
-                robot_id=i, time=t, position=state.position[i], yaw=float(state.yaw[i]),
-                heading=state.heading[i], velocity=state.velocity[i], terrain_normal=normals[i],
-                primary_type=int(self.primary_types[i]), has_comm_unit=bool(self.comm_units[i]),
-                targets=self.targets(i, origins[i], sources), robots=neighbours[i],
-                obstacle_points=self.obstacle_points(i, origins[i], xmat[i]),
-                steep_points=self.steep_points(state.position[i]),
-                wheel_speeds=state.wheel_speeds[i], chassis_contact=bool(state.chassis_contact[i]),
-            ))
+            out.append(
+                Perception(
+                    robot_id=i,
+                    time=t,
+                    position=state.position[i],
+                    yaw=float(state.yaw[i]),
+                    heading=state.heading[i],
+                    velocity=state.velocity[i],
+                    terrain_normal=normals[i],
+                    primary_type=int(self.primary_types[i]),
+                    has_comm_unit=bool(self.comm_units[i]),
+                    targets=self.targets(i, origins[i], sources),
+                    robots=neighbours[i],
+                    obstacle_points=self.obstacle_points(i, origins[i], xmat[i]),
+                    steep_points=self.steep_points(state.position[i]),
+                    wheel_speeds=state.wheel_speeds[i],
+                    chassis_contact=bool(state.chassis_contact[i]),
+                )
+            )
         return out

@@ -310,6 +310,7 @@ class Simulation:
                 "tasks_managed": int(self.planners[i].stats["managed"]),
                 "excluded_intervals": self.watch.intervals(i, self.time),
                 "allocation_times": self.watch.allocations[i],
+                "allocations_in_fault_window": self.faults.allocations_by_window(i, self.watch.allocations[i], self.time),
                 "final_pose": [x, y, z, float(state.yaw[i])],
             })
         return {

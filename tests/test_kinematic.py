@@ -364,3 +364,19 @@ def test_scenario_motor_degradation_fault_slows_a_kinematic_robot():
     v, _ = speeds(sim)
     assert np.allclose(v[:10], 2.0, rtol=1e-9)
     assert np.allclose(v[-10:], 0.5, rtol=1e-9)
+
+
+def test_fast_kinematic_robot_at_a_slow_control_rate_cannot_jump_through_a_wall():
+    """10 m/s at 1 Hz is a 10 m tick: it is split into moves short enough to meet the wall."""
+    over = [
+        "world.obstacles.walls=true",
+        "swarm.start='fixed'",
+        "swarm.positions=[[95.0, 50.0]]",
+        "swarm.max_speed=10.0",
+        "run.control_hz=1.0",
+    ]
+    sim = one_robot(KINEMATIC + over, controller=ConstantWheels(100.0, 100.0))
+    sim.run(3.0)
+    front = sim.backend.state().position[0, 0] + CHASSIS_HALF_EXTENTS[0]
+    assert 100.0 - SKIN - 0.5 <= front <= 100.0 - SKIN + 1e-9
+    assert sim.backend.collisions[0] == 1

@@ -81,10 +81,13 @@ def test_each_thesis_shape_compiles_as_static_obstacle_geoms(shape):
     assert (model.geom_group == GROUP_OBSTACLE).all()
     assert (model.geom_contype == COLLIDE_OBSTACLE[0]).all()
     assert (model.geom_conaffinity == COLLIDE_OBSTACLE[1]).all()
-    assert (model.geom_bodyid == 0).all()  # static, in the worldbody
+    bodies = model.geom_bodyid
+    assert (model.body_parentid[bodies] == 0).all() and (model.body_jntnum[bodies] == 0).all()  # static
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
     half_z = model.geom_size[:, 1 if shape == "cylinder" else 2]
-    np.testing.assert_allclose(model.geom_pos[:, 2] + half_z, 1.2)  # 1.2 m above flat ground
-    np.testing.assert_allclose(model.geom_pos[:, 2] - half_z, -SINK)
+    np.testing.assert_allclose(data.geom_xpos[:, 2] + half_z, 1.2)  # 1.2 m above flat ground
+    np.testing.assert_allclose(data.geom_xpos[:, 2] - half_z, -SINK)
 
 
 @pytest.mark.parametrize("shape", CONCAVE)
@@ -289,7 +292,9 @@ def test_add_to_on_uneven_ground_sinks_every_geom_below_the_terrain(ground):
         *boundary_walls((0.0, 0.0, 15.0, 10.0), height=1.5),
     ]
     model, _ = compile_world(prims, ground)
-    for p, pos, size in zip(prims, model.geom_pos, model.geom_size, strict=True):
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    for p, pos, size in zip(prims, data.geom_xpos, model.geom_size, strict=True):
         half_z = size[1] if p.kind == "cylinder" else size[2]
         bottom, top = pos[2] - half_z, pos[2] + half_z
         # dense samples under the footprint

@@ -36,7 +36,7 @@ def test_every_world_compiles(overrides):
     world = build_world(scenario, SeedStreams(0))
     model = world.compile()
     assert model.nu == 2 * scenario.swarm.count
-    assert model.nhfield == 1
+    assert model.nhfield == (0 if scenario.world.terrain.kind == "flat" else 1)  # flat ground is a plane
 
 
 def test_robot_drives_straight_at_commanded_speed():
@@ -170,3 +170,22 @@ def test_unstable_simulation_stops_with_reason_and_time():
     assert "BADCTRL" in result.reason or "non-finite" in result.reason
     assert 0.9 < result.sim_time < 1.5
     assert result.summary["status"] == "unstable"
+
+
+def test_robot_placed_on_a_slope_starts_at_rest_on_its_wheels():
+    from mjswarm.world.terrain import Terrain
+
+    xs = np.linspace(0, 100, 101)
+    ramp = Terrain((0.0, 0.0, 100.0, 100.0), np.tile(np.tan(math.radians(12.0)) * xs, (101, 1)))
+    scenario = default_scenario(["swarm.count=1", "swarm.start='fixed'", "swarm.positions=[[40.0, 50.0]]",
+                                 "swarm.start_yaw=30.0", "world.obstacles.walls=false"])
+    sim = Simulation(scenario, controller_factory=lambda i, s, d, r: ConstantWheels(0.0, 0.0), terrain=ramp)
+    start = sim.backend.state()
+    sim.run(2.0)
+    end = sim.backend.state()
+    # no drop and no slide: only the velocity servo's creep (kv = 5 N·m·s/rad holds the 1.8 N·m
+    # per wheel of gravity on 12° at 0.36 rad/s of error, i.e. ~3.6 cm/s downhill)
+    assert abs(end.position[0, 2] - start.position[0, 2]) < 0.05
+    assert np.linalg.norm(end.velocity) < 0.06
+    tilt = math.degrees(math.acos(float(sim.data.xmat[sim.backend.body[0]].reshape(3, 3)[2, 2])))
+    assert tilt == pytest.approx(12.0, abs=0.5)  # chassis stands along the slope's normal

@@ -23,8 +23,6 @@ from experiments.registry import (
     Scale,
     all_experiments,
     get_experiment,
-    missing_features,
-    run_dynamics,
 )
 from experiments.runner import SweepError, command, run_sweep
 from experiments.studies.common import robots_mean
@@ -55,22 +53,14 @@ def _flatten(tree: dict, prefix: str = "") -> set[str]:
 
 
 @pytest.mark.parametrize("name", sorted(all_experiments()))
-def test_every_registered_experiment_runs_end_to_end_at_tiny_scale_or_is_refused(
-    name, tmp_path, capsys
-):
+def test_every_registered_experiment_runs_end_to_end_at_tiny_scale(name, tmp_path):
     exp = get_experiment(name)
-    missing = missing_features(exp)
-    if missing:
-        assert _cli(name, "--scale", "tiny", "--out", str(tmp_path), "--quiet") == 2
-        err = capsys.readouterr().err
-        assert err.startswith("error:") and all(f in err for f in missing)
-        assert not (tmp_path / "results.csv").exists()
-        return
     outcome = run_sweep(exp, tmp_path, scale="tiny", workers=1)
     rows = _rows(tmp_path)
     runs = exp.scale("tiny").runs
     assert len(rows) == len({(r["point"], r["seed"]) for r in rows}) == outcome.done
-    assert outcome.done == len(exp.points("tiny", run_dynamics(exp))) * runs
+    assert outcome.done == len(exp.points("tiny")) * runs
+    assert {r["dynamics"] for r in rows} == set(exp.dynamics)
     assert [r["status"] for r in rows] == ["ok"] * len(rows), [r["reason"] for r in rows]
     report = json.loads((tmp_path / "report.json").read_text())
     keys = _flatten({k: v for k, v in report.items() if k not in ("thesis", "kinematic", "meta")})
@@ -81,14 +71,13 @@ def test_every_registered_experiment_runs_end_to_end_at_tiny_scale_or_is_refused
     assert f"# {name}:" in md and "## Per grid point" in md
 
 
-def test_list_shows_each_experiment_and_whether_it_can_run(capsys):
+def test_list_shows_each_experiment_with_its_section_and_backends(capsys):
     assert _cli("--list") == 0
     out = capsys.readouterr().out.splitlines()
     assert len(out) == len(all_experiments())
     by_name = {line.split()[0]: line for line in out}
-    assert "available" in by_name["smoke"]
     for name, exp in all_experiments().items():
-        assert ("needs" in by_name[name]) == bool(missing_features(exp))
+        assert exp.section in by_name[name] and "mujoco+kinematic" in by_name[name]
 
 
 def test_thesis_reference_values_are_registered():
@@ -99,10 +88,13 @@ def test_thesis_reference_values_are_registered():
     assert report["heuristic_std_s"] == 242.1 and report["adaptive_std_s"] == 114.3
     assert report["coverage_pct.100"] == 27.55 and report["coverage_pct.900"] == 100.0
     for shape in ("rectangular", "partially_concave", "concave", "strongly_concave"):
-        assert report[f"{shape}.reached"] == 1.0 and report[f"{shape}.contacts"] == 0.0
-    for study in ("target_reaching", "obstacle_avoidance", "physical"):
+        assert report[f"reached.{shape}"] is True and report[f"contacts.{shape}"] == 0.0
+    for study in ("target_lock", "obstacle_avoidance", "motor_degradation"):
         assert report[f"{study}.faulty_allocations_while_excluded"] == 0.0
+        assert report[f"{study}.excluded_intervals"] == 1.0
+    assert report["target_lock.recovery_s"] == -40.0
     assert report["obstacle_avoidance.recovery_s"] == 168.0
+    assert report["motor_degradation.recovery_s"] == 910.0
 
 
 def test_every_grid_point_of_every_scale_is_a_valid_scenario():
@@ -110,7 +102,7 @@ def test_every_grid_point_of_every_scale_is_a_valid_scenario():
 
     for exp in all_experiments().values():
         for scale in exp.scales:
-            for point in exp.points(scale, ("mujoco", "kinematic")):
+            for point in exp.points(scale):
                 scenario = build_scenario(exp, point, 7, scale)
                 assert scenario.run.seed == 7 and scenario.run.dynamics == point.params["dynamics"]
 
@@ -120,7 +112,7 @@ def test_local_pool_and_inline_runs_give_identical_rows(tmp_path):
     run_sweep(exp, tmp_path / "one", scale="tiny", runs=2, workers=1)
     run_sweep(exp, tmp_path / "two", scale="tiny", runs=2, workers=2)
     one, two = _rows(tmp_path / "one"), _rows(tmp_path / "two")
-    assert len(one) == 2 * len(exp.points("tiny", run_dynamics(exp)))
+    assert len(one) == 2 * len(exp.points("tiny"))
     assert _without_wall(one) == _without_wall(two)
     # the rows differ by seed and point, so the comparison is a real one
     assert len({r["distance_m"] for r in one}) > 1
@@ -174,7 +166,7 @@ def test_killed_sweep_resumes_with_no_run_lost_or_duplicated(tmp_path):
         os.killpg(proc.pid, signal.SIGKILL)  # the whole sweep: driver and workers
         proc.wait()
     before = _rows(out)
-    total = 4 * len(get_experiment("smoke").points("tiny", run_dynamics(get_experiment("smoke"))))
+    total = 4 * len(get_experiment("smoke").points("tiny"))
     assert 2 <= len(before) < total, "the sweep was not killed midway"
     done = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -186,6 +178,26 @@ def test_killed_sweep_resumes_with_no_run_lost_or_duplicated(tmp_path):
     for r in before:  # what finished before the kill is kept as it was
         assert kept[(r["point"], r["seed"])] == r
     assert (out / "report.json").exists()
+
+
+def test_run_interrupted_in_a_worker_leaves_the_sweep_incomplete_and_resumable(
+    tmp_path, monkeypatch
+):
+    exp = get_experiment("smoke")
+
+    def pool(exp, jobs, scale, extra, workers):  # a worker whose second run was interrupted
+        for k, (job, row) in enumerate(runner.run_inline(exp, jobs, scale, extra)):
+            yield job, (dict(row, status="interrupted") if k == 1 else row)
+
+    monkeypatch.setattr(runner, "run_pool", pool)
+    cut = run_sweep(exp, tmp_path, scale="tiny", runs=1, workers=2)
+    total = len(exp.points("tiny"))
+    assert cut.interrupted and cut.done == total - 1
+    assert len(_rows(tmp_path)) == total - 1 and not (tmp_path / "report.json").exists()
+    monkeypatch.undo()
+    rest = run_sweep(exp, tmp_path, scale="tiny", runs=1, workers=1)
+    assert not rest.interrupted and rest.done == 1 and rest.skipped == total - 1
+    assert len(_rows(tmp_path)) == total and (tmp_path / "report.json").exists()
 
 
 def explode_on_odd_seed(summary, sim):
@@ -255,6 +267,48 @@ def test_unstable_run_is_a_row_with_its_reason_and_the_sweep_goes_on(tmp_path, m
     assert outcome.counts["unstable"] == 1
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["meta"]["status"]["mujoco"] == {"ok": 3, "unstable": 1, "error": 0}
+
+
+def sim_time(summary, sim):
+    return summary["sim_time_s"]
+
+
+def _drive(stop_when=None) -> Experiment:
+    return Experiment(
+        name="drive",
+        description="one robot drives to a waypoint",
+        section="test",
+        overrides=(
+            "world.size=20.0",
+            'controller.name="waypoint"',
+            "controller.waypoints=[[15.0, 15.0]]",
+            "tasks.specs=[]",
+            "swarm.count=1",
+        ),
+        parts=(Part("p"),),
+        metrics=(Metric("sim_time_s", sim_time, "s"), Metric("energy_j", robots_mean("energy_j"))),
+        scales={"tiny": Scale(1, ("run.duration=2.0",))},
+        dynamics=("mujoco",),
+        stop_when=stop_when,
+        stop_check_s=0.5,
+    )
+
+
+def test_stop_rule_ends_a_run_early_with_the_same_result_as_a_shorter_run(tmp_path):
+    stopped = run_sweep(_drive(lambda sim: sim.time >= 1.4), tmp_path / "a", scale="tiny")
+    short = run_sweep(_drive(), tmp_path / "b", scale="tiny", extra=("run.duration=1.5",))
+    full = run_sweep(_drive(), tmp_path / "c", scale="tiny")
+    (a,), (b,), (c,) = stopped.rows, short.rows, full.rows
+    assert a["sim_time_s"] == pytest.approx(1.5) and c["sim_time_s"] == pytest.approx(2.0)
+    assert a["energy_j"] == b["energy_j"] < c["energy_j"]
+
+
+def test_a_part_limited_to_some_scales_is_left_out_of_the_others():
+    exp = get_experiment("fairness")
+    small = {p.part for p in exp.points("small")}
+    assert {p.part for p in exp.points("tiny")} == small | {"obstacle_free", "ten_tasks"}
+    assert "all_six" in small and "obstacle_free" not in small
+    assert [p.id for p in exp.points("small")] == list(range(len(exp.points("small"))))
 
 
 def test_more_runs_only_adds_new_seeds(tmp_path):

@@ -103,23 +103,22 @@ def test_normal_matches_mujoco_ray_normal_and_finite_differences(offset_hills):
     np.testing.assert_allclose(offset_hills.slope(x, y), np.arccos(n[:, 2]), atol=1e-9)
 
 
-def test_flat_terrain_compiles_at_its_height_with_terrain_group_and_rubber_friction():
+def test_flat_terrain_compiles_as_a_plane_at_its_height_with_terrain_group_and_rubber_friction():
     flat = Terrain.flat((10.0, 20.0, 30.0, 50.0), 2.0, z=-3.0)
     assert flat.heights.shape == (16, 11) and flat.dx == 2.0 and flat.dy == 2.0
     root, model, data = compile_terrain(flat)
-    assert model.hfield_size[0][2] > 0
+    assert model.nhfield == 0  # flat ground is a plane: cheaper contacts, same surface
     mj_height, mj_normal = ray_down(model, data, [10.5, 29.9, 17.3], [20.1, 49.9, 33.3], 10.0)
     np.testing.assert_allclose(mj_height, -3.0, atol=1e-9)
     np.testing.assert_allclose(mj_normal, [[0, 0, 1]] * 3, atol=1e-12)
     assert flat.height(17.3, 33.3) == -3.0 and flat.slope(17.3, 33.3) == 0.0
     g = model.geom("terrain")
-    assert g.type[0] == mujoco.mjtGeom.mjGEOM_HFIELD
+    assert g.type[0] == mujoco.mjtGeom.mjGEOM_PLANE
     assert g.group[0] == GROUP_TERRAIN
     assert (g.contype[0], g.conaffinity[0]) == COLLIDE_TERRAIN
     np.testing.assert_allclose(g.friction, TERRAIN_FRICTION)
-    # dm_control's own compile path gives the same elevation data
-    physics = mjcf.Physics.from_mjcf_model(root)
-    np.testing.assert_array_equal(physics.model.hfield_data, model.hfield_data)
+    physics = mjcf.Physics.from_mjcf_model(root)  # dm_control's own compile path agrees
+    assert physics.model.ngeom == model.ngeom
 
 
 def test_sphere_dropped_into_mesh_depression_rests_on_bowl_floor_not_convex_hull():

@@ -2,7 +2,11 @@
 
 Repulsive: every detected obstacle particle (``Perception.obstacle_points``) pushes the robot
 away along (P_R − P_O)/|P_R − P_O| with the eq. (1) magnitude at its distance; the behavior's
-repulsive force is their sum.
+repulsive force is their sum ("linear combination of each particle force"), each particle
+weighted by ``REFERENCE_RAYS / rays`` for a sensor fan of ``rays`` rays. The weight keeps the
+field of a given obstacle the same whatever the fan's resolution: more rays sample the
+obstacle more finely instead of pushing harder (thesis-notes); with the default 32-ray fan
+the weight is 1.
 
 Tangential, the algorithm of §3.2.3.2:
 
@@ -23,6 +27,9 @@ import numpy as np
 
 from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, field_force, force_magnitude
+
+#: Obstacle-sensor fan size the repulsive field is calibrated for (one particle per 11.25°).
+REFERENCE_RAYS = 32
 
 
 def boundary_points(points_xy: np.ndarray, nearest: int, n: int, gap: float) -> np.ndarray:
@@ -72,17 +79,26 @@ def tangential_direction(tangent_xy: np.ndarray, heading: np.ndarray) -> np.ndar
 
 
 class ObstacleAvoidance(Behavior):
-    """Repulsive + tangential obstacle avoidance force (Table 1: two parameter sets)."""
+    """Repulsive + tangential obstacle avoidance force (Table 1: two parameter sets).
+
+    ``rays`` is the number of rays in the robot's obstacle-sensor fan (``sensors.obstacle_rays``).
+    """
 
     name = "obstacle_avoidance"
 
     def __init__(
-        self, repulsive: FieldParams, tangential: FieldParams, n_points: int = 7, gap: float = 1.0
+        self,
+        repulsive: FieldParams,
+        tangential: FieldParams,
+        n_points: int = 7,
+        gap: float = 1.0,
+        rays: int = REFERENCE_RAYS,
     ) -> None:
         self.repulsive = repulsive
         self.tangential = tangential
         self.n_points = n_points
         self.gap = gap
+        self.weight = REFERENCE_RAYS / rays
 
     def respond(self, stimulus: Stimulus) -> BehaviorOutput:
         p = stimulus.perception
@@ -90,6 +106,7 @@ class ObstacleAvoidance(Behavior):
         if len(pts) == 0:
             return QUIET
         f_rep, dist = field_force(p.position, pts, self.repulsive, attract=False)
+        f_rep = self.weight * f_rep
         i = int(np.argmin(dist))
         f_tan = np.zeros(3)
         mag_tan = float(force_magnitude(dist[i], self.tangential))

@@ -5,6 +5,8 @@ inhibit and reset buses from the robot's state.
   wanders are suppressed (§3.2.2.6: communication is active "except when executing a task").
 - Stuck (physical situation, §3.2.4): target reaching, communication and adaptive wander are
   inhibited; on the tick it is detected both wanders are reset (a fresh wander direction/point).
+  In a goal minimum (no progress towards the goal) only target reaching and communication are
+  inhibited, so the robot wanders away as a free robot would.
 - When a hold ends both wanders are reset (a wander starts afresh, §3.2.3.4).
 - Behaviors the scenario disables are always inhibited.
 """
@@ -14,10 +16,11 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from controllers.behaviors.physical_situation import NOT_STUCK, Situation
+from controllers.behaviors.physical_situation import GOAL_MINIMUM, NOT_STUCK, Situation
 
 GOAL_AND_WANDER = ("target_reaching", "communication", "adaptive_wander", "heuristic_wander")
 STUCK_INHIBITS = ("target_reaching", "communication", "adaptive_wander")
+GOALS = ("target_reaching", "communication")
 WANDERS = ("adaptive_wander", "heuristic_wander")
 
 
@@ -44,7 +47,9 @@ class StateEvaluation:
         suppress = set(GOAL_AND_WANDER) if hold else set()
         inhibit = set(self.disabled)
         reset: set[str] = set()
-        if situation.stuck != NOT_STUCK:
+        if situation.stuck == GOAL_MINIMUM:
+            inhibit.update(GOALS)
+        elif situation.stuck != NOT_STUCK:
             inhibit.update(STUCK_INHIBITS)
         if situation.onset or (self.was_holding and not hold):
             reset.update(WANDERS)

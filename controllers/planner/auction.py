@@ -65,6 +65,13 @@ _DONE_TOLERANCE = 0.5  # s: executing at least Λ − this when the task vanishe
 _LOST_TIME = 3.0  # s: a locked target not sensed for this long (before arrival) is given up
 _SILENCE_REPORTS = 5  # a worker unheard for this many report periods is lost; an orphan gives up
 _EPS = 1e-6  # s: clock comparisons tolerate float round-off of summed ticks
+_ROBOT_TOUCH = 1.2  # m: a bump with a detected robot this close is a robot contact
+
+
+def _obstacle_contact(p: Perception) -> bool:
+    """An obstacle-avoidance failure (§4.2.2.7.3): the bump sensor fired and no robot the robot
+    detector sees is close enough to be what it hit (bumping a robot is not an obstacle crash)."""
+    return p.chassis_contact and not any(r.distance < _ROBOT_TOUCH for r in p.robots)
 
 
 def draw_clock_offsets(config: AllocationConfig, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -183,7 +190,7 @@ class TaskAllocator:
         self.p = perception
         self._out = []
         self.fitness.observe(
-            self.now, len(perception.obstacle_points) > 0, perception.chassis_contact
+            self.now, len(perception.obstacle_points) > 0, _obstacle_contact(perception)
         )
         self.terms = self.fitness.terms(self.now, coverage)
         self._targets = {d.task_id: d for d in perception.targets}

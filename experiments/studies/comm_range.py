@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from experiments.registry import Axis, Experiment, Metric, Part, ReportKey, Scale
-from experiments.studies.common import BEHAVIOR, NO_OBSTACLES, all_tasks_done_time
+from experiments.studies.common import BEHAVIOR, NO_OBSTACLES, all_tasks_done_time, no_task_left
 from experiments.studies.target_reaching import fraction_reached
 
 ROBOTS = (4, 6, 8)
@@ -164,9 +164,7 @@ COMM_RANGE = Experiment(
             "tar",
             axes=(
                 Axis("robots", ROBOTS, key="swarm.count", scaled={"tiny": (4,)}),
-                Axis(
-                    "tasks", TASKS, template=CORRELATED, scaled={"small": (5, 15, 30), "tiny": (5,)}
-                ),
+                Axis("tasks", TASKS, template=CORRELATED, scaled={"small": (5, 15), "tiny": (5,)}),
                 Axis(
                     "range_m",
                     RANGES,
@@ -198,8 +196,8 @@ COMM_RANGE = Experiment(
     figures=figures,
     scales={
         "tiny": Scale(1, ("run.duration=1.0",)),
-        "small": Scale(3, ("run.duration=1800.0",)),
+        "small": Scale(1, ("run.duration=1800.0",)),
         "full": Scale(100, ("run.duration=3600.0",)),
     },
-    requires=("behavior", "tasks", "auction"),
+    stop_when=no_task_left,
 )

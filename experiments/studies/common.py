@@ -116,6 +116,21 @@ def min_robot_distance(summary: dict[str, Any], sim: Any) -> float:
     return float(d[:, iu[0], iu[1]].min())
 
 
+def no_task_left(sim: Any) -> bool:
+    """Stop rule: every deployed task is done (§6.3, §6.4: targets are not replaced)."""
+    return sim.tasks.active_count == 0
+
+
+def covered(level: float):
+    """Stop rule: the team coverage (§6.2) has reached ``level`` (0-1)."""
+
+    def rule(sim: Any) -> bool:
+        return float(np.mean(np.isfinite(first_visit_times(sim, coverage_cell(sim))))) >= level
+
+    rule.__name__ = f"covered_{level:g}"
+    return rule
+
+
 def completion_log(summary: dict[str, Any], sim: Any = None) -> list[Sequence[float]]:
     """Rows (t s, robot, leaf id, root id), one per robot per completed subtask: the summary's
     ``tasks.completion_log`` if it has one, else the run's ``sim.tasks.completion_log``."""

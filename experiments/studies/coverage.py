@@ -3,7 +3,7 @@
 
 Coverage C = c_n / G (§6.2) is computed from the recorded trajectory on the coverage map's grid
 (cells 2ρ·PSR = 16 m): a cell is covered once the robot has been in it. No summary key is
-needed beyond ``sim_time_s``.
+needed beyond ``sim_time_s``. The time-to-95 % studies stop a run once 95 % is covered.
 
 - ``heuristic-coverage`` (Table 7): coverage % at 100, 200, 300, 400 and 900 s with heuristic
   wander only (adaptive wander inhibited).
@@ -22,6 +22,7 @@ from experiments.studies.common import (
     NO_OBSTACLES,
     NO_TASKS,
     coverage_at,
+    covered,
     time_to_coverage,
 )
 
@@ -54,7 +55,6 @@ HEURISTIC_COVERAGE = Experiment(
         "small": Scale(4, ("run.duration=900.0",)),
         "full": Scale(30, ("run.duration=900.0",)),
     },
-    requires=("behavior",),
 )
 
 WANDER = {
@@ -108,7 +108,7 @@ COVERAGE_TIME = Experiment(
         "small": Scale(4, ("run.duration=1500.0",)),
         "full": Scale(30, ("run.duration=3000.0",)),
     },
-    requires=("behavior",),
+    stop_when=covered(0.95),
 )
 
 TIMEOUTS = (50.0, 100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 800.0)
@@ -157,7 +157,7 @@ COVERAGE_TIMEOUT = Experiment(
         "small": Scale(3, ("run.duration=1500.0",)),
         "full": Scale(30, ("run.duration=3000.0",)),
     },
-    requires=("behavior",),
+    stop_when=covered(0.95),
 )
 
 EXPERIMENTS = (HEURISTIC_COVERAGE, COVERAGE_TIME, COVERAGE_TIMEOUT)

@@ -1,7 +1,7 @@
-"""``smoke``: the current simulation (waypoint controller) over a few swarm sizes.
+"""``smoke``: the physics core alone (the waypoint controller, no tasks) over a few swarm sizes.
 
-It needs nothing beyond the physics core, so it exercises the runner, the backends and the
-report end to end. Summary keys used: ``robots[].distance_m``, ``robots[].energy_j``,
+Quick and independent of the behavior brain's tuning, it is what the runner's own tests
+(backends, resume, reports) sweep. Summary keys used: ``robots[].distance_m``, ``robots[].energy_j``,
 ``robots[].collisions``.
 """
 
@@ -14,7 +14,12 @@ SMOKE = Experiment(
     name="smoke",
     description="physics-core check: robots drive to a waypoint; distance, energy, collisions vs swarm size",
     section="runner check",
-    overrides=("world.size=20.0", "controller.waypoints=[[15.0, 15.0]]", "tasks.specs=[]"),
+    overrides=(
+        "world.size=20.0",
+        'controller.name="waypoint"',
+        "controller.waypoints=[[15.0, 15.0]]",
+        "tasks.specs=[]",
+    ),
     parts=(
         Part("drive", axes=(Axis("count", (1, 2, 3), key="swarm.count", scaled={"tiny": (1, 2)}),)),
     ),

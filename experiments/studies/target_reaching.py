@@ -22,7 +22,13 @@ from __future__ import annotations
 from typing import Any
 
 from experiments.registry import Axis, Experiment, Metric, Part, ReportKey, Scale
-from experiments.studies.common import BEHAVIOR, NO_OBSTACLES, robots_mean, summary_value
+from experiments.studies.common import (
+    BEHAVIOR,
+    NO_OBSTACLES,
+    no_task_left,
+    robots_mean,
+    summary_value,
+)
 
 RING8 = (
     (20.0, 20.0),
@@ -188,7 +194,7 @@ TARGET_REACHING = Experiment(
         "small": Scale(2, ("run.duration=900.0",)),
         "full": Scale(30, ("run.duration=3600.0",)),
     },
-    requires=("behavior", "tasks"),
+    stop_when=no_task_left,
 )
 
 EXPERIMENTS = (TARGET_REACHING,)

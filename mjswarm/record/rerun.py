@@ -367,7 +367,9 @@ class RerunRecorder:
                 g = m.geom(f"obstacle_{k}").id
             except KeyError:
                 continue
-            row = (m.geom_pos[g].copy(), m.geom_size[g].copy(), _xyzw(m.geom_quat[g]))
+            quat = np.zeros(4)
+            mujoco.mju_mat2Quat(quat, sim.data.geom_xmat[g])  # world pose: obstacles sit in static bodies
+            row = (sim.data.geom_xpos[g].copy(), m.geom_size[g].copy(), _xyzw(quat))
             (boxes if int(m.geom_type[g]) == mujoco.mjtGeom.mjGEOM_BOX else cyls).append(row)
         col = (140, 115, 90)
         if boxes:

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from mjswarm.robot import AXLE_HEIGHT, CHASSIS_RADIUS, RobotSpec, attach_robot
+from mjswarm.robot import CHASSIS_RADIUS, RobotSpec, attach_robot
 from mjswarm.scenario import Scenario, ScenarioError
 from mjswarm.seeding import SeedStreams
 from mjswarm.world import obstacles as obstacle_lib
@@ -153,8 +153,7 @@ def build_world(scenario: Scenario, streams: SeedStreams, marker_count: int = 0,
     for i in range(sw.count):
         spec = RobotSpec(i, float(starts[i, 0]), float(starts[i, 1]), float(yaws[i]),
                          sw.primary_types[i % len(sw.primary_types)], sw.comm_units[i % len(sw.comm_units)])
-        z = float(terrain.height(spec.x, spec.y)) + AXLE_HEIGHT + 0.01
-        attach_robot(root, spec, z, sw.max_speed)
+        attach_robot(root, spec, float(terrain.height(spec.x, spec.y)), terrain.normal(spec.x, spec.y), sw.max_speed)
         robots.append(spec)
     add_markers(root, marker_count)
     return World(scenario, terrain, tuple(prims), tuple(robots), root, marker_count)

@@ -373,8 +373,8 @@ def add_to(
     prefix: str = "obstacle",
     rgba: Sequence[float] = (0.55, 0.45, 0.35, 1),
 ) -> list[mjcf.Element]:
-    """Add ``prims`` as static geoms to ``root.worldbody`` (group ``GROUP_OBSTACLE``, collision
-    bits ``COLLIDE_OBSTACLE``), named ``{prefix}_{i}``.
+    """Add ``prims`` as static geoms, each in its own static body of ``root.worldbody`` (group
+    ``GROUP_OBSTACLE``, collision bits ``COLLIDE_OBSTACLE``), body and geom named ``{prefix}_{i}``.
 
     Each reaches from ``SINK`` m below the lowest terrain point under its footprint to its
     ``height`` above the highest, so it stands on uneven terrain. ``ground_height(x, y)`` m is
@@ -389,14 +389,20 @@ def add_to(
         half_z = (top - bottom) / 2.0
         hx, hy = p.half_size
         size = [hx, half_z] if p.kind == "cylinder" else [hx, hy, half_z]
+        # Each obstacle is its own static body: MuJoCo's broad phase then prunes it by its
+        # body's bounding volume (measured -20 % physics time at 50 robots, BENCHMARKS.md).
+        body = root.worldbody.add(
+            "body",
+            name=f"{prefix}_{i}",
+            pos=[p.center[0], p.center[1], bottom + half_z],
+            quat=[math.cos(p.yaw / 2.0), 0.0, 0.0, math.sin(p.yaw / 2.0)],
+        )
         geoms.append(
-            root.worldbody.add(
+            body.add(
                 "geom",
                 name=f"{prefix}_{i}",
                 type=p.kind,
                 size=size,
-                pos=[p.center[0], p.center[1], bottom + half_z],
-                quat=[math.cos(p.yaw / 2.0), 0.0, 0.0, math.sin(p.yaw / 2.0)],
                 group=GROUP_OBSTACLE,
                 contype=contype,
                 conaffinity=conaffinity,

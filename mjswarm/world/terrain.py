@@ -217,6 +217,13 @@ class Terrain:
         step = 0.5 * min(self.dx, self.dy) if step is None else float(step)
         if not step > 0:
             raise ValueError(f"expected step > 0 m, got {step}")
+        clear = np.minimum(p0[:, 2], p1[:, 2]) >= self.zmax  # above every terrain point: no sampling
+        if clear.all():
+            return clear
+        if clear.any():
+            out = clear.copy()
+            out[~clear] = self.line_of_sight(p0[~clear], p1[~clear], step)
+            return out
         n = p0.shape[0]
         length = np.hypot(*(p1[:, :2] - p0[:, :2]).T)
         count = np.ceil(length / step).astype(int) + 1  # samples per segment, >= 1
@@ -238,10 +245,25 @@ class Terrain:
         MuJoCo reads the +y row first), so the model needs no asset files: it survives
         ``mjcf.Physics.from_mjcf_model(root)`` and
         ``mujoco.MjModel.from_xml_string(root.to_xml_string(), root.get_assets())``. A perfectly
-        flat terrain gets all-zero elevations and ``z_top`` = 1 m (MuJoCo needs z_top > 0)."""
+        flat terrain becomes a plane geom instead (same surface, cheaper contacts)."""
         nrow, ncol = self.heights.shape
         xmin, ymin, xmax, ymax = self.region
         span = self.zmax - self.zmin
+        if span == 0:
+            # Flat ground collides as a plane: the same surface, and sphere-plane contacts cost
+            # about 1/1.6 of sphere-hfield ones (measured at 50 robots, BENCHMARKS.md).
+            return root.worldbody.add(
+                "geom",
+                name=name,
+                type="plane",
+                size=(0.5 * (xmax - xmin), 0.5 * (ymax - ymin), max(self.dx, self.dy)),
+                pos=(0.5 * (xmin + xmax), 0.5 * (ymin + ymax), self.zmin),
+                group=GROUP_TERRAIN,
+                contype=COLLIDE_TERRAIN[0],
+                conaffinity=COLLIDE_TERRAIN[1],
+                friction=TERRAIN_FRICTION,
+                rgba=TERRAIN_RGBA,
+            )
         elevation = (self.heights - self.zmin) / span if span > 0 else np.zeros_like(self.heights)
         size = (0.5 * (xmax - xmin), 0.5 * (ymax - ymin), span if span > 0 else 1.0, BASE_DEPTH)
         root.asset.add(

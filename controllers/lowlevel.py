@@ -57,8 +57,9 @@ def signed_angle(a: np.ndarray, b: np.ndarray, normal: np.ndarray) -> float:
     return math.atan2(sin, ax * bx + ay * by + az * bz)
 
 
-def twist_towards(direction: np.ndarray, speed: float, perception: Perception,
-                  p: DiffDriveParams) -> tuple[float, float]:
+def twist_towards(
+    direction: np.ndarray, speed: float, perception: Perception, p: DiffDriveParams
+) -> tuple[float, float]:
     """(v, ω) that turns the robot towards ``direction`` (3,) and drives at ``speed`` m/s.
 
     The direction is projected onto the terrain tangent plane; forward speed falls with the
@@ -76,7 +77,9 @@ def twist_towards(direction: np.ndarray, speed: float, perception: Perception,
     return v, omega
 
 
-def command_from_force(force: np.ndarray, perception: Perception, p: DiffDriveParams) -> WheelCommand:
+def command_from_force(
+    force: np.ndarray, perception: Perception, p: DiffDriveParams
+) -> WheelCommand:
     """Wheel command for a potential-field force (3,): speed ∝ |tangential force| up to the max."""
     n = perception.terrain_normal
     ft = force - np.dot(force, n) * n

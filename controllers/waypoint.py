@@ -18,8 +18,14 @@ class WaypointController:
     """Drives at ``speed`` m/s (default: the robot's maximum) through ``waypoints`` (x, y) m,
     each reached within ``tolerance`` m; slows down over the last ``slow_radius`` m."""
 
-    def __init__(self, waypoints: Sequence[tuple[float, float]], drive: DiffDriveParams,
-                 tolerance: float = 0.5, speed: float | None = None, slow_radius: float = 2.0) -> None:
+    def __init__(
+        self,
+        waypoints: Sequence[tuple[float, float]],
+        drive: DiffDriveParams,
+        tolerance: float = 0.5,
+        speed: float | None = None,
+        slow_radius: float = 2.0,
+    ) -> None:
         self.waypoints = [np.asarray(w, dtype=float) for w in waypoints]
         self.drive = drive
         self.tolerance = tolerance
@@ -40,5 +46,8 @@ class WaypointController:
         speed = self.speed * (min(1.0, dist / self.slow_radius) if last else 1.0)
         direction = np.array([delta[0], delta[1], 0.0])
         v, omega = twist_towards(direction, speed, perception, self.drive)
-        return ControlOutput(wheels_from_twist(v, omega, self.drive), force=direction,
-                             activity={"waypoint": float(self.index)})
+        return ControlOutput(
+            wheels_from_twist(v, omega, self.drive),
+            force=direction,
+            activity={"waypoint": float(self.index)},
+        )

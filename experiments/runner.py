@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import io
 import json
 import math
@@ -403,19 +404,37 @@ class SweepOutcome:
     rows: list[dict[str, Any]]
 
 
-def _check_manifest(out: Path, exp: Experiment, scale: str, extra: Sequence[str]) -> None:
+def definition_digest(exp: Experiment, points: Sequence[Point], scale: str) -> str:
+    """A digest of what the runs of ``exp`` at ``scale`` simulate (overrides, scenario files),
+    so that a folder is not resumed after the study's definition changed."""
+    text = json.dumps(
+        [list(exp.overrides_at(scale)), [[p.base, list(p.overrides)] for p in points]]
+    )
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _check_manifest(
+    out: Path, exp: Experiment, scale: str, extra: Sequence[str], points: Sequence[Point]
+) -> None:
     from mjswarm.outputs import write_json_atomic
 
-    manifest = {"experiment": exp.name, "scale": scale, "set": list(extra)}
+    manifest = {
+        "experiment": exp.name,
+        "scale": scale,
+        "set": list(extra),
+        "definition": definition_digest(exp, points, scale),
+    }
     path = out / "sweep.json"
     if path.exists():
         old = json.loads(path.read_text())
         for key in manifest:
             if old.get(key) != manifest[key]:
-                raise SweepError(
-                    f"{out} holds a sweep with {key} = {old.get(key)!r}, not "
-                    f"{manifest[key]!r}; use another --out"
+                why = (
+                    "the study's definition changed since"
+                    if key == "definition"
+                    else f"{key} = {old.get(key)!r}, not {manifest[key]!r}"
                 )
+                raise SweepError(f"{out} holds a sweep with {why}; use another --out")
     write_json_atomic(path, manifest)
 
 
@@ -457,7 +476,7 @@ def run_sweep(
     for p in points:  # every point's scenario is valid before anything runs
         build_scenario(exp, p, seeds[0], scale, extra)
     out.mkdir(parents=True, exist_ok=True)
-    _check_manifest(out, exp, scale, extra)
+    _check_manifest(out, exp, scale, extra, points)
     results = ResultsFile(out / "results.csv", exp)
     results.load(points)
     jobs = [Job(p, s) for p in points for s in seeds if (p.id, s) not in results.rows]

@@ -27,16 +27,35 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _add_run(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="run a scenario", description=(
-        "Run a scenario (the embedded default, thesis Table 11, when none is given) and write "
-        "DIR/summary.json. Exit status: 0 ok, 1 the run failed (unstable), 2 bad input."))
-    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the embedded Table 11 scenario)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a scenario key, e.g. --set run.duration=60 (repeatable; VALUE is TOML)")
-    p.add_argument("--out", metavar="DIR", default="runs/latest",
-                   help="output folder for summary.json and trajectory.npz (default: runs/latest)")
+    p = sub.add_parser(
+        "run",
+        help="run a scenario",
+        description=(
+            "Run a scenario (the embedded default, thesis Table 11, when none is given) and write "
+            "DIR/summary.json. Exit status: 0 ok, 1 the run failed (unstable), 2 bad input."
+        ),
+    )
+    p.add_argument(
+        "scenario", nargs="?", help="scenario TOML file (default: the embedded Table 11 scenario)"
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key, e.g. --set run.duration=60 (repeatable; VALUE is TOML)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        default="runs/latest",
+        help="output folder for summary.json and trajectory.npz (default: runs/latest)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--dump-mjcf", metavar="FILE", help="write the compiled world's MJCF XML to FILE")
+    p.add_argument(
+        "--dump-mjcf", metavar="FILE", help="write the compiled world's MJCF XML to FILE"
+    )
     p.add_argument("--duration", type=float, metavar="S", help="shorthand for --set run.duration=S")
     _add_record_options(p)
     p.set_defaults(func=cmd_run)
@@ -48,6 +67,7 @@ def _arg_type(parse, name: str):
             return parse(text)
         except ValueError as err:
             raise argparse.ArgumentTypeError(str(err)) from None
+
     convert.__name__ = name
     return convert
 
@@ -57,17 +77,47 @@ def _add_record_options(p: argparse.ArgumentParser) -> None:
     from mjswarm.record.video import parse_camera, parse_positive, parse_size
 
     g = p.add_argument_group("recording")
-    g.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording of the run to FILE.rrd")
-    g.add_argument("--rerun-spawn", action="store_true", help="also stream to a Rerun viewer when one is available")
-    g.add_argument("--video", metavar="FILE.mp4", help="render an H.264 MP4 offscreen (MUJOCO_GL=egl, else osmesa)")
-    g.add_argument("--video-fps", type=_arg_type(parse_positive, "fps"), default=30.0, metavar="FPS",
-                   help="video frame rate (default: 30)")
-    g.add_argument("--video-size", type=_arg_type(parse_size, "size"), default=(960, 540), metavar="WxH",
-                   help="video size in pixels, even numbers (default: 960x540)")
-    g.add_argument("--video-speed", type=_arg_type(parse_positive, "speed"), default=10.0, metavar="X",
-                   help="simulated seconds per second of video (default: 10)")
-    g.add_argument("--camera", type=_arg_type(parse_camera, "camera"), default="top", metavar="top|track:ID|orbit",
-                   help="video camera: top-down over the region, tracking robot ID, or orbiting (default: top)")
+    g.add_argument(
+        "--rerun", metavar="FILE.rrd", help="write a Rerun recording of the run to FILE.rrd"
+    )
+    g.add_argument(
+        "--rerun-spawn",
+        action="store_true",
+        help="also stream to a Rerun viewer when one is available",
+    )
+    g.add_argument(
+        "--video",
+        metavar="FILE.mp4",
+        help="render an H.264 MP4 offscreen (MUJOCO_GL=egl, else osmesa)",
+    )
+    g.add_argument(
+        "--video-fps",
+        type=_arg_type(parse_positive, "fps"),
+        default=30.0,
+        metavar="FPS",
+        help="video frame rate (default: 30)",
+    )
+    g.add_argument(
+        "--video-size",
+        type=_arg_type(parse_size, "size"),
+        default=(960, 540),
+        metavar="WxH",
+        help="video size in pixels, even numbers (default: 960x540)",
+    )
+    g.add_argument(
+        "--video-speed",
+        type=_arg_type(parse_positive, "speed"),
+        default=10.0,
+        metavar="X",
+        help="simulated seconds per second of video (default: 10)",
+    )
+    g.add_argument(
+        "--camera",
+        type=_arg_type(parse_camera, "camera"),
+        default="top",
+        metavar="top|track:ID|orbit",
+        help="video camera: top-down over the region, tracking robot ID, or orbiting (default: top)",
+    )
 
 
 def _recorders(args: argparse.Namespace, out: Path) -> list:
@@ -82,18 +132,30 @@ def _recorders(args: argparse.Namespace, out: Path) -> list:
     if args.video:
         from mjswarm.record.video import VideoRecorder
 
-        recorders.append(VideoRecorder(args.video, fps=args.video_fps, size=args.video_size, camera=args.camera,
-                                       speed=args.video_speed))
+        recorders.append(
+            VideoRecorder(
+                args.video,
+                fps=args.video_fps,
+                size=args.video_size,
+                camera=args.camera,
+                speed=args.video_speed,
+            )
+        )
     return recorders
 
 
 def _add_bench(sub: argparse._SubParsersAction) -> None:
     from mjswarm.bench import add_arguments
 
-    p = sub.add_parser("bench", help="measure simulation speed", description=(
-        "Robot-seconds simulated per wall-second per core for 5, 50, 200 and 1,000 robots on "
-        "each backend, and the ratio of the full loop to raw mj_step on the same model, "
-        "measured side by side in one process per case."))
+    p = sub.add_parser(
+        "bench",
+        help="measure simulation speed",
+        description=(
+            "Robot-seconds simulated per wall-second per core for 5, 50, 200 and 1,000 robots on "
+            "each backend, and the ratio of the full loop to raw mj_step on the same model, "
+            "measured side by side in one process per case."
+        ),
+    )
     add_arguments(p)
     p.set_defaults(func=cmd_bench)
 
@@ -101,8 +163,11 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
 def _add_experiment(sub: argparse._SubParsersAction) -> None:
     from experiments.runner import EXPERIMENT_HELP, add_arguments, command
 
-    p = sub.add_parser("experiment", help="run a thesis study (a sweep) and report it beside the thesis",
-                       description=EXPERIMENT_HELP)
+    p = sub.add_parser(
+        "experiment",
+        help="run a thesis study (a sweep) and report it beside the thesis",
+        description=EXPERIMENT_HELP,
+    )
     add_arguments(p)
     p.set_defaults(func=command)
 
@@ -145,8 +210,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     for note in (n for r in sim.recorders for n in getattr(r, "notes", ())):
         print(f"note: {note}", file=sys.stderr)
     if not args.quiet:
-        print(f"{result.status}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s "
-              f"→ {out / 'summary.json'}", file=sys.stderr)
+        print(
+            f"{result.status}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s "
+            f"→ {out / 'summary.json'}",
+            file=sys.stderr,
+        )
     if result.status != "ok":
         print(f"error: run {result.status}: {result.reason}", file=sys.stderr)
         return EXIT_FAILED
@@ -154,9 +222,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _add_plot(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("plot", help="draw a finished run's figures", description=(
-        "Draw the thesis's figures (paths, coverage map, fitness, tasks) from RUN_DIR's summary.json, "
-        "trajectory.npz and timeseries.npz into RUN_DIR/figures/ (or --out)."))
+    p = sub.add_parser(
+        "plot",
+        help="draw a finished run's figures",
+        description=(
+            "Draw the thesis's figures (paths, coverage map, fitness, tasks) from RUN_DIR's summary.json, "
+            "trajectory.npz and timeseries.npz into RUN_DIR/figures/ (or --out)."
+        ),
+    )
     p.add_argument("run_dir", metavar="RUN_DIR", help="output folder of a finished `mjswarm run`")
     p.add_argument("--out", metavar="DIR", help="folder for the PNGs (default: RUN_DIR/figures)")
     p.set_defaults(func=cmd_plot)

@@ -24,8 +24,12 @@ class ScenarioError(ValueError):
         super().__init__(f"{where}{key or '<root>'}: {message}")
 
 
-def rng(ge: float | None = None, gt: float | None = None, le: float | None = None,
-        lt: float | None = None) -> dict[str, float]:
+def rng(
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+    lt: float | None = None,
+) -> dict[str, float]:
     """Metadata for a range-checked field: ``field(default=1.0, metadata=rng(gt=0))``."""
     return {k: v for k, v in (("ge", ge), ("gt", gt), ("le", le), ("lt", lt)) if v is not None}
 
@@ -86,10 +90,15 @@ def parse_value(tp: Any, value: Any, key: str, source: str) -> Any:
             fail()
         args = get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(parse_value(args[0], v, f"{key}[{i}]", source) for i, v in enumerate(value))
+            return tuple(
+                parse_value(args[0], v, f"{key}[{i}]", source) for i, v in enumerate(value)
+            )
         if len(value) != len(args):
             fail()
-        return tuple(parse_value(a, v, f"{key}[{i}]", source) for i, (a, v) in enumerate(zip(args, value, strict=True)))
+        return tuple(
+            parse_value(a, v, f"{key}[{i}]", source)
+            for i, (a, v) in enumerate(zip(args, value, strict=True))
+        )
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             fail()

@@ -88,8 +88,12 @@ class MujocoBackend:
         self.root_jnt = np.array([m.body_jntadr[m.body(f"{s}/").id] for s in names])
         self.qpos_adr = m.jnt_qposadr[self.root_jnt]
         self.qvel_adr = m.jnt_dofadr[self.root_jnt]
-        self.act = np.array([[m.actuator(f"{s}/wheel_{side}").id for side in ("left", "right")] for s in names])
-        wj = np.array([[m.joint(f"{s}/wheel_{side}").id for side in ("left", "right")] for s in names])
+        self.act = np.array(
+            [[m.actuator(f"{s}/wheel_{side}").id for side in ("left", "right")] for s in names]
+        )
+        wj = np.array(
+            [[m.joint(f"{s}/wheel_{side}").id for side in ("left", "right")] for s in names]
+        )
         self.wheel_dof = m.jnt_dofadr[wj]
         self.chassis_geom = np.array([m.geom(f"{s}/chassis").id for s in names])
         # map geom id -> robot index for chassis geoms (-1 elsewhere)

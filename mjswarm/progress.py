@@ -11,9 +11,16 @@ class ProgressBar:
     """Progress of one run of ``total`` simulated seconds; ``update(sim_t, wall_s)`` each tick."""
 
     def __init__(self, total: float, desc: str = "run", min_interval: float = 0.5) -> None:
-        self._bar = tqdm(total=round(total, 3), desc=desc, unit="sim-s", file=sys.stderr, mininterval=min_interval,
-                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim-s "
-                                    "[{elapsed}<{remaining}{postfix}]", dynamic_ncols=True)
+        self._bar = tqdm(
+            total=round(total, 3),
+            desc=desc,
+            unit="sim-s",
+            file=sys.stderr,
+            mininterval=min_interval,
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim-s "
+            "[{elapsed}<{remaining}{postfix}]",
+            dynamic_ncols=True,
+        )
         self._shown = 0.0
 
     def update(self, sim_t: float, wall_s: float) -> None:

@@ -50,8 +50,12 @@ class RobotSpec:
 
 def drive_params(max_speed: float, max_turn_rate: float) -> DiffDriveParams:
     """Low-level controller parameters that match the robot model."""
-    return DiffDriveParams(wheel_radius=WHEEL_RADIUS, track_width=TRACK_WIDTH,
-                           max_speed=max_speed, max_turn_rate=max_turn_rate)
+    return DiffDriveParams(
+        wheel_radius=WHEEL_RADIUS,
+        track_width=TRACK_WIDTH,
+        max_speed=max_speed,
+        max_turn_rate=max_turn_rate,
+    )
 
 
 def robot_mjcf(spec: RobotSpec, max_speed: float) -> mjcf.RootElement:
@@ -67,8 +71,9 @@ def robot_mjcf(spec: RobotSpec, max_speed: float) -> mjcf.RootElement:
     return root
 
 
-def attach_robot(arena: mjcf.RootElement, spec: RobotSpec, ground: float, normal: np.ndarray,
-                 max_speed: float) -> mjcf.Element:
+def attach_robot(
+    arena: mjcf.RootElement, spec: RobotSpec, ground: float, normal: np.ndarray, max_speed: float
+) -> mjcf.Element:
     """Attach a robot standing on the terrain at (x, y) — ground height ``ground`` m, unit
     surface normal ``normal`` (3,) — with heading ``yaw`` and a free joint; returns the frame.
     The chassis z axis is the normal and the axle one wheel radius off the surface (plus 5 mm),

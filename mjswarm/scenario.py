@@ -35,10 +35,20 @@ class RunConfig:
     def check(self) -> list[tuple[str, str]]:
         period = 1.0 / self.control_hz
         if self.physics_dt > period + 1e-12:
-            return [("physics_dt", f"expected at most the control period {period:g} s, got {self.physics_dt:g}")]
+            return [
+                (
+                    "physics_dt",
+                    f"expected at most the control period {period:g} s, got {self.physics_dt:g}",
+                )
+            ]
         ratio = period / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-6:
-            return [("physics_dt", f"expected a divisor of the control period {period:g} s, got {self.physics_dt:g}")]
+            return [
+                (
+                    "physics_dt",
+                    f"expected a divisor of the control period {period:g} s, got {self.physics_dt:g}",
+                )
+            ]
         return []
 
     @property
@@ -78,7 +88,9 @@ class ObstacleSpec:
     shape (Figs 47-50). ``position`` (x, y) m; ``size`` (length, width) m of the footprint
     (for a cylinder: (diameter, diameter)); ``height`` m; ``yaw`` degrees."""
 
-    shape: Literal["box", "cylinder", "rectangular", "partially_concave", "concave", "strongly_concave"] = "box"
+    shape: Literal[
+        "box", "cylinder", "rectangular", "partially_concave", "concave", "strongly_concave"
+    ] = "box"
     position: tuple[float, float] = (0.0, 0.0)
     size: tuple[float, float] = field(default=(2.0, 2.0), metadata=rng(gt=0))
     height: float = field(default=1.0, metadata=rng(gt=0))
@@ -155,7 +167,12 @@ class SwarmConfig:
 
     def check(self) -> list[tuple[str, str]]:
         if self.start == "fixed" and len(self.positions) != self.count:
-            return [("positions", f"expected {self.count} (x, y) positions for start = 'fixed', got {len(self.positions)}")]
+            return [
+                (
+                    "positions",
+                    f"expected {self.count} (x, y) positions for start = 'fixed', got {len(self.positions)}",
+                )
+            ]
         if not self.primary_types:
             return [("primary_types", "expected at least one primary sensor type")]
         if not self.comm_units:
@@ -267,9 +284,19 @@ class TasksConfig:
     def check(self) -> list[tuple[str, str]]:
         for i, spec in enumerate(self.specs):
             if spec.kind == "uncorrelated" and spec.kappa != 1:
-                return [(f"specs[{i}].kappa", f"expected 1 for an uncorrelated task (§4.1.1), got {spec.kappa}")]
+                return [
+                    (
+                        f"specs[{i}].kappa",
+                        f"expected 1 for an uncorrelated task (§4.1.1), got {spec.kappa}",
+                    )
+                ]
             if self.deployment == "fixed" and len(spec.positions) != spec.count:
-                return [(f"specs[{i}].positions", f"expected {spec.count} (x, y) positions for deployment = 'fixed', got {len(spec.positions)}")]
+                return [
+                    (
+                        f"specs[{i}].positions",
+                        f"expected {spec.count} (x, y) positions for deployment = 'fixed', got {len(spec.positions)}",
+                    )
+                ]
         if self.deployment == "regional":
             if self.region is None:
                 return [("region", "expected (x0, y0, x1, y1) for deployment = 'regional'")]
@@ -317,9 +344,19 @@ class AllocationConfig:
 
     def check(self) -> list[tuple[str, str]]:
         if self.response_delay >= self.trp_expiration:
-            return [("response_delay", f"expected less than trp_expiration {self.trp_expiration}, got {self.response_delay}")]
+            return [
+                (
+                    "response_delay",
+                    f"expected less than trp_expiration {self.trp_expiration}, got {self.response_delay}",
+                )
+            ]
         if self.request_timeout < self.trp_expiration:
-            return [("request_timeout", f"expected at least trp_expiration {self.trp_expiration}, got {self.request_timeout}")]
+            return [
+                (
+                    "request_timeout",
+                    f"expected at least trp_expiration {self.trp_expiration}, got {self.request_timeout}",
+                )
+            ]
         return []
 
 
@@ -470,7 +507,9 @@ class FaultSpec:
     """
 
     robot: int = field(default=0, metadata=rng(ge=0))
-    kind: Literal["motor_degradation", "obstacle_avoidance", "target_lock", "comm_unit", "sensor_noise"] = "motor_degradation"
+    kind: Literal[
+        "motor_degradation", "obstacle_avoidance", "target_lock", "comm_unit", "sensor_noise"
+    ] = "motor_degradation"
     start: float = field(default=0.0, metadata=rng(ge=0))
     stop: float = math.inf
     magnitude: float = field(default=0.1, metadata=rng(ge=0))
@@ -481,7 +520,12 @@ class FaultSpec:
         if self.stop <= self.start:
             return [("stop", f"expected a time after start {self.start}, got {self.stop}")]
         if self.kind in ("motor_degradation", "obstacle_avoidance") and self.magnitude > 1:
-            return [("magnitude", f"expected a fraction in [0, 1] for {self.kind}, got {self.magnitude}")]
+            return [
+                (
+                    "magnitude",
+                    f"expected a fraction in [0, 1] for {self.kind}, got {self.magnitude}",
+                )
+            ]
         return []
 
 
@@ -507,7 +551,12 @@ class Scenario:
     def check(self) -> list[tuple[str, str]]:
         for i, f in enumerate(self.faults):
             if f.robot >= self.swarm.count:
-                return [(f"faults[{i}].robot", f"expected a robot id below swarm.count = {self.swarm.count}, got {f.robot}")]
+                return [
+                    (
+                        f"faults[{i}].robot",
+                        f"expected a robot id below swarm.count = {self.swarm.count}, got {f.robot}",
+                    )
+                ]
         return []
 
 
@@ -538,8 +587,12 @@ def _apply_override(data: dict[str, Any], key: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
-def scenario_from_dict(data: dict[str, Any], source: str, base_dir: Path | None = None,
-                       overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+def scenario_from_dict(
+    data: dict[str, Any],
+    source: str,
+    base_dir: Path | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
+) -> Scenario:
     """Validate a raw table (plus ``KEY=VALUE`` overrides) into a Scenario."""
     data = copy.deepcopy(data)
     data.pop("source", None)
@@ -558,7 +611,9 @@ def scenario_from_dict(data: dict[str, Any], source: str, base_dir: Path | None 
         if not path.is_absolute():
             path = (base_dir or Path.cwd()) / path
         if not path.is_file():
-            raise ScenarioError(source, "world.terrain.mesh", f"expected an existing mesh file, got {str(path)!r}")
+            raise ScenarioError(
+                source, "world.terrain.mesh", f"expected an existing mesh file, got {str(path)!r}"
+            )
         terrain = dataclasses.replace(terrain, mesh=str(path.resolve()))
         scenario = dataclasses.replace(
             scenario, world=dataclasses.replace(scenario.world, terrain=terrain)
@@ -566,7 +621,9 @@ def scenario_from_dict(data: dict[str, Any], source: str, base_dir: Path | None 
     return dataclasses.replace(scenario, source=source)
 
 
-def load_scenario(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+def load_scenario(
+    path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()
+) -> Scenario:
     """Load a scenario file (the embedded default when ``path`` is None)."""
     if path is None:
         text = resources.files("mjswarm").joinpath("data/default.toml").read_text()

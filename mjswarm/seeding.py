@@ -8,7 +8,18 @@ from __future__ import annotations
 
 import numpy as np
 
-_STREAMS = ("terrain", "obstacles", "deploy", "tasks", "comms", "sensors", "brains", "planners", "faults", "clocks")
+_STREAMS = (
+    "terrain",
+    "obstacles",
+    "deploy",
+    "tasks",
+    "comms",
+    "sensors",
+    "brains",
+    "planners",
+    "faults",
+    "clocks",
+)
 
 
 class SeedStreams:
@@ -16,7 +27,9 @@ class SeedStreams:
 
     def __init__(self, seed: int) -> None:
         self.seed = seed
-        self._children = dict(zip(_STREAMS, np.random.SeedSequence(seed).spawn(len(_STREAMS)), strict=True))
+        self._children = dict(
+            zip(_STREAMS, np.random.SeedSequence(seed).spawn(len(_STREAMS)), strict=True)
+        )
 
     def generator(self, name: str) -> np.random.Generator:
         """A fresh generator for stream ``name`` (same seed → same numbers)."""

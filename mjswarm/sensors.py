@@ -185,7 +185,8 @@ class Sensors:
     def targets(
         self, i: int, origin: np.ndarray, sources: TaskSourceView
     ) -> tuple[TargetDetection, ...]:
-        """Task sources of robot i's type inside its noisy primary range with line of sight."""
+        """Task sources of robot i's type inside its noisy primary range with line of sight, and
+        the sibling subtasks (any type) of the tasks they belong to."""
         if not self.health.primary_ok[i] or len(sources.positions) == 0:
             return ()
         rng = self.rngs[i]
@@ -202,8 +203,16 @@ class Sensors:
         if cand.size == 0:
             return ()
         clear = self._segment_clear(np.repeat(origin[None], cand.size, 0), sources.positions[cand])
+        seen = cand[clear]
+        if seen.size == 0:
+            return ()
+        # A detected source tells the robot its whole task (§4.1, §4.2.2.2: the finder splits
+        # the task into subtasks and requests robots for them): sibling subtasks of any type
+        # are reported too, so a manager can ask for robots with other primary sensors.
+        roots = np.array([s.root_id for s in sources.detections])
+        siblings = np.flatnonzero(np.isin(roots, roots[seen]))
         out = []
-        for j in cand[clear]:
+        for j in np.union1d(seen, siblings):
             tmpl = sources.detections[j]
             out.append(
                 TargetDetection(

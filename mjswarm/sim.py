@@ -87,12 +87,19 @@ def leaf_count(specs) -> int:
 class Simulation:
     """One run of a scenario: world, backend, sensors, controllers, accounting."""
 
-    def __init__(self, scenario: Scenario, controller_factory: ControllerFactory | None = None,
-                 recorders: Sequence[Recorder] = (), trajectory_stride: int = 1,
-                 terrain: Terrain | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        controller_factory: ControllerFactory | None = None,
+        recorders: Sequence[Recorder] = (),
+        trajectory_stride: int = 1,
+        terrain: Terrain | None = None,
+    ) -> None:
         self.scenario = scenario
         self.streams = SeedStreams(scenario.run.seed)
-        self.world: World = build_world(scenario, self.streams, leaf_count(scenario.tasks.specs), terrain=terrain)
+        self.world: World = build_world(
+            scenario, self.streams, leaf_count(scenario.tasks.specs), terrain=terrain
+        )
         if scenario.run.dynamics == "kinematic":  # the thesis's own model (§5.1)
             from mjswarm.kinematic import KinematicBackend
 
@@ -102,8 +109,13 @@ class Simulation:
         self.model, self.data = self.backend.model, self.backend.data
         n = len(self.world.robots)
         self.n = n
-        self.sensors = Sensors(self.world, self.model, self.data, scenario.sensors,
-                               self.streams.per_robot("sensors", n))
+        self.sensors = Sensors(
+            self.world,
+            self.model,
+            self.data,
+            scenario.sensors,
+            self.streams.per_robot("sensors", n),
+        )
         self.comm_ok = np.ones(n, dtype=bool)  # communication units working (faults clear it)
         self.faulty = np.zeros(n, dtype=bool)  # any injected fault active (for recorders only)
         self.drive = drive_params(scenario.swarm.max_speed, scenario.swarm.max_turn_rate)
@@ -119,11 +131,16 @@ class Simulation:
         self.inboxes: list[list] = [[] for _ in range(n)]
         self.tasks = self._make_tasks()
         self.task_events: list = []  # TaskEvents of the last tick
-        self.medium = Medium(scenario.comms, self.streams.generator("comms"),
-                             self._comm_blocked if scenario.comms.blocking else None)
+        self.medium = Medium(
+            scenario.comms,
+            self.streams.generator("comms"),
+            self._comm_blocked if scenario.comms.blocking else None,
+        )
         self.comm_links: list[tuple[int, int]] = []  # (sender, receiver) of this tick's deliveries
-        self._marker_mocap = np.array([self.model.body(f"marker{k}").mocapid[0]
-                                       for k in range(self.world.marker_count)], dtype=int)
+        self._marker_mocap = np.array(
+            [self.model.body(f"marker{k}").mocapid[0] for k in range(self.world.marker_count)],
+            dtype=int,
+        )
         self._update_markers()
         self.faults = FaultInjector(scenario.faults, self)
         self.watch = AllocationWatch(self.planners)
@@ -141,12 +158,21 @@ class Simulation:
         sc = self.scenario
         offsets = draw_clock_offsets(sc.allocation, self.n, self.streams.generator("clocks"))
         rngs = self.streams.per_robot("planners", self.n)
-        return [TaskAllocator(r.robot_id, r.primary_type, sc.allocation, rngs[i], float(offsets[i]),
-                              communication_range=sc.comms.range)
-                for i, r in enumerate(self.world.robots)]
+        return [
+            TaskAllocator(
+                r.robot_id,
+                r.primary_type,
+                sc.allocation,
+                rngs[i],
+                float(offsets[i]),
+                communication_range=sc.comms.range,
+            )
+            for i, r in enumerate(self.world.robots)
+        ]
 
-    def default_controller(self, robot_id: int, scenario: Scenario, drive: DiffDriveParams,
-                           rng: np.random.Generator) -> Controller:
+    def default_controller(
+        self, robot_id: int, scenario: Scenario, drive: DiffDriveParams, rng: np.random.Generator
+    ) -> Controller:
         """The scenario's controller for one robot."""
         cfg = scenario.controller
         if cfg.name == "waypoint":
@@ -162,13 +188,20 @@ class Simulation:
         for _ in range(10_000):
             xy = rng.uniform(1.0, s - 1.0, size=2)
             if not prims or not obstacle_lib.occupied(prims, xy[None], margin=1.5)[0]:
-                return np.array([xy[0], xy[1], float(self.world.terrain.height(xy[0], xy[1])) + TASK_HEIGHT])
+                return np.array(
+                    [xy[0], xy[1], float(self.world.terrain.height(xy[0], xy[1])) + TASK_HEIGHT]
+                )
         raise RuntimeError("no obstacle-free point found for a task")
 
     def _make_tasks(self) -> TaskManager:
         terrain = self.world.terrain
-        return TaskManager(self.scenario.tasks, self.world.region, self.streams.generator("tasks"), self._free_point,
-                           height_at=lambda x, y: float(terrain.height(x, y)) + TASK_HEIGHT)
+        return TaskManager(
+            self.scenario.tasks,
+            self.world.region,
+            self.streams.generator("tasks"),
+            self._free_point,
+            height_at=lambda x, y: float(terrain.height(x, y)) + TASK_HEIGHT,
+        )
 
     def _comm_blocked(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
         """Communication blocking by obstacles and terrain (comms.blocking)."""
@@ -194,20 +227,38 @@ class Simulation:
         if not sources:
             return TaskSourceView(np.zeros((0, 3)), ())
         positions = np.array([s.position for s in sources], dtype=float)
-        dets = [TargetDetection(s.task_id, s.root_id, s.kind, s.sensor_type, s.kappa, s.execution_time,
-                                s.order, s.ready, s.position, 0.0) for s in sources]
+        dets = [
+            TargetDetection(
+                s.task_id,
+                s.root_id,
+                s.kind,
+                s.sensor_type,
+                s.kappa,
+                s.execution_time,
+                s.order,
+                s.ready,
+                s.position,
+                0.0,
+            )
+            for s in sources
+        ]
         return TaskSourceView(positions, dets)
 
     def detect(self, state: RobotState) -> list[Perception]:
         return self.sensors.sense(self.time, state, self.task_sources())
 
     def decide(self, perceptions: list[Perception]) -> list[ControlOutput]:
-        return [c.step(p, self.inboxes[i]) for i, (c, p) in enumerate(zip(self.controllers, perceptions, strict=True))]
+        return [
+            c.step(p, self.inboxes[i])
+            for i, (c, p) in enumerate(zip(self.controllers, perceptions, strict=True))
+        ]
 
     def deliver(self, outputs: list[ControlOutput], state: RobotState) -> None:
         """Communication medium (§5.4): outboxes of this decision → inboxes for the next one."""
         has_unit = self.sensors.comm_units & self.comm_ok
-        self.inboxes = self.medium.deliver(self.time, [o.outbox for o in outputs], state.position, has_unit)
+        self.inboxes = self.medium.deliver(
+            self.time, [o.outbox for o in outputs], state.position, has_unit
+        )
         self.comm_links = [(m.sender, i) for i, inbox in enumerate(self.inboxes) for m in inbox]
 
     def actuate(self, outputs: list[ControlOutput]) -> None:
@@ -224,7 +275,9 @@ class Simulation:
     def account(self, state: RobotState, outputs: list[ControlOutput]) -> None:
         self.watch.update(self.time)
         engaged = [o.engaged_task for o in outputs]
-        self.task_events = self.tasks.step(self.time, self.dt, state.position, self.sensors.primary_types, engaged)
+        self.task_events = self.tasks.step(
+            self.time, self.dt, state.position, self.sensors.primary_types, engaged
+        )
         if self.task_events:
             self._update_markers()
         step = np.linalg.norm(state.position[:, :2] - self._last_pos[:, :2], axis=1)
@@ -265,7 +318,9 @@ class Simulation:
         return record
 
     # -- whole run --------------------------------------------------------------------------
-    def run(self, duration: float | None = None, progress: Callable[[float, float], None] | None = None) -> RunResult:
+    def run(
+        self, duration: float | None = None, progress: Callable[[float, float], None] | None = None
+    ) -> RunResult:
         """Run for ``duration`` s (default: the scenario's); ``progress(sim_t, wall_s)`` is called
         every tick. Instability stops the run with status "unstable" and the time it happened."""
         duration = self.scenario.run.duration if duration is None else duration
@@ -296,30 +351,42 @@ class Simulation:
         robots = []
         for i, spec in enumerate(self.world.robots):
             x, y, z = (float(v) for v in state.position[i])
-            robots.append({
-                "id": spec.robot_id,
-                "primary_type": spec.primary_type,
-                "comm_unit": spec.comm_unit,
-                "distance_m": float(self.distance[i]),
-                "energy_j": float(self.backend.energy[i]),
-                "collisions": int(self.backend.collisions[i]),
-                "tasks_completed": int(self.tasks.completed[i]) if len(self.tasks.completed) > i else 0,
-                "messages_sent": int(self.medium.messages_sent[i]) if len(self.medium.messages_sent) > i else 0,
-                "bytes_sent": int(self.medium.bytes_sent[i]) if len(self.medium.bytes_sent) > i else 0,
-                "tasks_allocated": int(self.planners[i].stats["allocated"]),
-                "tasks_managed": int(self.planners[i].stats["managed"]),
-                "excluded_intervals": self.watch.intervals(i, self.time),
-                "allocation_times": self.watch.allocations[i],
-                "allocations_in_fault_window": self.faults.allocations_by_window(i, self.watch.allocations[i], self.time),
-                "final_pose": [x, y, z, float(state.yaw[i])],
-            })
+            robots.append(
+                {
+                    "id": spec.robot_id,
+                    "primary_type": spec.primary_type,
+                    "comm_unit": spec.comm_unit,
+                    "distance_m": float(self.distance[i]),
+                    "energy_j": float(self.backend.energy[i]),
+                    "collisions": int(self.backend.collisions[i]),
+                    "tasks_completed": int(self.tasks.completed[i])
+                    if len(self.tasks.completed) > i
+                    else 0,
+                    "messages_sent": int(self.medium.messages_sent[i])
+                    if len(self.medium.messages_sent) > i
+                    else 0,
+                    "bytes_sent": int(self.medium.bytes_sent[i])
+                    if len(self.medium.bytes_sent) > i
+                    else 0,
+                    "tasks_allocated": int(self.planners[i].stats["allocated"]),
+                    "tasks_managed": int(self.planners[i].stats["managed"]),
+                    "excluded_intervals": self.watch.intervals(i, self.time),
+                    "allocation_times": self.watch.allocations[i],
+                    "allocations_in_fault_window": self.faults.allocations_by_window(
+                        i, self.watch.allocations[i], self.time
+                    ),
+                    "final_pose": [x, y, z, float(state.yaw[i])],
+                }
+            )
         return {
             "scenario": self.scenario.name,
             "status": result.status,
             "reason": result.reason,
             "sim_time_s": float(result.sim_time),
             "wall_time_s": float(result.wall_time),
-            "real_time_factor": float(result.sim_time / result.wall_time) if result.wall_time > 0 else None,
+            "real_time_factor": float(result.sim_time / result.wall_time)
+            if result.wall_time > 0
+            else None,
             "dynamics": self.scenario.run.dynamics,
             "seed": self.scenario.run.seed,
             "control_hz": self.scenario.run.control_hz,

@@ -21,7 +21,12 @@ class ConstantWheels:
 
 def one_robot(overrides=(), controller=None) -> Simulation:
     """One robot at the region centre facing +x on flat ground, no walls."""
-    base = ["swarm.count=1", "swarm.start_yaw=0.0", "world.obstacles.walls=false", "run.duration=10"]
+    base = [
+        "swarm.count=1",
+        "swarm.start_yaw=0.0",
+        "world.obstacles.walls=false",
+        "run.duration=10",
+    ]
     scenario = default_scenario(base + list(overrides))
     factory = None if controller is None else (lambda i, s, d, r: controller)
     return Simulation(scenario, controller_factory=factory)

@@ -10,14 +10,28 @@ import mujoco
 
 
 def _mjswarm(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "mjswarm.cli", *args], capture_output=True, text=True,
-                          timeout=300, cwd=cwd)
+    return subprocess.run(
+        [sys.executable, "-m", "mjswarm.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=cwd,
+    )
 
 
 def test_run_writes_valid_summary_json(tmp_path):
     out = tmp_path / "run"
     mjcf_file = tmp_path / "world.xml"
-    proc = _mjswarm("run", "--set", "run.duration=3", "--out", str(out), "--quiet", "--dump-mjcf", str(mjcf_file))
+    proc = _mjswarm(
+        "run",
+        "--set",
+        "run.duration=3",
+        "--out",
+        str(out),
+        "--quiet",
+        "--dump-mjcf",
+        str(mjcf_file),
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok"
@@ -26,7 +40,14 @@ def test_run_writes_valid_summary_json(tmp_path):
     assert summary["wall_time_s"] > 0 and summary["real_time_factor"] > 0
     assert len(summary["robots"]) == 5
     for r in summary["robots"]:
-        assert set(r) >= {"id", "distance_m", "energy_j", "collisions", "tasks_completed", "final_pose"}
+        assert set(r) >= {
+            "id",
+            "distance_m",
+            "energy_j",
+            "collisions",
+            "tasks_completed",
+            "final_pose",
+        }
         assert len(r["final_pose"]) == 4
     assert "completed_tasks" in summary["tasks"]
     assert (out / "trajectory.npz").is_file()

@@ -20,3 +20,27 @@ def test_default_scenario_completes_sync_tasks_by_auction():
     assert s["tasks"]["completed_tasks"] >= 3
     assert sum(r["tasks_completed"] for r in s["robots"]) == s["tasks"]["completed_subtasks"]
     assert sum(r["collisions"] for r in s["robots"]) == 0  # open region: nobody bumps into anybody
+
+
+def test_robot_finding_a_correlated_task_recruits_a_robot_of_the_other_type_by_auction():
+    """Robot 0 (type 0) finds a two-type correlated task; the type-1 subtask can only be done by
+    robot 1, 40 m away, which hears the request (50 m range) and comes."""
+    sim = Simulation(
+        default_scenario(
+            [
+                "run.duration=120",
+                "swarm.count=2",
+                "swarm.start='fixed'",
+                "swarm.positions=[[20.0, 50.0], [60.0, 50.0]]",
+                "swarm.primary_types=[0, 1]",
+                "tasks.deployment='fixed'",
+                'tasks.specs=[{kind="correlated", count=1, positions=[[24.0, 50.0]], subtasks=['
+                '{kind="uncorrelated", sensor_type=0, execution_time=10.0}, {kind="uncorrelated", sensor_type=1, execution_time=10.0}]}]',
+            ]
+        )
+    )
+    result = sim.run()
+    s = result.summary
+    assert s["tasks"]["completed_tasks"] == 1
+    assert s["robots"][1]["tasks_completed"] == 1 and s["robots"][1]["tasks_allocated"] == 1
+    assert s["robots"][0]["messages_sent"] > 0

@@ -346,8 +346,9 @@ def no_bids_while_excluded(trace: Trace, robot: int = 0) -> None:
 
 
 def small_target_lock_run(seed: int = 0):
-    """scenarios/fault_target_lock.toml with its fault window moved to 20-500 s, 550 s long."""
-    over = ["run.duration=550", f"run.seed={seed}", faults(fault("target_lock", 20.0, 500.0))]
+    """scenarios/fault_target_lock.toml with its fault window moved to 20-500 s, 800 s long
+    (a failure late in the window still leaves a long exclusion to watch)."""
+    over = ["run.duration=800", f"run.seed={seed}", faults(fault("target_lock", 20.0, 500.0))]
     trace = Trace()
     sim = Simulation(load_scenario(SCENARIOS / "fault_target_lock.toml", over), recorders=[trace])
     result = sim.run()

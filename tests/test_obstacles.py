@@ -82,7 +82,9 @@ def test_each_thesis_shape_compiles_as_static_obstacle_geoms(shape):
     assert (model.geom_contype == COLLIDE_OBSTACLE[0]).all()
     assert (model.geom_conaffinity == COLLIDE_OBSTACLE[1]).all()
     bodies = model.geom_bodyid
-    assert (model.body_parentid[bodies] == 0).all() and (model.body_jntnum[bodies] == 0).all()  # static
+    assert (model.body_parentid[bodies] == 0).all() and (
+        model.body_jntnum[bodies] == 0
+    ).all()  # static
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     half_z = model.geom_size[:, 1 if shape == "cylinder" else 2]

@@ -24,19 +24,29 @@ def test_robot_model_compiles_alone():
     assert model.body("chassis").id > 0
 
 
-@pytest.mark.parametrize("overrides", [
-    [],
-    ["world.obstacles.density=0.105", "swarm.count=20", "swarm.start='random'"],
-    ["world.terrain.kind='hills'", "world.terrain.height=3.0"],
-    ["world.terrain.kind='mesh'", f"world.terrain.mesh='{MODELS / 'terrains' / 'depression.obj'}'"],
-    ["world.obstacles.items=[{shape='strongly_concave', position=[70.0, 50.0], size=[8.0, 8.0]}]"],
-])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        [],
+        ["world.obstacles.density=0.105", "swarm.count=20", "swarm.start='random'"],
+        ["world.terrain.kind='hills'", "world.terrain.height=3.0"],
+        [
+            "world.terrain.kind='mesh'",
+            f"world.terrain.mesh='{MODELS / 'terrains' / 'depression.obj'}'",
+        ],
+        [
+            "world.obstacles.items=[{shape='strongly_concave', position=[70.0, 50.0], size=[8.0, 8.0]}]"
+        ],
+    ],
+)
 def test_every_world_compiles(overrides):
     scenario = default_scenario(overrides)
     world = build_world(scenario, SeedStreams(0))
     model = world.compile()
     assert model.nu == 2 * scenario.swarm.count
-    assert model.nhfield == (0 if scenario.world.terrain.kind == "flat" else 1)  # flat ground is a plane
+    assert model.nhfield == (
+        0 if scenario.world.terrain.kind == "flat" else 1
+    )  # flat ground is a plane
 
 
 def test_robot_drives_straight_at_commanded_speed():
@@ -74,8 +84,12 @@ class HeadingSpeed:
 
 def test_lowlevel_tracks_commanded_heading_and_speed():
     """Tolerance: within 3 degrees and 5 % of speed, 3 s after a 90-degree heading change."""
-    scenario = default_scenario(["swarm.count=1", "swarm.start_yaw=0.0", "world.obstacles.walls=false"])
-    sim = Simulation(scenario, controller_factory=lambda i, s, d, r: HeadingSpeed(math.pi / 2, 1.5, d))
+    scenario = default_scenario(
+        ["swarm.count=1", "swarm.start_yaw=0.0", "world.obstacles.walls=false"]
+    )
+    sim = Simulation(
+        scenario, controller_factory=lambda i, s, d, r: HeadingSpeed(math.pi / 2, 1.5, d)
+    )
     sim.run(6.0)
     v, w = speeds(sim)
     t, poses = sim.trajectory_array()
@@ -87,12 +101,21 @@ def _ramp_sim(slope_deg: float) -> Simulation:
     """A robot at x = 20 m facing a ramp of ``slope_deg`` that starts at x = 25 m."""
     from mjswarm.world.terrain import Terrain
 
-    scenario = default_scenario(["swarm.count=1", "swarm.start='fixed'", "swarm.positions=[[20.0, 50.0]]",
-                                 "swarm.start_yaw=0.0", "world.obstacles.walls=false"])
+    scenario = default_scenario(
+        [
+            "swarm.count=1",
+            "swarm.start='fixed'",
+            "swarm.positions=[[20.0, 50.0]]",
+            "swarm.start_yaw=0.0",
+            "world.obstacles.walls=false",
+        ]
+    )
     xs = np.linspace(0, 100, 101)
     row = np.tan(math.radians(slope_deg)) * np.clip(xs - 25.0, 0, None)
     ramp = Terrain((0.0, 0.0, 100.0, 100.0), np.tile(row, (101, 1)))
-    return Simulation(scenario, controller_factory=lambda i, s, d, r: ConstantWheels(20.0, 20.0), terrain=ramp)
+    return Simulation(
+        scenario, controller_factory=lambda i, s, d, r: ConstantWheels(20.0, 20.0), terrain=ramp
+    )
 
 
 def test_robot_climbs_gentle_slope_but_not_one_steeper_than_its_motors_allow():
@@ -113,20 +136,37 @@ def test_robot_climbs_gentle_slope_but_not_one_steeper_than_its_motors_allow():
 
 def test_robots_rest_on_mesh_depression_surface_not_its_convex_hull():
     mesh = MODELS / "terrains" / "depression.obj"
-    scenario = default_scenario(["swarm.count=2", "swarm.start='fixed'", "swarm.positions=[[50.0, 50.0], [56.0, 50.0]]",
-                                 "world.terrain.kind='mesh'", f"world.terrain.mesh='{mesh}'",
-                                 "world.obstacles.walls=false", "world.terrain.resolution=0.5"])
+    scenario = default_scenario(
+        [
+            "swarm.count=2",
+            "swarm.start='fixed'",
+            "swarm.positions=[[50.0, 50.0], [56.0, 50.0]]",
+            "world.terrain.kind='mesh'",
+            f"world.terrain.mesh='{mesh}'",
+            "world.obstacles.walls=false",
+            "world.terrain.resolution=0.5",
+        ]
+    )
     sim = Simulation(scenario, controller_factory=lambda i, s, d, r: ConstantWheels(0.0, 0.0))
     sim.run(3.0)
     state = sim.backend.state()
     ground = sim.world.terrain.height(state.position[:, 0], state.position[:, 1])
     assert ground[0] < -1.5  # the bowl floor, far below the hull's top at z = 0
-    assert np.allclose(state.position[:, 2] - ground, 0.1, atol=0.03)  # axle = wheel radius above the surface
+    assert np.allclose(
+        state.position[:, 2] - ground, 0.1, atol=0.03
+    )  # axle = wheel radius above the surface
 
 
 def _random_world_run(seed: int):
-    scenario = default_scenario(["swarm.count=6", "swarm.start='random'", "world.obstacles.density=0.105",
-                                 f"run.seed={seed}", "run.duration=8"])
+    scenario = default_scenario(
+        [
+            "swarm.count=6",
+            "swarm.start='random'",
+            "world.obstacles.density=0.105",
+            f"run.seed={seed}",
+            "run.duration=8",
+        ]
+    )
 
     def factory(i, s, d, r):
         from controllers.waypoint import WaypointController
@@ -148,8 +188,10 @@ def test_same_seed_gives_identical_trajectories():
 
 
 def test_chassis_hitting_a_wall_counts_one_collision():
-    sim = one_robot(["world.obstacles.walls=true", "swarm.start='fixed'", "swarm.positions=[[96.0, 50.0]]"],
-                    controller=ConstantWheels(10.0, 10.0))
+    sim = one_robot(
+        ["world.obstacles.walls=true", "swarm.start='fixed'", "swarm.positions=[[96.0, 50.0]]"],
+        controller=ConstantWheels(10.0, 10.0),
+    )
     result = sim.run(6.0)
     assert result.status == "ok"
     assert sim.backend.collisions[0] == 1  # pushing against the wall is one event, not one per step
@@ -177,9 +219,18 @@ def test_robot_placed_on_a_slope_starts_at_rest_on_its_wheels():
 
     xs = np.linspace(0, 100, 101)
     ramp = Terrain((0.0, 0.0, 100.0, 100.0), np.tile(np.tan(math.radians(12.0)) * xs, (101, 1)))
-    scenario = default_scenario(["swarm.count=1", "swarm.start='fixed'", "swarm.positions=[[40.0, 50.0]]",
-                                 "swarm.start_yaw=30.0", "world.obstacles.walls=false"])
-    sim = Simulation(scenario, controller_factory=lambda i, s, d, r: ConstantWheels(0.0, 0.0), terrain=ramp)
+    scenario = default_scenario(
+        [
+            "swarm.count=1",
+            "swarm.start='fixed'",
+            "swarm.positions=[[40.0, 50.0]]",
+            "swarm.start_yaw=30.0",
+            "world.obstacles.walls=false",
+        ]
+    )
+    sim = Simulation(
+        scenario, controller_factory=lambda i, s, d, r: ConstantWheels(0.0, 0.0), terrain=ramp
+    )
     start = sim.backend.state()
     sim.run(2.0)
     end = sim.backend.state()

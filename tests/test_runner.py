@@ -306,8 +306,8 @@ def test_stop_rule_ends_a_run_early_with_the_same_result_as_a_shorter_run(tmp_pa
 def test_a_part_limited_to_some_scales_is_left_out_of_the_others():
     exp = get_experiment("fairness")
     small = {p.part for p in exp.points("small")}
-    assert {p.part for p in exp.points("tiny")} == small | {"obstacle_free", "ten_tasks"}
-    assert "all_six" in small and "obstacle_free" not in small
+    assert {p.part for p in exp.points("tiny")} == small | {"ten_tasks"}
+    assert "all_six" in small and "ten_tasks" not in small
     assert [p.id for p in exp.points("small")] == list(range(len(exp.points("small"))))
 
 
@@ -324,5 +324,8 @@ def test_folder_of_another_sweep_or_swept_override_is_refused(tmp_path):
     run_sweep(exp, tmp_path, scale="tiny", runs=1, workers=1, report=False)
     with pytest.raises(SweepError, match="scale"):
         run_sweep(exp, tmp_path, scale="small", runs=1, workers=1)
+    longer = dataclasses.replace(exp, overrides=(*exp.overrides, "run.duration=0.7"))
+    with pytest.raises(SweepError, match="definition changed"):
+        run_sweep(longer, tmp_path, scale="tiny", runs=1, workers=1)
     with pytest.raises(SweepError, match="swarm.count"):
         run_sweep(exp, tmp_path / "other", scale="tiny", extra=("swarm.count=4",))

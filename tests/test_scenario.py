@@ -24,21 +24,36 @@ def _write(tmp_path, text):
     return p
 
 
-@pytest.mark.parametrize("text, key, words", [
-    ("[run]\nduratoin = 5\n", "run.duratoin", "unknown key"),
-    ("[run]\nduration = 'long'\n", "run.duration", "expected a number"),
-    ("[sensors]\npsr = -1.0\n", "sensors.psr", "> 0"),
-    ("[swarm]\ncount = 0\n", "swarm.count", ">= 1"),
-    ("[run]\ncontrol_hz = 10.0\nphysics_dt = 0.2\n", "run.physics_dt", "<= 0.1"),
-    ("[run]\ncontrol_hz = 50.0\nphysics_dt = 0.05\n", "run.physics_dt", "control period"),
-    ("[run]\nduration = nan\n", "run.duration", "NaN"),
-    ("[run]\ndynamics = 'bullet'\n", "run.dynamics", "one of"),
-    ("[world.terrain]\nkind = 'mesh'\nmesh = 'nowhere.obj'\n", "world.terrain.mesh", "existing mesh file"),
-    ("[world.obstacles]\nitems = [{shape = 'blob'}]\n", "world.obstacles.items[0].shape", "one of"),
-    ("[swarm]\nstart = 'fixed'\ncount = 2\npositions = [[1.0, 2.0]]\n", "swarm.positions", "expected 2"),
-    ("bogus = 1\n", "bogus", "unknown key"),
-    ("[run\n", "", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "text, key, words",
+    [
+        ("[run]\nduratoin = 5\n", "run.duratoin", "unknown key"),
+        ("[run]\nduration = 'long'\n", "run.duration", "expected a number"),
+        ("[sensors]\npsr = -1.0\n", "sensors.psr", "> 0"),
+        ("[swarm]\ncount = 0\n", "swarm.count", ">= 1"),
+        ("[run]\ncontrol_hz = 10.0\nphysics_dt = 0.2\n", "run.physics_dt", "<= 0.1"),
+        ("[run]\ncontrol_hz = 50.0\nphysics_dt = 0.05\n", "run.physics_dt", "control period"),
+        ("[run]\nduration = nan\n", "run.duration", "NaN"),
+        ("[run]\ndynamics = 'bullet'\n", "run.dynamics", "one of"),
+        (
+            "[world.terrain]\nkind = 'mesh'\nmesh = 'nowhere.obj'\n",
+            "world.terrain.mesh",
+            "existing mesh file",
+        ),
+        (
+            "[world.obstacles]\nitems = [{shape = 'blob'}]\n",
+            "world.obstacles.items[0].shape",
+            "one of",
+        ),
+        (
+            "[swarm]\nstart = 'fixed'\ncount = 2\npositions = [[1.0, 2.0]]\n",
+            "swarm.positions",
+            "expected 2",
+        ),
+        ("bogus = 1\n", "bogus", "unknown key"),
+        ("[run\n", "", "not valid TOML"),
+    ],
+)
 def test_bad_scenario_file_names_file_and_key(tmp_path, text, key, words):
     path = _write(tmp_path, text)
     with pytest.raises(ScenarioError) as info:

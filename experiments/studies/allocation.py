@@ -67,6 +67,11 @@ def convergence(summary: dict[str, Any], sim: Any = None) -> float:
     return NAN if t is None else t
 
 
+def completions(summary: dict[str, Any], sim: Any = None) -> float:
+    """(Sub)tasks completed by all robots together: the sample the fairness rests on."""
+    return float(np.sum(summary["tasks"]["per_robot_completed"]))
+
+
 def task_rate(summary: dict[str, Any], sim: Any = None) -> float:
     """Tasks completed per robot per second (§6.5.1.1: ≈ 0.02 Hz)."""
     counts = summary["tasks"]["per_robot_completed"]
@@ -93,8 +98,8 @@ FAIRNESS = Experiment(
     overrides=BEHAVIOR + TABLE11_MAPS,
     parts=(
         *(Part(name, DENSE + (terms,)) for name, terms in FITNESS_PARTS.items()),
-        # the §6.5.1.1 and §6.5.1.3 runs are left out at small scale (minutes on 2 cores)
-        Part("obstacle_free", ("world.obstacles.density=0.0",), scales=("tiny", "full")),
+        Part("obstacle_free", ("world.obstacles.density=0.0",)),
+        # the §6.5.1.3 run is left out at small scale (minutes on 2 cores)
         Part("ten_tasks", DENSE + TEN_TASKS, scales=("tiny", "full")),
     ),
     metrics=(
@@ -102,6 +107,7 @@ FAIRNESS = Experiment(
         Metric("max_share_pct", max_share, "%", "largest robot's share of tasks"),
         Metric("convergence_s", convergence, "s", "time to settle within 5 points of 20 %"),
         Metric("task_rate_hz", task_rate, "Hz", "tasks per robot per second"),
+        Metric("completions", completions, "", "(sub)tasks completed, all robots"),
     ),
     report=(
         *(
@@ -156,6 +162,15 @@ FAIRNESS = Experiment(
             thesis=600.0,
             unit="s",
             note="§6.5.1.3: around 600 s",
+        ),
+        *(
+            ReportKey(
+                f"completions_{p}",
+                "completions",
+                where={"part": p},
+                note="sample size of the fairness (thesis: ≈ 0.02 Hz × 5 robots × 3600 s)",
+            )
+            for p in (*FITNESS_PARTS, "obstacle_free", "ten_tasks")
         ),
         ReportKey(
             "task_rate_hz_obstacle_free",

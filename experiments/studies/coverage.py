@@ -105,7 +105,7 @@ COVERAGE_TIME = Experiment(
     ),
     scales={
         "tiny": Scale(1, ("run.duration=1.0",)),
-        "small": Scale(4, ("run.duration=1500.0",)),
+        "small": Scale(4, ("run.duration=2000.0",)),
         "full": Scale(30, ("run.duration=3000.0",)),
     },
     stop_when=covered(0.95),

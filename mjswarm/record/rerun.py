@@ -368,7 +368,9 @@ class RerunRecorder:
             except KeyError:
                 continue
             quat = np.zeros(4)
-            mujoco.mju_mat2Quat(quat, sim.data.geom_xmat[g])  # world pose: obstacles sit in static bodies
+            mujoco.mju_mat2Quat(
+                quat, sim.data.geom_xmat[g]
+            )  # world pose: obstacles sit in static bodies
             row = (sim.data.geom_xpos[g].copy(), m.geom_size[g].copy(), _xyzw(quat))
             (boxes if int(m.geom_type[g]) == mujoco.mjtGeom.mjGEOM_BOX else cyls).append(row)
         col = (140, 115, 90)

@@ -50,7 +50,11 @@ def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
     if cfg.kind == "flat":
         return Terrain.flat(region, cfg.resolution)
     if cfg.kind == "hills":
-        rng = np.random.default_rng(cfg.seed) if cfg.seed is not None else streams.generator("terrain")
+        rng = (
+            np.random.default_rng(cfg.seed)
+            if cfg.seed is not None
+            else streams.generator("terrain")
+        )
         return Terrain.hills(region, cfg.resolution, cfg.height, cfg.hills, cfg.hill_radius, rng)
     try:
         return Terrain.from_mesh(cfg.mesh, region, cfg.resolution)
@@ -66,7 +70,11 @@ def _start_positions(scenario: Scenario, rng: np.random.Generator, prims: list) 
         pts = np.asarray(sw.positions, dtype=float).reshape(n, 2)
         bad = np.flatnonzero((pts < 0).any(1) | (pts > s).any(1))
         if bad.size:
-            raise ScenarioError(scenario.source, f"swarm.positions[{bad[0]}]", f"expected a point inside the region [0, {s:g}]²")
+            raise ScenarioError(
+                scenario.source,
+                f"swarm.positions[{bad[0]}]",
+                f"expected a point inside the region [0, {s:g}]²",
+            )
         return pts
     if sw.start == "center":
         cols = math.ceil(math.sqrt(n))
@@ -75,7 +83,9 @@ def _start_positions(scenario: Scenario, rng: np.random.Generator, prims: list) 
         offs = (ij - [(cols - 1) / 2, (rows - 1) / 2]) * sw.spacing
         pts = s / 2 + offs
         if (pts < 1).any() or (pts > s - 1).any():
-            raise ScenarioError(scenario.source, "swarm.spacing", "the start grid does not fit in the region")
+            raise ScenarioError(
+                scenario.source, "swarm.spacing", "the start grid does not fit in the region"
+            )
         return pts
     # random: uniform, obstacle-free, at least 2 robot radii apart
     pts: list[np.ndarray] = []
@@ -88,7 +98,9 @@ def _start_positions(scenario: Scenario, rng: np.random.Generator, prims: list) 
         pts.append(p)
         if len(pts) == n:
             return np.asarray(pts)
-    raise ScenarioError(scenario.source, "swarm.count", f"cannot place {n} robots at random in the free space")
+    raise ScenarioError(
+        scenario.source, "swarm.count", f"cannot place {n} robots at random in the free space"
+    )
 
 
 def _add_scenery(root: mjcf.RootElement, size: float) -> None:
@@ -99,20 +111,34 @@ def _add_scenery(root: mjcf.RootElement, size: float) -> None:
     root.visual.map.zfar = 50.0
     root.statistic.extent = size
     root.statistic.center = (size / 2, size / 2, 0.0)
-    root.worldbody.add("light", name="sun", pos=(size / 2, size / 2, 3 * size), dir=(0, 0, -1), directional=True)
+    root.worldbody.add(
+        "light", name="sun", pos=(size / 2, size / 2, 3 * size), dir=(0, 0, -1), directional=True
+    )
 
 
 def add_markers(root: mjcf.RootElement, count: int) -> None:
     """``count`` mocap bodies ``marker{k}`` carrying a non-colliding sphere in GROUP_MARKER."""
     ct, ca = COLLIDE_NONE
     for k in range(count):
-        body = root.worldbody.add("body", name=f"marker{k}", mocap=True, pos=(0, 0, MARKER_HIDDEN_Z))
-        body.add("geom", name=f"marker{k}", type="cylinder", size=(0.5, 0.6), group=GROUP_MARKER,
-                 contype=ct, conaffinity=ca, rgba=(0.9, 0.8, 0.1, 0.8), mass=0.001)
+        body = root.worldbody.add(
+            "body", name=f"marker{k}", mocap=True, pos=(0, 0, MARKER_HIDDEN_Z)
+        )
+        body.add(
+            "geom",
+            name=f"marker{k}",
+            type="cylinder",
+            size=(0.5, 0.6),
+            group=GROUP_MARKER,
+            contype=ct,
+            conaffinity=ca,
+            rgba=(0.9, 0.8, 0.1, 0.8),
+            mass=0.001,
+        )
 
 
-def build_world(scenario: Scenario, streams: SeedStreams, marker_count: int = 0,
-                terrain: Terrain | None = None) -> World:
+def build_world(
+    scenario: Scenario, streams: SeedStreams, marker_count: int = 0, terrain: Terrain | None = None
+) -> World:
     """Build the scenario's world: terrain (the scenario's unless one is given), obstacles,
     walls, robots at their starts, task markers."""
     wc = scenario.world
@@ -131,29 +157,60 @@ def build_world(scenario: Scenario, streams: SeedStreams, marker_count: int = 0,
     deploy = streams.generator("deploy")
     starts = _start_positions(scenario, deploy, placed)
     if wc.obstacles.density > 0:
-        orng = np.random.default_rng(wc.obstacles.seed) if wc.obstacles.seed is not None else streams.generator("obstacles")
+        orng = (
+            np.random.default_rng(wc.obstacles.seed)
+            if wc.obstacles.seed is not None
+            else streams.generator("obstacles")
+        )
         keepout = [(float(x), float(y), wc.obstacles.clearance) for x, y in starts]
         keepout += [(p.center[0], p.center[1], max(p.half_size) + 1.5) for p in placed]
-        placed.extend(obstacle_lib.generate_obstacles(
-            region, wc.obstacles.density, orng, wc.obstacles.min_size, wc.obstacles.max_size,
-            wc.obstacles.height, keepout))
-    walls = obstacle_lib.boundary_walls(region, wc.obstacles.wall_height) if wc.obstacles.walls else []
+        placed.extend(
+            obstacle_lib.generate_obstacles(
+                region,
+                wc.obstacles.density,
+                orng,
+                wc.obstacles.min_size,
+                wc.obstacles.max_size,
+                wc.obstacles.height,
+                keepout,
+            )
+        )
+    walls = (
+        obstacle_lib.boundary_walls(region, wc.obstacles.wall_height) if wc.obstacles.walls else []
+    )
     prims = placed + walls
     if prims:
         obstacle_lib.add_to(root, prims, terrain.height)
     if placed:
         hit = np.flatnonzero(obstacle_lib.occupied(placed, starts, margin=CHASSIS_RADIUS))
         if hit.size:
-            raise ScenarioError(scenario.source, "swarm", f"robot {hit[0]} starts inside an obstacle")
+            raise ScenarioError(
+                scenario.source, "swarm", f"robot {hit[0]} starts inside an obstacle"
+            )
 
     sw = scenario.swarm
-    yaws = (np.full(sw.count, math.radians(sw.start_yaw)) if sw.start_yaw is not None
-            else deploy.uniform(-math.pi, math.pi, size=sw.count))
+    yaws = (
+        np.full(sw.count, math.radians(sw.start_yaw))
+        if sw.start_yaw is not None
+        else deploy.uniform(-math.pi, math.pi, size=sw.count)
+    )
     robots = []
     for i in range(sw.count):
-        spec = RobotSpec(i, float(starts[i, 0]), float(starts[i, 1]), float(yaws[i]),
-                         sw.primary_types[i % len(sw.primary_types)], sw.comm_units[i % len(sw.comm_units)])
-        attach_robot(root, spec, float(terrain.height(spec.x, spec.y)), terrain.normal(spec.x, spec.y), sw.max_speed)
+        spec = RobotSpec(
+            i,
+            float(starts[i, 0]),
+            float(starts[i, 1]),
+            float(yaws[i]),
+            sw.primary_types[i % len(sw.primary_types)],
+            sw.comm_units[i % len(sw.comm_units)],
+        )
+        attach_robot(
+            root,
+            spec,
+            float(terrain.height(spec.x, spec.y)),
+            terrain.normal(spec.x, spec.y),
+            sw.max_speed,
+        )
         robots.append(spec)
     add_markers(root, marker_count)
     return World(scenario, terrain, tuple(prims), tuple(robots), root, marker_count)

@@ -217,7 +217,9 @@ class Terrain:
         step = 0.5 * min(self.dx, self.dy) if step is None else float(step)
         if not step > 0:
             raise ValueError(f"expected step > 0 m, got {step}")
-        clear = np.minimum(p0[:, 2], p1[:, 2]) >= self.zmax  # above every terrain point: no sampling
+        clear = (
+            np.minimum(p0[:, 2], p1[:, 2]) >= self.zmax
+        )  # above every terrain point: no sampling
         if clear.all():
             return clear
         if clear.any():

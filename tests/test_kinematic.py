@@ -257,36 +257,6 @@ def test_kinematic_non_finite_command_stops_the_run_as_unstable():
     assert 0.9 < result.sim_time < 1.2
 
 
-def _random_run(seed: int):
-    scenario = default_scenario(
-        KINEMATIC
-        + [
-            "swarm.count=8",
-            "swarm.start='random'",
-            "world.obstacles.density=0.105",
-            f"run.seed={seed}",
-            "run.duration=6",
-        ]
-    )
-
-    def factory(i, s, d, r):
-        from controllers.waypoint import WaypointController
-
-        return WaypointController([tuple(p) for p in r.uniform(10, 90, size=(3, 2))], d)
-
-    sim = Simulation(scenario, controller_factory=factory)
-    sim.run()
-    return sim.trajectory_array()[1], sim.backend.energy.copy()
-
-
-def test_kinematic_same_seed_gives_identical_runs():
-    a, ea = _random_run(5)
-    b, eb = _random_run(5)
-    assert np.array_equal(a, b)
-    assert np.array_equal(ea, eb)
-    assert not np.array_equal(a, _random_run(6)[0])
-
-
 _SENSED = [
     "swarm.count=3",
     "swarm.start='fixed'",

@@ -157,9 +157,10 @@ def test_robots_rest_on_mesh_depression_surface_not_its_convex_hull():
     )  # axle = wheel radius above the surface
 
 
-def _random_world_run(seed: int):
+def _random_world_run(seed: int, dynamics: str = "mujoco"):
     scenario = default_scenario(
         [
+            f"run.dynamics='{dynamics}'",
             "swarm.count=6",
             "swarm.start='random'",
             "world.obstacles.density=0.105",
@@ -178,10 +179,11 @@ def _random_world_run(seed: int):
     return sim.trajectory_array()[1], sim.backend.energy.copy()
 
 
-def test_same_seed_gives_identical_trajectories():
-    a, ea = _random_world_run(3)
-    b, eb = _random_world_run(3)
-    c, _ = _random_world_run(4)
+@pytest.mark.parametrize("dynamics", ["mujoco", "kinematic"])
+def test_same_seed_gives_identical_trajectories(dynamics):
+    a, ea = _random_world_run(3, dynamics)
+    b, eb = _random_world_run(3, dynamics)
+    c, _ = _random_world_run(4, dynamics)
     assert np.array_equal(a, b)
     assert np.array_equal(ea, eb)
     assert not np.array_equal(a[0], c[0])  # another seed: other starts

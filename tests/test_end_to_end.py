@@ -22,9 +22,9 @@ def test_default_scenario_completes_sync_tasks_by_auction():
     assert sum(r["collisions"] for r in s["robots"]) == 0  # open region: nobody bumps into anybody
 
 
-def test_robot_finding_a_correlated_task_recruits_a_robot_of_the_other_type_by_auction():
-    """Robot 0 (type 0) finds a two-type correlated task; the type-1 subtask can only be done by
-    robot 1, 40 m away, which hears the request (50 m range) and comes."""
+def _correlated_two_type_run(comm_range: float):
+    """Robot 0 (type 0) finds a two-type correlated task at (24, 50); the type-1 subtask can only
+    be done by robot 1, 40 m away."""
     sim = Simulation(
         default_scenario(
             [
@@ -33,14 +33,25 @@ def test_robot_finding_a_correlated_task_recruits_a_robot_of_the_other_type_by_a
                 "swarm.start='fixed'",
                 "swarm.positions=[[20.0, 50.0], [60.0, 50.0]]",
                 "swarm.primary_types=[0, 1]",
+                f"comms.range={comm_range}",
                 "tasks.deployment='fixed'",
                 'tasks.specs=[{kind="correlated", count=1, positions=[[24.0, 50.0]], subtasks=['
-                '{kind="uncorrelated", sensor_type=0, execution_time=10.0}, {kind="uncorrelated", sensor_type=1, execution_time=10.0}]}]',
+                '{kind="uncorrelated", sensor_type=0, execution_time=10.0}, '
+                '{kind="uncorrelated", sensor_type=1, execution_time=10.0}]}]',
             ]
         )
     )
-    result = sim.run()
-    s = result.summary
+    return sim.run().summary
+
+
+def test_robot_finding_a_correlated_task_recruits_a_robot_of_the_other_type_by_auction():
+    s = _correlated_two_type_run(50.0)  # robot 1 hears the request and comes
     assert s["tasks"]["completed_tasks"] == 1
     assert s["robots"][1]["tasks_completed"] == 1 and s["robots"][1]["tasks_allocated"] == 1
     assert s["robots"][0]["messages_sent"] > 0
+
+
+def test_unanswered_correlated_task_finder_still_does_its_own_subtask():
+    s = _correlated_two_type_run(0.0)  # nobody hears it: clear the requests, work alone (§4.1.2)
+    assert s["robots"][0]["tasks_completed"] == 1
+    assert s["robots"][1]["tasks_allocated"] == 0

@@ -652,6 +652,12 @@ class TaskAllocator:
                 self.now - self._request_start + self.config.trp_expiration
                 > self.config.request_timeout + _EPS
             ):
+                if not self._wait_all:
+                    # §4.1.2: correlated subtasks are done asynchronously. Nobody answered, so
+                    # clear the requests (§4.2.2.4) and do our own subtask alone; the others
+                    # stay for whoever finds them.
+                    self._slots, self._phase, self.state = [], "", "solo"
+                    return
                 self._go_free(avoid_root=self._lock.root)  # §4.2.2.2 step 3: release and go away
                 return
             self._requested_fitness -= self.config.fitness_decrement

@@ -21,6 +21,7 @@ from controllers.lowlevel import DiffDriveParams
 from controllers.planner.auction import TaskAllocator, draw_clock_offsets
 from controllers.waypoint import WaypointController
 from mjswarm.comms import Medium
+from mjswarm.config_schema import to_dict
 from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
 from mjswarm.faults import AllocationWatch, FaultInjector
 from mjswarm.outputs import write_json_atomic
@@ -399,10 +400,12 @@ class Simulation:
         }
 
     def save_outputs(self, out: Path, result: RunResult) -> None:
-        """Write ``summary.json`` (atomically) and ``trajectory.npz`` (times, poses) to ``out``."""
+        """Write ``summary.json`` and the resolved ``scenario.json`` (atomically) and
+        ``trajectory.npz`` (times, poses) to ``out``."""
         out.mkdir(parents=True, exist_ok=True)
         t, poses = self.trajectory_array()
         np.savez_compressed(out / "trajectory.npz", time=t, poses=poses)
+        write_json_atomic(out / "scenario.json", to_dict(self.scenario))  # exactly what ran
         write_json_atomic(out / "summary.json", result.summary)
 
     def trajectory_array(self) -> tuple[np.ndarray, np.ndarray]:

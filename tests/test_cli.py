@@ -51,6 +51,10 @@ def test_run_writes_valid_summary_json(tmp_path):
         assert len(r["final_pose"]) == 4
     assert "completed_tasks" in summary["tasks"]
     assert (out / "trajectory.npz").is_file()
+    ran = json.loads(
+        (out / "scenario.json").read_text()
+    )  # the resolved scenario, overrides applied
+    assert ran["run"]["duration"] == 3.0 and ran["run"]["seed"] == 0 and ran["swarm"]["count"] == 5
     assert mujoco.MjModel.from_xml_string(mjcf_file.read_text()).nu == 10
 
 

@@ -38,7 +38,7 @@ from controllers.behaviors.robot_separation import RobotSeparation
 from controllers.behaviors.state_evaluation import StateEvaluation
 from controllers.behaviors.target_reaching import TargetReaching, nearest_target
 from controllers.coordination import Coordinator
-from controllers.fields import FieldParams, table1, with_overrides
+from controllers.fields import FieldParams, table1, vector_length, with_overrides
 from controllers.lowlevel import DiffDriveParams, command_from_force
 from controllers.maps import WanderMaps
 from mjswarm.types import ControlOutput, Perception, PlannerOutput, WheelCommand
@@ -167,7 +167,9 @@ class Brain:
     def step(self, perception: Perception, inbox: Sequence) -> ControlOutput:
         """One control tick: perception and messages in, wheel command and messages out."""
         p = perception
-        targets = np.array([t.position for t in p.targets], dtype=float).reshape(-1, 3)
+        targets = (
+            np.array([t.position for t in p.targets], dtype=float) if p.targets else _NO_POINTS
+        )
         self.maps.update(p.time, p.position, p.obstacle_points, targets)
         coverage = self.coverage()
         out = self.planner.step(p, inbox, coverage) if self.planner is not None else PlannerOutput()
@@ -187,7 +189,7 @@ class Brain:
             wheels = WheelCommand(0.0, 0.0)
         else:
             wheels = command_from_force(result.force, p, self.drive)
-            self._speed_sum += float(np.linalg.norm(p.velocity))
+            self._speed_sum += vector_length(p.velocity)
             self._speed_n += 1
         activity = result.activity | {
             "physical_situation": float(situation.stuck),
@@ -211,11 +213,14 @@ class Brain:
         """The goal whose field pulls the robot now (for the progress check), or None."""
         for goal, field in ((target, "target_reaching"), (communication, "communication")):
             if goal is not None:
-                d = float(np.linalg.norm(goal - p.position))
-                if float(self.fields[field].magnitude(d)) > 0.0:
+                if self.fields[field].at(vector_length(goal - p.position)) > 0.0:
                     return goal
         return None
 
     def _at_goal(self, position: np.ndarray, goal: np.ndarray | None, field: str) -> bool:
         """Within the constant-force region R1 (x1) of the goal: the robot is at it."""
-        return goal is not None and float(np.linalg.norm(goal - position)) < self.fields[field].x1
+        return goal is not None and vector_length(goal - position) < self.fields[field].x1
+
+
+_NO_POINTS = np.zeros((0, 3))
+_NO_POINTS.flags.writeable = False

@@ -33,6 +33,7 @@ import numpy as np
 
 from controllers.behaviors.base import QUIET, BehaviorOutput, BehaviorUnit, Stimulus
 from controllers.behaviors.state_evaluation import Buses
+from controllers.fields import vector_length
 
 OBSTACLE, MONITOR, SEPARATION = "obstacle_avoidance", "environment_monitor", "robot_separation"
 COMMUNICATION, TARGET = "communication", "target_reaching"
@@ -42,6 +43,8 @@ ADAPTIVE, HEURISTIC = "adaptive_wander", "heuristic_wander"
 PRIORITY = (OBSTACLE, MONITOR, SEPARATION, COMMUNICATION, TARGET, ADAPTIVE, HEURISTIC)
 BEHAVIORS = PRIORITY
 STRATEGIES = ("hybrid", "subsumption", "motor_schema")
+#: ``activity["evaluator2"]`` for Evaluator 2's winner.
+WINNER_CODE = {None: 0.0, TARGET: 1.0, COMMUNICATION: 2.0}
 
 
 @dataclass(frozen=True)
@@ -60,16 +63,18 @@ def path_clear(
 ) -> bool:
     """True when no obstacle particle of ``points`` (k, 3) lies between ``position`` and
     ``goal`` (both (3,), m) within ``half_width`` m of the straight path, in plan view."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2:
+        pts = pts.reshape(-1, 3)
     d = np.asarray(goal, dtype=float)[:2] - position[:2]
-    length = float(np.linalg.norm(d))
+    length = vector_length(d)
     if len(pts) == 0 or length < 1e-9:
         return True
     u = d / length
     rel = pts[:, :2] - position[:2]
     along = rel @ u
     across = np.abs(rel @ np.array([-u[1], u[0]]))
-    return not bool(np.any((along > 0.0) & (along < length) & (across < half_width)))
+    return not bool(((along > 0.0) & (along < length) & (across < half_width)).any())
 
 
 def evaluator1(
@@ -192,11 +197,19 @@ class Coordinator:
             force = self._subsumption(stimulus, buses)
         else:
             force = self._motor_schema(stimulus, buses)
-        forces = {n: u.out.force for n, u in self.units.items() if u.active}
-        activity = {n: float(u.active) for n, u in self.units.items()} | evaluators
-        if noise is not None and np.any(noise):
-            force = force + noise
-            forces["physical_situation"] = np.asarray(noise, dtype=float)
+        forces: dict[str, np.ndarray] = {}
+        activity: dict[str, float] = {}
+        for n, u in self.units.items():  # one pass: active forces and every unit's activity
+            out = u.out
+            activity[n] = 1.0 if out.triggered else 0.0
+            if out.triggered:
+                forces[n] = out.force
+        activity.update(evaluators)
+        if noise is not None:
+            noise = np.asarray(noise, dtype=float)
+            if noise.any():
+                force = force + noise
+                forces["physical_situation"] = noise
         return CoordinationResult(np.asarray(force, dtype=float), forces, activity)
 
     def _hybrid(self, stimulus: Stimulus, buses: Buses, evaluators: dict[str, float]) -> np.ndarray:
@@ -238,7 +251,7 @@ class Coordinator:
         hw_on = evaluator3(u[ADAPTIVE].active, goal_active and self.goal_inhibits_heuristic)
         hw = self._heuristic(hw_on, stimulus, buses)
         evaluators["evaluator1"] = float(e1.active)
-        evaluators["evaluator2"] = {None: 0.0, TARGET: 1.0, COMMUNICATION: 2.0}[winner]
+        evaluators["evaluator2"] = WINNER_CODE[winner]
         evaluators["evaluator3"] = float(u[HEURISTIC].active)
         return layer + sep.force + hw.force
 

@@ -7,6 +7,12 @@ F2 at x2; R3 linear from F2 at x2 to F3 at x3; R4 constant F3 beyond x3.
 The R2 coefficients in the printed eq. (1) are garbled; solving m/x1² + n = F1 and
 m/x2² + n = F2 gives m = (F1 − F2)·x1²·x2² / (x2² − x1²) and n = F1 − (F1 − F2)·x2²/(x2² − x1²),
 which is what the printed form means (its denominators read x1²x2² where x2² − x1² belongs).
+
+Speed: a :class:`FieldParams` computes its R2/R3 coefficients once; one distance is evaluated
+in plain floats (:meth:`FieldParams.at`), and short arrays (the usual few obstacle particles or
+robots) point by point the same way, which is several times cheaper than numpy's per-call
+overhead on tiny arrays. Every path does the same floating-point operations in the same order,
+so they give the same values bit for bit.
 """
 
 from __future__ import annotations
@@ -32,6 +38,9 @@ FIELD_NAMES = (
     "environment_monitor",
 )
 
+#: Arrays up to this many distances are evaluated point by point in floats, longer ones in numpy.
+SMALL = 32
+
 
 @dataclass(frozen=True)
 class FieldParams:
@@ -51,9 +60,48 @@ class FieldParams:
             raise ValueError(f"x1 must be positive, got {self.x1}")
         if not (self.x1 <= self.x2 <= self.x3):
             raise ValueError(f"expected x1 <= x2 <= x3, got {self.x1}, {self.x2}, {self.x3}")
+        # R2: m/X² + n (its limit F2 when it reaches to infinity); R3: slope·X + F2 − slope·x2
+        # (F2 when it reaches to infinity). Set only when the region is not empty.
+        m = n = slope = slope_x2 = 0.0
+        if self.x2 > self.x1 and not math.isinf(self.x2):
+            d = self.x2**2 - self.x1**2
+            m = (self.f1 - self.f2) * self.x1**2 * self.x2**2 / d
+            n = self.f1 - (self.f1 - self.f2) * self.x2**2 / d
+        if self.x3 > self.x2 and not math.isinf(self.x2) and not math.isinf(self.x3):
+            slope = (self.f2 - self.f3) / (self.x2 - self.x3)
+            slope_x2 = slope * self.x2
+        coefficients = {
+            "_f1": float(self.f1),
+            "_f2": float(self.f2),
+            "_f3": float(self.f3),
+            "_r2_flat": math.isinf(self.x2),
+            "_r3_flat": math.isinf(self.x3),
+            "_m": m,
+            "_n": n,
+            "_slope": slope,
+            "_slope_x2": slope_x2,
+        }
+        for name, value in coefficients.items():
+            object.__setattr__(self, name, value)
 
-    def magnitude(self, x: np.ndarray | float) -> np.ndarray:
-        """|F| of eq. (1) at distance(s) ``x`` (m); same shape as ``x``."""
+    def at(self, x: float) -> float:
+        """|F| of eq. (1) at one distance ``x`` (m), as a float.
+
+        NaN falls in no region and gives F3, as in :func:`force_magnitude`.
+        """
+        if x < self.x1:
+            return self._f1
+        if x < self.x2:  # R2: x1 ≤ x < x2
+            return self._f2 if self._r2_flat else self._m / (x * x) + self._n
+        if x < self.x3:  # R3: x2 ≤ x < x3 (x2 is finite here)
+            return self._f2 if self._r3_flat else self._slope * x + self._f2 - self._slope_x2
+        return self._f3
+
+    def magnitude(self, x: np.ndarray | float) -> np.ndarray | float:
+        """|F| of eq. (1) at distance(s) ``x`` (m): a float for a float ``x``, else an array
+        of ``x``'s shape."""
+        if isinstance(x, float):
+            return self.at(x)
         return force_magnitude(x, self)
 
     @property
@@ -73,29 +121,25 @@ def ordered(f1: float, f2: float, f3: float, x1: float, x2: float, x3: float) ->
 
 
 def force_magnitude(x: np.ndarray | float, p: FieldParams) -> np.ndarray:
-    """Eq. (1): the force magnitude at distance(s) ``x`` (m) for parameters ``p``."""
+    """Eq. (1): the force magnitude at distance(s) ``x`` (m) for parameters ``p``; an array of
+    ``x``'s shape."""
     x = np.asarray(x, dtype=float)
-    out = np.full(x.shape, p.f3, dtype=float)
-    r1 = x < p.x1
-    out[r1] = p.f1
-    if p.x2 > p.x1:
-        r2 = (x >= p.x1) & (x < p.x2)
-        if np.any(r2):
-            if math.isinf(p.x2):
-                out[r2] = p.f2  # R2 reaching to infinity: limit of m/X² + n is n = F2
-            else:
-                d = p.x2**2 - p.x1**2
-                m = (p.f1 - p.f2) * p.x1**2 * p.x2**2 / d
-                n = p.f1 - (p.f1 - p.f2) * p.x2**2 / d
-                out[r2] = m / x[r2] ** 2 + n
-    if p.x3 > p.x2 and not math.isinf(p.x2):
-        r3 = (x >= p.x2) & (x < p.x3)
-        if np.any(r3):
-            if math.isinf(p.x3):
-                out[r3] = p.f2
-            else:
-                slope = (p.f2 - p.f3) / (p.x2 - p.x3)
-                out[r3] = slope * x[r3] + p.f2 - slope * p.x2
+    if x.size <= SMALL:
+        at = p.at
+        return np.array([at(v) for v in x.ravel().tolist()], dtype=float).reshape(x.shape)
+    return _magnitude_array(x, p)
+
+
+def _magnitude_array(x: np.ndarray, p: FieldParams) -> np.ndarray:
+    """Eq. (1) on a float array ``x`` (m) with masks, region by region (as :meth:`FieldParams.at`)."""
+    out = np.full(x.shape, p._f3)
+    out[x < p.x1] = p._f1
+    r2 = (x >= p.x1) & (x < p.x2)
+    if r2.any():
+        out[r2] = p._f2 if p._r2_flat else p._m / x[r2] ** 2 + p._n
+    r3 = (x >= p.x2) & (x < p.x3)
+    if r3.any():
+        out[r3] = p._f2 if p._r3_flat else p._slope * x[r3] + p._f2 - p._slope_x2
     return out
 
 
@@ -132,6 +176,52 @@ def with_overrides(base: dict[str, FieldParams], overrides: Iterable) -> dict[st
     return out
 
 
+def vector_length(v: np.ndarray) -> float:
+    """Length of one small float vector ``v`` (m), bit for bit ``float(np.linalg.norm(v))``
+    (the same dot product and square root) without its per-call overhead."""
+    return math.sqrt(float(v.dot(v)))
+
+
+def point_distances(diff: np.ndarray) -> np.ndarray:
+    """Row lengths (k,) m of ``diff`` (k, 3): the same arithmetic as
+    ``np.linalg.norm(diff, axis=1)`` without its per-call overhead."""
+    return np.sqrt(np.add.reduce(diff * diff, axis=1))
+
+
+def summed_force(diff: np.ndarray, dist: np.ndarray, p: FieldParams) -> tuple[np.ndarray, bool]:
+    """Σ_i |F|(dist_i)·diff_i/dist_i (3,) over the rows of ``diff`` (k, 3) m with lengths
+    ``dist`` (k,) m, and whether any |F| is positive (the field is felt). Rows of length
+    ≤ 1e-9 m (a point at the robot's own position) contribute nothing."""
+    if len(dist) > SMALL:
+        mag = _magnitude_array(dist, p)
+        safe = dist > 1e-9
+        scale = np.where(safe, mag / np.where(safe, dist, 1.0), 0.0)
+        return scale @ diff, bool((mag > 0).any())
+    at = p.at
+    scale = []
+    felt = False
+    for d in dist.tolist():
+        m = at(d)
+        felt = felt or m > 0
+        scale.append(m / d if d > 1e-9 else 0.0)
+    return np.array(scale) @ diff, felt
+
+
+def field_response(
+    origin: np.ndarray, points: np.ndarray, p: FieldParams, attract: bool
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """:func:`field_force` plus whether any point's |F| is positive (the field is felt)."""
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2:
+        pts = pts.reshape(-1, 3)
+    if len(pts) == 0:
+        return np.zeros(3), np.zeros(0), False
+    diff = pts - origin if attract else origin - pts
+    dist = point_distances(diff)
+    force, felt = summed_force(diff, dist, p)
+    return force, dist, felt
+
+
 def field_force(
     origin: np.ndarray, points: np.ndarray, p: FieldParams, attract: bool
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -142,12 +232,5 @@ def field_force(
     force"). Returns the summed force (3,) and the distances (k,). Points at the robot's own
     position contribute nothing.
     """
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    if len(pts) == 0:
-        return np.zeros(3), np.zeros(0)
-    diff = pts - origin if attract else origin - pts
-    dist = np.linalg.norm(diff, axis=1)
-    mag = force_magnitude(dist, p)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scale = np.where(dist > 1e-9, mag / np.where(dist > 1e-9, dist, 1.0), 0.0)
-    return scale @ diff, dist
+    force, dist, _ = field_response(origin, points, p, attract)
+    return force, dist

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.fields import vector_length
 from mjswarm.types import Perception, WheelCommand
 
 
@@ -50,11 +51,28 @@ def wheels_from_twist(v: float, omega: float, p: DiffDriveParams) -> WheelComman
 
 def signed_angle(a: np.ndarray, b: np.ndarray, normal: np.ndarray) -> float:
     """Signed angle (rad) from ``a`` to ``b`` about ``normal`` (positive CCW); 3-vectors."""
-    ax, ay, az = float(a[0]), float(a[1]), float(a[2])
-    bx, by, bz = float(b[0]), float(b[1]), float(b[2])
+    return _angle_about(
+        (float(a[0]), float(a[1]), float(a[2])),
+        (float(b[0]), float(b[1]), float(b[2])),
+        (float(normal[0]), float(normal[1]), float(normal[2])),
+    )
+
+
+def _angle_about(a: tuple[float, ...], b: tuple[float, ...], n: tuple[float, ...]) -> float:
+    """:func:`signed_angle` on 3-tuples of floats."""
+    (ax, ay, az), (bx, by, bz), (nx, ny, nz) = a, b, n
     cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
-    sin = cx * float(normal[0]) + cy * float(normal[1]) + cz * float(normal[2])
+    sin = cx * nx + cy * ny + cz * nz
     return math.atan2(sin, ax * bx + ay * by + az * bz)
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``float(np.clip(x, lo, hi))`` for floats, bit for bit: a NaN gives NaN, and a tie with
+    a bound of the other sign of zero (max_turn_rate = 0) keeps numpy's choice."""
+    if x != x or lo != lo or hi != hi:
+        return x if lo == lo and hi == hi else math.nan
+    x = lo if lo > x else x
+    return hi if hi < x else x
 
 
 def twist_towards(
@@ -67,12 +85,16 @@ def twist_towards(
     """
     n = perception.terrain_normal
     d = direction - np.dot(direction, n) * n
-    norm = float(np.linalg.norm(d))
+    norm = vector_length(d)
     if norm < 1e-9 or speed <= 0.0:
         return 0.0, 0.0
-    h = perception.heading - np.dot(perception.heading, n) * n
-    err = signed_angle(h, d / norm, n)
-    omega = float(np.clip(p.heading_gain * err, -p.max_turn_rate, p.max_turn_rate))
+    nx, ny, nz = n.tolist()
+    s = float(np.dot(perception.heading, n))
+    hx, hy, hz = perception.heading.tolist()
+    hx, hy, hz = hx - s * nx, hy - s * ny, hz - s * nz  # heading on the tangent plane
+    dx, dy, dz = d.tolist()
+    err = _angle_about((hx, hy, hz), (dx / norm, dy / norm, dz / norm), (nx, ny, nz))
+    omega = _clip(p.heading_gain * err, -p.max_turn_rate, p.max_turn_rate)
     v = min(speed, p.max_speed) * max(math.cos(err), 0.0)
     return v, omega
 
@@ -83,7 +105,7 @@ def command_from_force(
     """Wheel command for a potential-field force (3,): speed ∝ |tangential force| up to the max."""
     n = perception.terrain_normal
     ft = force - np.dot(force, n) * n
-    mag = float(np.linalg.norm(ft))
+    mag = vector_length(ft)
     speed = p.max_speed * min(mag / p.full_speed_force, 1.0)
     v, omega = twist_towards(ft, speed, perception, p)
     return wheels_from_twist(v, omega, p)

@@ -39,7 +39,15 @@ class GridSpec:
     def ij(self, xy: np.ndarray) -> np.ndarray:
         """Integer cell indices (..., 2) of points ``xy`` (..., 2) m, clipped into the grid."""
         idx = np.floor(np.asarray(xy, dtype=float)[..., :2] / self.cell).astype(np.int64)
-        return np.clip(idx, 0, self.cells - 1)
+        np.maximum(idx, 0, out=idx)  # the same as np.clip for integers, without its overhead
+        return np.minimum(idx, self.cells - 1, out=idx)
+
+    def flat_one(self, x: float, y: float) -> int:
+        """:meth:`flat` of one point (x, y) m, in float arithmetic (the same floor(x / cell))."""
+        top = self.cells - 1
+        i = min(max(math.floor(x / self.cell), 0), top)
+        j = min(max(math.floor(y / self.cell), 0), top)
+        return i * self.cells + j
 
     def flat(self, xy: np.ndarray) -> np.ndarray:
         """Flat cell index i·M + j of points ``xy`` (..., 2)."""
@@ -120,13 +128,20 @@ class TimedGridMap:
                 f"entries must be added in time order: {time} < {self._t[self._e - 1]}"
             )
         self._reserve(k)
-        cells = self.grid.flat(pos[:, :2])
+        if k == 1:
+            x, y = pos[0, :2].tolist()
+            cells = np.array([self.grid.flat_one(x, y)])
+        else:
+            cells = self.grid.flat(pos[:, :2])
         e = self._e
         self._t[e : e + k] = time
         self._p[e : e + k] = pos
         self._c[e : e + k] = cells
         self._e = e + k
-        np.add.at(self._flat_counts, cells, 1)
+        if k == 1:
+            self._flat_counts[cells[0]] += 1
+        else:
+            np.add.at(self._flat_counts, cells, 1)
 
     def add_per_cell(self, time: float, positions: np.ndarray) -> None:
         """Add one entry per cell touched by ``positions`` (k, 3), at the mean of its points
@@ -135,6 +150,9 @@ class TimedGridMap:
         if len(pos) == 0:
             return
         cells = self.grid.flat(pos[:, :2])
+        if (cells == cells[0]).all():  # the common case: every point in one cell
+            self.add(time, pos.sum(axis=0, keepdims=True) / len(pos))  # = the add.at sum below
+            return
         uniq, inv = np.unique(cells, return_inverse=True)
         sums = np.zeros((len(uniq), 3))
         np.add.at(sums, inv, pos)
@@ -143,8 +161,8 @@ class TimedGridMap:
     def expire(self, now: float) -> int:
         """Delete entries with ``now − time > timeout``; returns how many were deleted."""
         s, e = self._s, self._e
-        if s == e:
-            return 0
+        if s == e or not now - float(self._t[s]) > self.timeout:
+            return 0  # nothing live, or the oldest entry is still fresh (the common case)
         t = self._t[s:e]
         k = int(np.searchsorted(t, now - self.timeout, side="left"))
         while k < len(t) and now - t[k] > self.timeout:  # exact rule at float boundaries
@@ -190,6 +208,7 @@ class WanderMaps:
         )
         self.update_period = maps_cfg.update_period
         self._next = -math.inf
+        self._maps = (self.coverage, self.obstacle, self.target, self.fitness_coverage)
 
     def update(
         self,
@@ -207,7 +226,7 @@ class WanderMaps:
             self.fitness_coverage.add(time, pos)
             self.obstacle.add_per_cell(time, obstacle_points)
             self.target.add_per_cell(time, target_points)
-        for m in self.all().values():
+        for m in self._maps:
             m.expire(time)
         return due
 

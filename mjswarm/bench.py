@@ -298,6 +298,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=BENCH_CONTROLLER,
         help="controller every robot runs (default: %(default)s)",
     )
+    p.add_argument(
+        "--sweep",
+        type=int,
+        metavar="RUNS",
+        help="instead of the robot cases, time a sweep of about RUNS runs on 1 worker and on "
+        "--sweep-workers workers (mjswarm/sweep_bench.py)",
+    )
+    p.add_argument(
+        "--sweep-seconds", type=float, default=60.0, help="simulated seconds per sweep run"
+    )
+    p.add_argument("--sweep-workers", type=int, default=2, help="workers of the parallel sweep")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument(
         "--profile-dir", metavar="DIR", help="write a cProfile of each case's full loop to DIR"
@@ -306,6 +317,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run the suite for parsed ``args`` and print the report; returns the exit status."""
+    if args.sweep is not None:
+        from mjswarm.sweep_bench import format_sweep, sweep_case
+
+        if args.sweep < 1 or args.sweep_workers < 2 or not args.sweep_seconds > 0:
+            print(
+                "error: --sweep needs at least 1 run, --sweep-workers at least 2 and "
+                "--sweep-seconds > 0",
+                file=sys.stderr,
+            )
+            return 2
+        case = sweep_case(args.sweep, args.sweep_seconds, args.sweep_workers)
+        print(json.dumps({"sweep": case}, indent=2) if args.json else format_sweep(case))
+        return 0
     if args.profile_dir:
         os.makedirs(args.profile_dir, exist_ok=True)
     report = run_bench(args.robots, args.seconds, args.dynamics, args.profile_dir, args.controller)

@@ -199,7 +199,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)  # fail on a bad --out before, not after, the run
     sim = Simulation(scenario, recorders=_recorders(args, out))
     if args.dump_mjcf:
-        Path(args.dump_mjcf).write_text(sim.world.root.to_xml_string())
+        Path(args.dump_mjcf).write_text(sim.world.xml)
     bar = None if args.quiet else ProgressBar(scenario.run.duration, "run")
     try:
         result = sim.run(progress=bar.update if bar else None)

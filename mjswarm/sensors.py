@@ -6,6 +6,11 @@ cost ~30× more (DESIGN.md), so line of sight over terrain is sampled on the hei
 
 Faults change sensors through ``SensorHealth`` (range scale, dead ray sector, noise multiplier,
 disabled flags): the same code path as normal operation.
+
+Speed (same readings, bit for bit): every sensor works on all robots at once; obstacle fans
+and line-of-sight rays are cast against small per-tile copies of the obstacle model, and
+segments that cross no obstacle footprint need no ray (``mjswarm.ray_tiles``). Each robot's
+random draws keep their order: primary-sensor ranges, then obstacle ranges, then hit noise.
 """
 
 from __future__ import annotations
@@ -19,6 +24,13 @@ from dm_control import mjcf
 from scipy.spatial import cKDTree
 
 from mjswarm.dynamics import RobotState
+from mjswarm.ray_tiles import (
+    SEGMENT_TILE_SIZE,
+    TILE_SIZE,
+    FootprintGrid,
+    RayTiles,
+    geom_footprints,
+)
 from mjswarm.scenario import SensorsConfig
 from mjswarm.types import Perception, RobotDetection, TargetDetection, TaskKind
 from mjswarm.world import obstacles as obstacle_lib
@@ -28,6 +40,29 @@ from mjswarm.world.groups import GROUP_OBSTACLE, group_mask
 SENSOR_HEIGHT = 0.15  # m above the axle midpoint: where rays start
 STEEP_RADIUS = 4.0  # m: environment-monitor reach (Table 1, x3 of the environment monitor)
 _OBSTACLE_MASK = np.array(group_mask(GROUP_OBSTACLE), dtype=np.uint8)
+# Segments per call from which footprint culling pays: it costs ~55 µs per call and saves ~1.5 µs
+# per segment (measured: 3/4 of the segments need no mj_ray, one costs ~2 µs with its loop).
+_CULL_FROM = 40
+_NOTHING = np.zeros((0, 3))  # no points sensed: shared, it has no element to write
+
+
+def obstacle_ray_xml(world: World) -> tuple[str, dict]:
+    """MJCF text and assets of a model holding only the world's obstacles and walls, each a
+    static body with one geom (``mjswarm.world.obstacles.add_to``)."""
+    root = mjcf.RootElement(model="obstacle_rays")
+    # Static geoms only, so no contacts: a small arena instead of MuJoCo's default 13 MB per
+    # MjData (this model is cut into up to ~100 tiles, mjswarm.ray_tiles).
+    root.size.memory = "256K"
+    if world.obstacles:
+        obstacle_lib.add_to(root, world.obstacles, world.terrain.height)
+    return root.to_xml_string(), root.get_assets()
+
+
+def _compiled(xml: str, assets: dict) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    model = mujoco.MjModel.from_xml_string(xml, assets)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return model, data
 
 
 def obstacle_ray_model(world: World) -> tuple[mujoco.MjModel, mujoco.MjData]:
@@ -36,13 +71,17 @@ def obstacle_ray_model(world: World) -> tuple[mujoco.MjModel, mujoco.MjData]:
     ``mj_ray``/``mj_multiRay`` test every geom of a model, masked ones included, so casting the
     obstacle sensor against the full world costs more with every robot; against this static
     copy it costs the same at 5 or 1,000 robots (measured 4-45x faster, BENCHMARKS.md)."""
-    root = mjcf.RootElement(model="obstacle_rays")
-    if world.obstacles:
-        obstacle_lib.add_to(root, world.obstacles, world.terrain.height)
-    model = mujoco.MjModel.from_xml_string(root.to_xml_string(), root.get_assets())
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    return model, data
+    return _compiled(*obstacle_ray_xml(world))
+
+
+def _row_norms(v: np.ndarray) -> np.ndarray:
+    """Euclidean length of each row of ``v`` (m, 3), bit for bit ``np.linalg.norm(v[j])``.
+
+    A 1-D ``norm`` is the square root of the BLAS dot product of the row with itself, whose
+    rounding differs from a plain sum of squares; a stacked (1×3)·(3×1) matmul calls that same
+    dot once per row."""
+    v = np.ascontiguousarray(v, dtype=float)
+    return np.sqrt(np.matmul(v[:, None, :], v[:, :, None])[:, 0, 0])
 
 
 @dataclass
@@ -83,7 +122,14 @@ class TaskSourceView:
 
 
 class Sensors:
-    """All robots' sensors over one compiled world."""
+    """All robots' sensors over one compiled world, each sensor vectorised over the robots.
+
+    Obstacle rays are cast against the tile of the obstacle model the robot stands in
+    (``mjswarm.ray_tiles``, ``tile_size`` m), and line-of-sight segments that may cross an
+    obstacle footprint against the tile of their start (``segment_tile_size`` m); None casts
+    against the whole obstacle model (and tests every segment). The readings are the same
+    either way.
+    """
 
     def __init__(
         self,
@@ -92,6 +138,9 @@ class Sensors:
         data: mujoco.MjData,
         config: SensorsConfig,
         rngs: Sequence[np.random.Generator],
+        *,
+        tile_size: float | None = TILE_SIZE,
+        segment_tile_size: float | None = SEGMENT_TILE_SIZE,
     ) -> None:
         self.world, self.model, self.data, self.cfg = world, model, data, config
         self.terrain = world.terrain
@@ -105,10 +154,24 @@ class Sensors:
         self._ray_local = np.stack(
             [np.cos(self.ray_angles), np.sin(self.ray_angles), np.zeros(k)], axis=1
         )
-        self._geomid = np.zeros(k, dtype=np.int32)
-        self._dist = np.zeros(k)
         self._body_root = np.array([model.body(f"{r.name}/chassis").id for r in world.robots])
-        self._ray_model, self._ray_data = obstacle_ray_model(world)
+        xml, assets = obstacle_ray_xml(world)
+        self._ray_model, self._ray_data = _compiled(xml, assets)
+        # Farthest obstacle hit that can count under nominal noise (a noisy range beyond 4σ
+        # is cast against the whole model instead): what an obstacle-ray tile must hold.
+        self._tile_reach = config.odsr * (1 + 4 * config.noise) + 1e-6
+        # Longest line-of-sight segment of the primary sensor and the robot detector (a
+        # longer one is tested against the whole model): what a segment tile must hold.
+        self._segment_reach = max(config.rsdsr, config.psr * (1 + 4 * config.noise)) + 1e-6
+        ray = (xml, assets, self._ray_model, self._ray_data, self.terrain.region)
+        self.tiles = self.segment_tiles = self.footprints = None
+        if tile_size is not None:
+            self.tiles = RayTiles(*ray, self._tile_reach, tile_size)
+        if segment_tile_size is not None:
+            self.segment_tiles = RayTiles(*ray, self._segment_reach, segment_tile_size)
+            self.footprints = FootprintGrid(
+                geom_footprints(self._ray_model, self._ray_data), self.terrain.region
+            )
         self._steep = self._steep_points(config.slope_limit)
         self._steep_tree = cKDTree(self._steep[:, :2]) if len(self._steep) else None
 
@@ -126,93 +189,168 @@ class Sensors:
         )
         return pts.reshape(-1, 3)
 
-    # -- individual sensors -----------------------------------------------------------------
-    def obstacle_points(self, i: int, origin: np.ndarray, xmat: np.ndarray) -> np.ndarray:
-        """Obstacle-sensor hit points (k, 3) for robot i: one mj_multiRay fan in the chassis plane."""
-        h = self.health
-        if not h.obstacle_ok[i]:
-            return np.zeros((0, 3))
-        rng = self.rngs[i]
-        sigma = self.cfg.noise * h.noise_scale[i]
-        reach = self.cfg.odsr * h.obstacle_range_scale[i]
-        vec = self._ray_local @ xmat.T  # world directions
-        mujoco.mj_multiRay(
-            self._ray_model,
-            self._ray_data,
-            origin,
-            vec.reshape(-1),
-            _OBSTACLE_MASK,
-            1,
-            -1,
-            self._geomid,
-            self._dist,
-            None,
-            len(vec),
-            reach * (1 + 4 * sigma) + 1e-6,
-        )
-        eff = reach * (
-            1.0 + sigma * rng.standard_normal(len(vec))
-        )  # §5.5 noisy range per direction
-        d = self._dist
-        hit = (self._geomid >= 0) & (d >= 0) & (d < eff)
-        start, width = h.dead_sector[i]
-        if width > 0:
-            rel = np.mod(self.ray_angles - start, 2 * np.pi)
-            hit &= rel >= width
-        if not hit.any():
-            return np.zeros((0, 3))
-        meas = d[hit] * (1.0 + sigma * rng.standard_normal(int(hit.sum())))
-        return origin + vec[hit] * meas[:, None]
+    # -- individual sensors, all robots at once -----------------------------------------------
+    def obstacle_points(self, origins: np.ndarray, xmat: np.ndarray) -> list[np.ndarray]:
+        """Obstacle-sensor hit points of every robot, (k_i, 3) m each in world coordinates: one
+        mj_multiRay fan per robot in its chassis plane, from ``origins`` (n, 3) m with chassis
+        rotations ``xmat`` (n, 3, 3). Draws, per robot whose sensor works, the noisy range of
+        every ray (§5.5) and then the noisy distance of every hit."""
+        h, n, k = self.health, self.n, len(self.ray_angles)
+        vec = np.matmul(self._ray_local, xmat.transpose(0, 2, 1))  # (n, k, 3) world directions
+        sigma = self.cfg.noise * h.noise_scale
+        reach = self.cfg.odsr * h.obstacle_range_scale
+        on = np.flatnonzero(h.obstacle_ok).tolist()
+        gauss = np.zeros((n, k))
+        for i in on:
+            gauss[i] = self.rngs[i].standard_normal(k)
+        eff = reach[:, None] * (1.0 + sigma[:, None] * gauss)  # §5.5 noisy range per direction
+        geomid, dist = self._cast(origins, vec, reach * (1 + 4 * sigma) + 1e-6, eff, on)
+        hit = (geomid >= 0) & (dist >= 0) & (dist < eff)
+        dead = np.flatnonzero(h.dead_sector[:, 1] > 0)
+        if dead.size:
+            start, width = h.dead_sector[dead, :1], h.dead_sector[dead, 1:]
+            hit[dead] &= np.mod(self.ray_angles - start, 2 * np.pi) >= width
+        counts = hit.sum(axis=1)
+        seen = np.flatnonzero(counts)
+        if seen.size == 0:
+            return [_NOTHING] * n
+        draws = [
+            self.rngs[i].standard_normal(c)
+            for i, c in zip(seen.tolist(), counts[seen].tolist(), strict=True)
+        ]
+        meas = dist[hit] * (1.0 + np.repeat(sigma, counts) * np.concatenate(draws))
+        pts = np.repeat(origins, counts, axis=0) + vec[hit] * meas[:, None]
+        ends = np.cumsum(counts).tolist()
+        return [
+            pts[e - c : e] if c else _NOTHING for e, c in zip(ends, counts.tolist(), strict=True)
+        ]
+
+    def _cast(
+        self,
+        origins: np.ndarray,
+        vec: np.ndarray,
+        cutoff: np.ndarray,
+        eff: np.ndarray,
+        robots: list[int],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest geom (−1: none) and distance (m, −1: none) along each ray (n, k) of the
+        ``robots`` listed, cast with per-robot ``cutoff`` (n,) m. A robot's tile model is used
+        when no noisy range ``eff`` (n, k) m of its rays exceeds the tile reach; a tile with
+        nothing in reach needs no cast at all."""
+        n, k = vec.shape[:2]
+        geomid = np.full((n, k), -1, dtype=np.int32)
+        dist = np.full((n, k), -1.0)
+        full = (self._ray_model, self._ray_data)
+        if self.tiles is None:
+            models = [full] * n
+        else:
+            models = self.tiles.models_at(origins[:, :2], eff.max(axis=1) > self._tile_reach)
+        flat = vec.reshape(n, 3 * k)
+        cut = cutoff.tolist()
+        for i in robots:
+            md = models[i]
+            if md is None:
+                continue
+            mujoco.mj_multiRay(
+                md[0],
+                md[1],
+                origins[i],
+                flat[i],
+                _OBSTACLE_MASK,
+                1,
+                -1,
+                geomid[i],
+                dist[i],
+                None,
+                k,
+                cut[i],
+            )
+        return geomid, dist
 
     def _segment_clear(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
-        """(m,3),(m,3) → bool (m,): nothing (terrain or obstacle) blocks the segment."""
+        """(m,3),(m,3) → bool (m,): nothing (terrain or obstacle) blocks the segment.
+
+        A segment that may cross an obstacle footprint (FootprintGrid) is tested with one
+        mj_ray, against the segment tile of its start where it is short enough for the tile
+        (RayTiles), else against the whole obstacle model; the others are clear."""
         if len(p0) == 0:
             return np.zeros(0, bool)
         clear = np.asarray(self.terrain.line_of_sight(p0, p1), dtype=bool)
+        todo = np.flatnonzero(clear)
+        if self.footprints is not None and len(todo) >= _CULL_FROM:
+            todo = todo[self.footprints.may_cross(p0[todo, :2], p1[todo, :2])]
+        v = p1[todo] - p0[todo]
+        length = _row_norms(v)
+        real = length >= 1e-9
+        todo, v, length = todo[real], v[real], length[real]
+        start = p0[todo]
+        full = (self._ray_model, self._ray_data)
+        if self.segment_tiles is None:
+            models = [full] * len(todo)
+        else:
+            long = np.hypot(v[:, 0], v[:, 1]) > self._segment_reach
+            models = self.segment_tiles.models_at(start[:, :2], long)
         gid = np.zeros(1, dtype=np.int32)
-        for j in np.flatnonzero(clear):
-            v = p1[j] - p0[j]
-            length = float(np.linalg.norm(v))
-            if length < 1e-9:
+        for j, p, unit, far, md in zip(
+            todo.tolist(), start, v / length[:, None], length, models, strict=True
+        ):
+            if md is None:
                 continue
-            d = mujoco.mj_ray(
-                self._ray_model, self._ray_data, p0[j], v / length, _OBSTACLE_MASK, 1, -1, gid
-            )
-            if 0 <= d < length:
+            hit = mujoco.mj_ray(md[0], md[1], p, unit, _OBSTACLE_MASK, 1, -1, gid)
+            if 0 <= hit < far:
                 clear[j] = False
         return clear
 
     def targets(
-        self, i: int, origin: np.ndarray, sources: TaskSourceView
-    ) -> tuple[TargetDetection, ...]:
-        """Task sources of robot i's type inside its noisy primary range with line of sight, and
-        the sibling subtasks (any type) of the tasks they belong to."""
-        if not self.health.primary_ok[i] or len(sources.positions) == 0:
-            return ()
-        rng = self.rngs[i]
-        sigma = self.cfg.noise * self.health.noise_scale[i]
+        self, origins: np.ndarray, sources: TaskSourceView
+    ) -> list[tuple[TargetDetection, ...]]:
+        """Per robot: task sources of its type inside its noisy primary range with line of
+        sight, and the sibling subtasks (any type) of the tasks they belong to. Draws one noisy
+        range per candidate source (within 4σ of the range) of a robot whose sensor works."""
+        out: list[tuple[TargetDetection, ...]] = [()] * self.n
+        if len(sources.positions) == 0:
+            return out
+        sigma = self.cfg.noise * self.health.noise_scale
         types = np.array([s.sensor_type for s in sources.detections])
-        dist = np.linalg.norm(sources.positions - origin, axis=1)
-        cand = np.flatnonzero(
-            (types == self.primary_types[i]) & (dist < self.cfg.psr * (1 + 4 * sigma))
+        dist = np.linalg.norm(sources.positions[None, :, :] - origins[:, None, :], axis=2)
+        near = (types == self.primary_types[:, None]) & (
+            dist < (self.cfg.psr * (1 + 4 * sigma))[:, None]
         )
-        if cand.size == 0:
-            return ()
-        eff = self.cfg.psr * (1.0 + sigma * rng.standard_normal(cand.size))
-        cand = cand[dist[cand] < eff]
-        if cand.size == 0:
-            return ()
-        clear = self._segment_clear(np.repeat(origin[None], cand.size, 0), sources.positions[cand])
-        seen = cand[clear]
-        if seen.size == 0:
-            return ()
+        near &= self.health.primary_ok[:, None]
+        robots, cands = [], []
+        for i in np.flatnonzero(near.any(axis=1)).tolist():
+            cand = np.flatnonzero(near[i])
+            eff = self.cfg.psr * (1.0 + sigma[i] * self.rngs[i].standard_normal(cand.size))
+            cand = cand[dist[i, cand] < eff]
+            if cand.size:
+                robots.append(i)
+                cands.append(cand)
+        if not robots:
+            return out
+        src = np.concatenate(cands)
+        who = np.repeat(robots, [c.size for c in cands])
+        clear = self._segment_clear(origins[who], sources.positions[src])
+        roots = np.array([s.root_id for s in sources.detections])
+        same_task = roots[:, None] == roots[None, :]
+        end = 0
+        for i, cand in zip(robots, cands, strict=True):
+            seen = cand[clear[end : end + cand.size]]
+            end += cand.size
+            if seen.size:
+                out[i] = self._detections(same_task[seen].any(axis=0), dist[i], sources)
+        return out
+
+    @staticmethod
+    def _detections(
+        told: np.ndarray, dist: np.ndarray, sources: TaskSourceView
+    ) -> tuple[TargetDetection, ...]:
+        """The detections of the sources marked in ``told`` (k,) bool, in source order, at
+        ``dist`` (k,) m from the robot."""
         # A detected source tells the robot its whole task (§4.1, §4.2.2.2: the finder splits
         # the task into subtasks and requests robots for them): sibling subtasks of any type
         # are reported too, so a manager can ask for robots with other primary sensors.
-        roots = np.array([s.root_id for s in sources.detections])
-        siblings = np.flatnonzero(np.isin(roots, roots[seen]))
         out = []
-        for j in np.union1d(seen, siblings):
+        for j in np.flatnonzero(told):
             tmpl = sources.detections[j]
             out.append(
                 TargetDetection(
@@ -231,26 +369,35 @@ class Sensors:
         return tuple(out)
 
     def robots(self, origins: np.ndarray, tree: cKDTree) -> list[tuple[RobotDetection, ...]]:
-        """Robot detector for all robots: neighbours within RSDSR with line of sight."""
-        n = self.n
-        out: list[list[RobotDetection]] = [[] for _ in range(n)]
+        """Robot detector for all robots: neighbours within RSDSR with line of sight, ordered by
+        robot id."""
         pairs = tree.query_pairs(self.cfg.rsdsr, output_type="ndarray")
-        if len(pairs):
-            clear = self._segment_clear(origins[pairs[:, 0]], origins[pairs[:, 1]])
-            for a, b in pairs[clear]:
-                dist = float(np.linalg.norm(origins[a] - origins[b]))
-                if self.health.robot_ok[a]:
-                    out[a].append(RobotDetection(int(b), origins[b].copy(), dist))
-                if self.health.robot_ok[b]:
-                    out[b].append(RobotDetection(int(a), origins[a].copy(), dist))
-        return [tuple(sorted(o, key=lambda r: r.robot_id)) for o in out]
+        if len(pairs) == 0:
+            return [()] * self.n
+        pairs = pairs[self._segment_clear(origins[pairs[:, 0]], origins[pairs[:, 1]])]
+        a, b = pairs[:, 0], pairs[:, 1]
+        dist = _row_norms(origins[a] - origins[b])
+        ok = self.health.robot_ok
+        seer = np.concatenate([a[ok[a]], b[ok[b]]])
+        seen = np.concatenate([b[ok[a]], a[ok[b]]])
+        dist = np.concatenate([dist[ok[a]], dist[ok[b]]])
+        order = np.lexsort((seen, seer))
+        seer, seen, dist = seer[order], seen[order], dist[order]
+        where = origins[seen]  # a fresh row per detection
+        dets = [
+            RobotDetection(j, p, d)
+            for j, p, d in zip(seen.tolist(), where, dist.tolist(), strict=True)
+        ]
+        ends = np.cumsum(np.bincount(seer, minlength=self.n)).tolist()
+        return [tuple(dets[s:e]) for s, e in zip([0, *ends[:-1]], ends, strict=True)]
 
-    def steep_points(self, origin: np.ndarray) -> np.ndarray:
-        """Terrain points within STEEP_RADIUS whose slope exceeds the limit (slope detector)."""
+    def steep_points(self, positions: np.ndarray) -> list[np.ndarray]:
+        """Per robot at ``positions`` (n, 3) m: terrain points within STEEP_RADIUS whose slope
+        exceeds the limit (slope detector), in grid order."""
         if self._steep_tree is None:
-            return np.zeros((0, 3))
-        idx = self._steep_tree.query_ball_point(origin[:2], STEEP_RADIUS)
-        return self._steep[np.sort(np.asarray(idx, dtype=int))]
+            return [_NOTHING] * self.n
+        near = self._steep_tree.query_ball_point(positions[:, :2], STEEP_RADIUS)
+        return [self._steep[np.sort(np.asarray(idx, dtype=int))] for idx in near]
 
     # -- all together -----------------------------------------------------------------------
     def sense(self, t: float, state: RobotState, sources: TaskSourceView) -> list[Perception]:
@@ -260,27 +407,31 @@ class Sensors:
         normals = np.asarray(
             self.terrain.normal(state.position[:, 0], state.position[:, 1])
         ).reshape(-1, 3)
-        tree = cKDTree(origins[:, :2])
-        neighbours = self.robots(origins, tree)
-        out = []
-        for i in range(self.n):
-            out.append(
-                Perception(
-                    robot_id=i,
-                    time=t,
-                    position=state.position[i],
-                    yaw=float(state.yaw[i]),
-                    heading=state.heading[i],
-                    velocity=state.velocity[i],
-                    terrain_normal=normals[i],
-                    primary_type=int(self.primary_types[i]),
-                    has_comm_unit=bool(self.comm_units[i]),
-                    targets=self.targets(i, origins[i], sources),
-                    robots=neighbours[i],
-                    obstacle_points=self.obstacle_points(i, origins[i], xmat[i]),
-                    steep_points=self.steep_points(state.position[i]),
-                    wheel_speeds=state.wheel_speeds[i],
-                    chassis_contact=bool(state.chassis_contact[i]),
-                )
+        neighbours = self.robots(origins, cKDTree(origins[:, :2]))
+        targets = self.targets(origins, sources)  # each robot's draws: targets, then obstacles
+        obstacles = self.obstacle_points(origins, xmat)
+        steep = self.steep_points(state.position)
+        yaw = state.yaw.tolist()
+        contact = state.chassis_contact.astype(bool).tolist()
+        types = self.primary_types.tolist()
+        comm = self.comm_units.astype(bool).tolist()
+        return [
+            Perception(
+                robot_id=i,
+                time=t,
+                position=state.position[i],
+                yaw=yaw[i],
+                heading=state.heading[i],
+                velocity=state.velocity[i],
+                terrain_normal=normals[i],
+                primary_type=types[i],
+                has_comm_unit=comm[i],
+                targets=targets[i],
+                robots=neighbours[i],
+                obstacle_points=obstacles[i],
+                steep_points=steep[i],
+                wheel_speeds=state.wheel_speeds[i],
+                chassis_contact=contact[i],
             )
-        return out
+            for i in range(self.n)
+        ]

@@ -298,3 +298,51 @@ def test_behavior_unit_lines_suppress_input_inhibit_output_and_reset_state():
     assert not unit.raw.triggered and unit.suppressed
     unit.sense(Stimulus(perception(heading_deg=180.0, t=3.0)), reset=True)
     assert unit.behavior.direction[0] < 0  # re-drawn from the new heading
+
+
+# --- field kernels inside the behaviors -----------------------------------------------------
+
+
+def test_obstacle_avoidance_away_from_the_tangential_reach_is_the_repulsive_field_alone():
+    rep, tan = T1["obstacle_repulsive"], T1["obstacle_tangential"]  # tangential zero from 4 m
+    oa = ObstacleAvoidance(rep, tan)
+    pts = wall(5.0, -2.0, 2.0)
+    out = oa.respond(Stimulus(perception(heading_deg=30.0, obstacle_points=pts)))
+    expected, dist = field_force(np.zeros(3), pts, rep, attract=False)
+    np.testing.assert_array_equal(out.force, expected)
+    assert out.triggered and out.info == {
+        "nearest": 5.0,
+        "particles": float(len(pts)),
+        "tangential": 0.0,
+    }
+    beyond = oa.respond(Stimulus(perception(obstacle_points=wall(9.5, -1.0, 1.0))))  # x3 = 9 m
+    assert not beyond.triggered and not np.any(beyond.force)
+    assert beyond.info["nearest"] == 9.5
+
+
+def test_obstacle_avoidance_fan_weight_scales_the_repulsive_field():
+    pts = wall(3.0, -1.0, 1.0)
+    stim = Stimulus(perception(obstacle_points=pts))
+    ref = ObstacleAvoidance(T1["obstacle_repulsive"], T1["obstacle_tangential"], rays=32)
+    fine = ObstacleAvoidance(T1["obstacle_repulsive"], T1["obstacle_tangential"], rays=64)
+    np.testing.assert_allclose(fine.respond(stim).force, 0.5 * ref.respond(stim).force)
+
+
+def test_robot_separation_is_quiet_when_every_robot_is_beyond_rsdsr():
+    rs = RobotSeparation(T1["robot_separation"], rsdsr=5.0)
+    robots = (
+        RobotDetection(1, np.array([6.0, 0.0, 0.0]), 6.0),
+        RobotDetection(2, np.array([0.0, -5.5, 0.0]), 5.5),
+    )
+    out = rs.respond(Stimulus(perception(robots=robots)))
+    assert not out.triggered and not np.any(out.force) and out.info == {}
+    near = robots + (RobotDetection(3, np.array([0.0, 1.0, 0.0]), 1.0),)
+    out = rs.respond(Stimulus(perception(robots=near)))
+    assert out.info == {"nearest": 1.0, "count": 1.0}
+    np.testing.assert_allclose(out.force, [0.0, -40.0, 0.0])  # F1 inside x1 = 2 m
+
+
+def test_target_reaching_at_the_goal_itself_gives_no_force():
+    tr = TargetReaching(T1["target_reaching"])
+    out = tr.respond(Stimulus(perception(pos=(1.0, 1.0)), target_goal=np.array([1.0, 1.0, 0.0])))
+    assert not out.triggered and not np.any(out.force) and out.info == {"distance": 0.0}

@@ -68,3 +68,22 @@ def test_scaling_exponent_is_the_log_log_slope_per_backend():
     got = scaling_exponents(cases)
     assert got["mujoco"] == pytest.approx(1.0)
     assert got["kinematic"] == pytest.approx(0.5)
+
+
+def test_sweep_benchmark_times_one_and_two_workers_on_identical_rows():
+    cmd = [sys.executable, "-m", "mjswarm.bench", "--sweep", "4", "--sweep-seconds", "0.5"]
+    out = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=120, check=True)
+    case = json.loads(out.stdout)["sweep"]
+    assert case["experiment"] == "smoke"
+    assert case["runs"] == 6  # 4 runs over the smoke study's 3 points: 2 seeds each
+    assert case["workers"] == 2
+    assert case["identical_rows"] is True
+    assert case["wall_s_1"] > 0 and case["wall_s_n"] > 0
+    assert case["ratio"] == pytest.approx(case["wall_s_n"] / case["wall_s_1"])
+
+
+def test_sweep_benchmark_rejects_a_single_worker_with_exit_status_2():
+    cmd = [sys.executable, "-m", "mjswarm.bench", "--sweep", "4", "--sweep-workers", "1"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert "--sweep-workers" in out.stderr and "Traceback" not in out.stderr

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -21,6 +23,7 @@ from controllers.coordination import (
     evaluator2,
     evaluator3,
 )
+from controllers.lowlevel import DiffDriveParams, command_from_force, twist_towards
 from mjswarm.types import Perception
 
 
@@ -222,3 +225,46 @@ def test_unknown_strategy_and_missing_units_are_rejected():
     del partial[TARGET]
     with pytest.raises(ValueError, match="target_reaching"):
         Coordinator(partial)
+
+
+def test_result_lists_every_behavior_then_the_evaluators_and_only_active_forces():
+    c = Coordinator(units(**(FORCES | {MONITOR: OFF})), "hybrid")
+    r = c.step(stimulus(), Buses(), noise=np.zeros(3))
+    assert list(r.activity) == list(BEHAVIORS) + ["evaluator1", "evaluator2", "evaluator3"]
+    assert all(type(v) is float for v in r.activity.values())
+    assert list(r.behavior_forces) == [OBSTACLE, SEPARATION, HEURISTIC]  # zero noise: not listed
+    noisy = c.step(stimulus(), Buses(), noise=[0.0, 0.5, 0.0])
+    np.testing.assert_array_equal(noisy.behavior_forces["physical_situation"], [0.0, 0.5, 0.0])
+    np.testing.assert_allclose(noisy.force, r.force + [0.0, 0.5, 0.0])
+
+
+# --- final response to wheel speeds (controllers.lowlevel) -----------------------------------
+
+
+def _facing_x() -> Perception:
+    """A robot at the origin on flat ground, facing +x."""
+    return stimulus().perception
+
+
+def test_turn_rate_is_clipped_and_speed_falls_with_the_heading_error():
+    drive = DiffDriveParams(max_turn_rate=3.0, heading_gain=4.0)
+    v, omega = twist_towards(np.array([0.0, 1.0, 0.0]), 2.0, _facing_x(), drive)  # 90° left
+    assert omega == 3.0 and v == pytest.approx(0.0, abs=1e-12)
+    v, omega = twist_towards(np.array([1.0, -0.1, 0.0]), 2.0, _facing_x(), drive)
+    err = math.atan2(-0.1, 1.0)
+    assert omega == pytest.approx(4.0 * err) and v == pytest.approx(2.0 * math.cos(err))
+    still = DiffDriveParams(max_turn_rate=0.0)
+    assert twist_towards(np.array([0.0, -1.0, 0.0]), 1.0, _facing_x(), still)[1] == 0.0
+    assert twist_towards(np.array([0.0, 0.0, 5.0]), 1.0, _facing_x(), drive) == (0.0, 0.0)
+
+
+def test_wheel_command_speed_is_proportional_to_the_tangential_force():
+    drive = DiffDriveParams()
+    half = command_from_force(
+        np.array([0.5 * drive.full_speed_force, 0.0, 7.0]), _facing_x(), drive
+    )
+    assert half.left == half.right == pytest.approx(0.5 * drive.max_wheel_speed)
+    full = command_from_force(np.array([1e3, 0.0, 0.0]), _facing_x(), drive)
+    assert full.left == pytest.approx(drive.max_wheel_speed)
+    stop = command_from_force(np.zeros(3), _facing_x(), drive)
+    assert (stop.left, stop.right) == (0.0, 0.0)

@@ -8,7 +8,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from controllers.fields import FieldParams, field_force, force_magnitude, table1, with_overrides
+from controllers.fields import (
+    FieldParams,
+    field_force,
+    field_response,
+    force_magnitude,
+    table1,
+    with_overrides,
+)
 
 TABLE1 = table1(psr=10.0, odsr=10.0, rsdsr=5.0, cr=50.0)
 FINITE = [name for name, p in TABLE1.items() if math.isfinite(p.x3)]
@@ -109,3 +116,72 @@ def test_particle_forces_add_up_and_symmetric_particles_cancel_sideways():
     np.testing.assert_allclose(force, [-2 * one * 2 / math.sqrt(5.0), 0.0, 0.0], atol=1e-12)
     pull, _ = field_force(origin, pts[:1], p, attract=True)
     assert pull[0] > 0 and pull[1] > 0
+
+
+def _probe_distances(p: FieldParams) -> list[float]:
+    """0, the region bounds and their float neighbours, and points inside every region."""
+    xs = [0.0, 1e-12, 0.5, 2.0, 5.0, 1e6, math.inf, math.nan]
+    for b in (p.x1, p.x2, p.x3):
+        if math.isfinite(b):
+            xs += [math.nextafter(b, -math.inf), b, math.nextafter(b, math.inf)]
+    if math.isfinite(p.x3):
+        xs += np.linspace(0.0, p.x3 + 1.0, 57).tolist()
+    return xs
+
+
+CASES = list(TABLE1.values()) + [
+    FieldParams(40.0, 3.0, 1.0, 2.0, math.inf, math.inf),  # R2 reaches to infinity
+    FieldParams(40.0, 3.0, 1.0, 2.0, 5.0, math.inf),  # R3 reaches to infinity
+    FieldParams(40.0, 3.0, 1.0, 2.0, 2.0, 7.0),  # empty R2
+    FieldParams(40.0, 3.0, 1.0, 2.0, 2.0, 2.0),  # R1 then straight to F3
+]
+
+
+@pytest.mark.parametrize("p", CASES, ids=repr)
+def test_one_distance_and_arrays_of_any_length_give_the_same_magnitudes(p):
+    xs = _probe_distances(p)
+    one = [p.at(x) for x in xs]
+    assert all(type(v) is float for v in one)
+    many = np.array(xs * 5)  # longer than the point-by-point limit: the numpy path
+    assert len(many) > 32
+    short = force_magnitude(np.array(xs[:8]), p)
+    for got in (force_magnitude(many, p)[: len(xs)], np.array([force_magnitude(x, p) for x in xs])):
+        np.testing.assert_array_equal(got, one)
+    np.testing.assert_array_equal(short, one[:8])
+    assert p.magnitude(xs[3]) == one[3] and isinstance(p.magnitude(xs[3]), float)
+    assert force_magnitude(np.zeros((0, 3)), p).shape == (0, 3)
+
+
+def test_force_law_at_the_region_bounds_follows_the_half_open_regions():
+    p = TABLE1["target_reaching"]  # F1 50 on [0, 2), R2 on [2, 7.5), R3 on [7.5, 8), F3 0 beyond
+    assert p.at(math.nextafter(2.0, 0.0)) == 50.0
+    assert p.at(2.0) == pytest.approx(50.0) and p.at(7.5) == pytest.approx(20.0)
+    assert p.at(math.nextafter(8.0, 0.0)) > 0.0 and p.at(8.0) == 0.0
+    assert p.at(math.inf) == 0.0 and p.at(math.nan) == 0.0  # no region: F3
+    assert (
+        TABLE1["heuristic_wander"].at(1e300) == 40.0
+        and TABLE1["heuristic_wander"].at(math.inf) == 0.0
+    )
+
+
+def test_field_response_says_whether_any_point_is_felt():
+    p = TABLE1["obstacle_repulsive"]  # zero beyond x3 = 9 m (ODSR 10)
+    far = np.array([[20.0, 0.0, 0.0], [0.0, -15.0, 0.0]])
+    force, dist, felt = field_response(np.zeros(3), far, p, attract=False)
+    assert not felt and not np.any(force)
+    np.testing.assert_allclose(dist, [20.0, 15.0])
+    force, _, felt = field_response(np.zeros(3), np.vstack([far, [[0.0, 3.0, 0.0]]]), p, False)
+    assert felt and force[1] == pytest.approx(-p.at(3.0))
+    assert field_response(np.zeros(3), np.zeros((0, 3)), p, False)[2] is False
+
+
+def test_point_at_the_robot_position_adds_no_force_and_long_point_sets_sum_alike():
+    p = FieldParams(100.0, 5.0, 0.0, 1.0, 3.5, 4.0)
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(-4.0, 4.0, size=(40, 3))
+    pts[0] = 0.0  # at the robot
+    for k in (3, 40):  # point by point and the numpy path
+        force, dist = field_force(np.zeros(3), pts[:k], p, attract=False)
+        rows = [-q / d * p.at(d) for q, d in zip(pts[1:k], dist[1:], strict=True)]
+        np.testing.assert_allclose(force, np.sum(rows, axis=0), rtol=1e-12, atol=1e-12)
+        assert dist[0] == 0.0

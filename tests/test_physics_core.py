@@ -242,3 +242,21 @@ def test_robot_placed_on_a_slope_starts_at_rest_on_its_wheels():
     assert np.linalg.norm(end.velocity) < 0.06
     tilt = math.degrees(math.acos(float(sim.data.xmat[sim.backend.body[0]].reshape(3, 3)[2, 2])))
     assert tilt == pytest.approx(12.0, abs=0.5)  # chassis stands along the slope's normal
+
+
+def test_built_world_keeps_its_mjcf_as_text_so_the_garbage_collector_has_little_to_scan():
+    """The dm_control MJCF tree (~2,500 Python objects per robot) is written to XML and
+    dropped at build time; a simulation then holds a few dozen tracked objects per robot."""
+    import gc
+
+    def tracked_objects(robots: int) -> int:
+        gc.collect()
+        before = len(gc.get_objects())
+        sim = Simulation(default_scenario([f"swarm.count={robots}", "swarm.start='random'"]))
+        gc.collect()
+        alive = len(gc.get_objects()) - before
+        assert sim.world.compile().nbody == sim.model.nbody  # the XML is the whole world
+        return alive
+
+    per_robot = (tracked_objects(40) - tracked_objects(20)) / 20
+    assert per_robot < 300

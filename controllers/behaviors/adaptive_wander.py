@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from controllers.behaviors.base import Behavior, BehaviorOutput, Stimulus
-from controllers.fields import FieldParams, force_magnitude
+from controllers.fields import FieldParams, vector_length
 from controllers.maps import TimedGridMap, WanderMaps
 
 
@@ -179,7 +179,7 @@ class AdaptiveWander(Behavior):
         if self.point is not None:
             done = (
                 p.time - self.since >= self.t_est
-                or np.linalg.norm(self.point - xy) < self.cfg.adaptive_arrive_distance
+                or vector_length(self.point - xy) < self.cfg.adaptive_arrive_distance
             )
             if done:
                 self.point = None
@@ -192,12 +192,14 @@ class AdaptiveWander(Behavior):
             else:
                 self.point = point
                 self.since = p.time
-                self.t_est = float(np.linalg.norm(point - xy)) / max(stimulus.mean_speed, 1e-6)
+                self.t_est = vector_length(point - xy) / max(stimulus.mean_speed, 1e-6)
         if self.point is None:
             return BehaviorOutput(info=dict(self.last_info))
         d = self.point - xy
-        dist = float(np.linalg.norm(d))
-        mag = float(force_magnitude(dist, self.params))
-        force = np.array([d[0], d[1], 0.0]) * (mag / max(dist, 1e-9))
-        info = dict(self.last_info) | {"distance": dist, "t_est": self.t_est}
+        dist = vector_length(d)
+        mag = self.params.at(dist)
+        s = mag / max(dist, 1e-9)
+        dx, dy = d.tolist()
+        force = np.array([dx * s, dy * s, 0.0 * s])  # (d, 0) · s
+        info = {**self.last_info, "distance": dist, "t_est": self.t_est}
         return BehaviorOutput(force, mag > 0.0, info)

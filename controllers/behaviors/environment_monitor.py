@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
-from controllers.fields import FieldParams, field_force, force_magnitude
+from controllers.fields import FieldParams, field_response, force_magnitude
 
 
 def banned_rects(regions: Sequence, time: float) -> np.ndarray:
@@ -65,10 +65,11 @@ class EnvironmentMonitor(Behavior):
         rects = banned_rects(self.banned, p.time) if self.banned else np.zeros((0, 4))
         if len(steep) == 0 and len(rects) == 0:
             return QUIET
-        f_slope, d_slope = field_force(p.position, steep, self.params, attract=False)
+        f_slope, d_slope, triggered = field_response(p.position, steep, self.params, attract=False)
         f_ban, d_ban = banned_region_force(p.position, rects, self.params)
         dist = np.concatenate([d_slope, d_ban])
-        triggered = bool(np.any(force_magnitude(dist, self.params) > 0))
+        if not triggered and len(d_ban):
+            triggered = bool((force_magnitude(d_ban, self.params) > 0).any())
         info = {
             "nearest": float(dist.min()),
             "slope_points": float(len(steep)),

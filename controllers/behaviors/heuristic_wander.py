@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from controllers.behaviors.base import Behavior, BehaviorOutput, Stimulus
-from controllers.fields import FieldParams, force_magnitude
+from controllers.fields import FieldParams, vector_length
 
 
 def rotate_about(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
@@ -33,7 +33,7 @@ def quantised_angle(rng: np.random.Generator, theta_max: float, theta_res: float
 def tangent_unit(v: np.ndarray, normal: np.ndarray) -> np.ndarray | None:
     """``v`` projected onto the plane with ``normal`` and normalised; None if it vanishes."""
     t = v - float(np.dot(v, normal)) * normal
-    n = float(np.linalg.norm(t))
+    n = vector_length(t)
     return t / n if n > 1e-9 else None
 
 
@@ -78,5 +78,5 @@ class HeuristicWander(Behavior):
         w = tangent_unit(self.direction, n)
         if w is None:
             w = self.direction
-        mag = float(force_magnitude(0.0, self.params))
+        mag = self.params.at(0.0)
         return BehaviorOutput(mag * w, mag > 0.0, {"age": p.time - self.since})

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
-from controllers.fields import FieldParams, field_force, force_magnitude
+from controllers.fields import FieldParams, field_response, vector_length
 
 #: Obstacle-sensor fan size the repulsive field is calibrated for (one particle per 11.25°).
 REFERENCE_RAYS = 32
@@ -35,10 +35,12 @@ REFERENCE_RAYS = 32
 def boundary_points(points_xy: np.ndarray, nearest: int, n: int, gap: float) -> np.ndarray:
     """Indices of up to ``n`` particles on the boundary around particle ``nearest``: those linked
     to it through chains of particles at most ``gap`` m apart, nearest first (step 2)."""
-    d0 = np.linalg.norm(points_xy - points_xy[nearest], axis=1)
+    rel = points_xy - points_xy[nearest]
+    d0 = np.sqrt(np.add.reduce(rel * rel, axis=1))  # np.linalg.norm(rel, axis=1)
     order = np.argsort(d0, kind="stable")[: max(4 * n, n + 1)]
     pts = points_xy[order]
-    link = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=2) <= gap
+    pair = pts[:, None, :] - pts[None, :, :]
+    link = np.sqrt(np.add.reduce(pair * pair, axis=2)) <= gap
     member = np.zeros(len(pts), dtype=bool)
     member[0] = True  # order[0] is the nearest particle itself (distance 0)
     frontier = member.copy()
@@ -54,7 +56,7 @@ def boundary_tangent(points_xy: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
     (k, 2), fitted in the frame whose ordinate points from ``points_xy[0]`` to the robot."""
     p0 = points_xy[0]
     v = robot_xy - p0
-    nv = float(np.linalg.norm(v))
+    nv = vector_length(v)
     v = v / nv if nv > 1e-9 else np.array([0.0, 1.0])
     u = np.array([v[1], -v[0]])
     rel = points_xy - p0
@@ -68,7 +70,7 @@ def boundary_tangent(points_xy: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
         coef, *_ = np.linalg.lstsq(vander, b, rcond=None)
         slope = float(coef[1]) / scale  # d b / d a at a = 0
     t = u + slope * v
-    return t / np.linalg.norm(t)
+    return t / vector_length(t)
 
 
 def tangential_direction(tangent_xy: np.ndarray, heading: np.ndarray) -> np.ndarray:
@@ -105,19 +107,20 @@ class ObstacleAvoidance(Behavior):
         pts = p.obstacle_points
         if len(pts) == 0:
             return QUIET
-        f_rep, dist = field_force(p.position, pts, self.repulsive, attract=False)
-        f_rep = self.weight * f_rep
-        i = int(np.argmin(dist))
-        f_tan = np.zeros(3)
-        mag_tan = float(force_magnitude(dist[i], self.tangential))
+        f_rep, dist, rep_on = field_response(p.position, pts, self.repulsive, attract=False)
+        if self.weight != 1.0:
+            f_rep = self.weight * f_rep
+        i = int(dist.argmin())
+        nearest = float(dist[i])
+        mag_tan = self.tangential.at(nearest)
         if mag_tan > 0.0:
             idx = boundary_points(pts[:, :2], i, self.n_points, self.gap)
             t = boundary_tangent(pts[idx, :2], p.position[:2])
             f_tan = mag_tan * tangential_direction(t, p.heading)
-        rep_on = bool(np.any(force_magnitude(dist, self.repulsive) > 0))
-        info = {"nearest": float(dist[i]), "particles": float(len(pts))}
-        return BehaviorOutput(
-            f_rep + f_tan,
-            rep_on or mag_tan > 0.0,
-            info | {"tangential": float(np.linalg.norm(f_tan))},
-        )
+            force = f_rep + f_tan
+            tangential = vector_length(f_tan)
+        else:
+            force = f_rep + 0.0  # as adding a zero tangential force: −0.0 becomes +0.0
+            tangential = 0.0
+        info = {"nearest": nearest, "particles": float(len(pts)), "tangential": tangential}
+        return BehaviorOutput(force, rep_on or mag_tan > 0.0, info)

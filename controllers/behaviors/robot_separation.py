@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
-from controllers.fields import FieldParams, field_force, force_magnitude
+from controllers.fields import FieldParams, point_distances, summed_force
 
 
 class RobotSeparation(Behavior):
@@ -26,13 +26,15 @@ class RobotSeparation(Behavior):
         robots = stimulus.perception.robots
         if not robots:
             return QUIET
-        pts = np.array([r.position for r in robots], dtype=float)
         me = stimulus.perception.position
-        pts = pts[np.linalg.norm(pts - me, axis=1) <= self.rsdsr]
-        if len(pts) == 0:
-            return QUIET
-        force, dist = field_force(me, pts, self.params, attract=False)
-        triggered = bool(np.any(force_magnitude(dist, self.params) > 0))
+        diff = me - np.array([r.position for r in robots], dtype=float)  # away from each robot
+        dist = point_distances(diff)
+        near = dist <= self.rsdsr
+        if not near.all():
+            diff, dist = diff[near], dist[near]
+            if len(dist) == 0:
+                return QUIET
+        force, triggered = summed_force(diff, dist, self.params)
         return BehaviorOutput(
-            force, triggered, {"nearest": float(dist.min()), "count": float(len(pts))}
+            force, triggered, {"nearest": float(dist.min()), "count": float(len(dist))}
         )

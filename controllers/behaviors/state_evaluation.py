@@ -41,9 +41,21 @@ class StateEvaluation:
     def __init__(self, disabled: Iterable[str] = ()) -> None:
         self.disabled = frozenset(disabled)
         self.was_holding = False
+        self._buses: dict[tuple[bool, int, bool], Buses] = {}
 
     def evaluate(self, hold: bool, situation: Situation) -> Buses:
         """The bus lines for this tick."""
+        stuck = situation.stuck
+        kind = 0 if stuck == NOT_STUCK else 1 if stuck == GOAL_MINIMUM else 2
+        reset = bool(situation.onset or (self.was_holding and not hold))
+        self.was_holding = hold
+        key = (hold, kind, reset)
+        buses = self._buses.get(key)
+        if buses is None:  # a handful of combinations: built once each
+            buses = self._buses[key] = self._lines(hold, situation, reset)
+        return buses
+
+    def _lines(self, hold: bool, situation: Situation, reset_wanders: bool) -> Buses:
         suppress = set(GOAL_AND_WANDER) if hold else set()
         inhibit = set(self.disabled)
         reset: set[str] = set()
@@ -51,7 +63,6 @@ class StateEvaluation:
             inhibit.update(GOALS)
         elif situation.stuck != NOT_STUCK:
             inhibit.update(STUCK_INHIBITS)
-        if situation.onset or (self.was_holding and not hold):
+        if reset_wanders:
             reset.update(WANDERS)
-        self.was_holding = hold
         return Buses(frozenset(suppress), frozenset(inhibit), frozenset(reset))

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
-from controllers.fields import FieldParams, force_magnitude
+from controllers.fields import FieldParams, point_distances, vector_length
 from mjswarm.types import TargetDetection
 
 
@@ -22,15 +22,15 @@ def nearest_target(
     if not usable:
         return None
     pts = np.array([t.position for t in usable], dtype=float)
-    return usable[int(np.argmin(np.linalg.norm(pts - position, axis=1)))]
+    return usable[int(point_distances(pts - position).argmin())]
 
 
 def attraction(position: np.ndarray, goal: np.ndarray, params: FieldParams) -> BehaviorOutput:
     """Eq. (1) attraction from ``position`` to ``goal`` (both (3,), m): direction
     (P_T − P_R)/|P_T − P_R| times |F|; triggered when the force is non-zero."""
     diff = np.asarray(goal, dtype=float) - position
-    dist = float(np.linalg.norm(diff))
-    mag = float(force_magnitude(dist, params))
+    dist = vector_length(diff)
+    mag = params.at(dist)
     if mag <= 0.0 or dist < 1e-9:
         return BehaviorOutput(info={"distance": dist})
     return BehaviorOutput(diff * (mag / dist), True, {"distance": dist})

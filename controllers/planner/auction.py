@@ -198,14 +198,18 @@ class TaskAllocator:
             packet = msg.packet()
             if packet is not None:
                 self._handle(packet)
-        if self.state in ("solo", "manager", "worker"):
-            self._track_lock()
-        {
-            "solo": self._solo_step,
-            "manager": self._manager_step,
-            "worker": self._worker_step,
-            "candidate": self._candidate_step,
-        }.get(self.state, lambda: None)()
+        state = self.state
+        if state != "free":
+            if state != "candidate":
+                self._track_lock()
+            if state == "solo":
+                self._solo_step()
+            elif state == "manager":
+                self._manager_step()
+            elif state == "worker":
+                self._worker_step()
+            else:
+                self._candidate_step()
         if self.state == "free":
             self._free_step()
         return self._output()

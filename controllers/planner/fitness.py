@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 __all__ = [
     "rate_for_half",
@@ -76,9 +77,15 @@ class SuccessParams:
     F2: float = 0.0
     x_half_neg: float | None = None
 
-    def __call__(self, x: float) -> float:
+    @cached_property
+    def _rates(self) -> tuple[float, float]:
+        """(f1, f2): the increase and descent rates, computed once."""
         f2 = rate_for_half(self.x_half_neg) if self.x_half_neg else 0.0
-        return success_fitness(x, self.F1, rate_for_half(self.x_half), self.F2, f2)
+        return rate_for_half(self.x_half), f2
+
+    def __call__(self, x: float) -> float:
+        f1, f2 = self._rates
+        return success_fitness(x, self.F1, f1, self.F2, f2)
 
 
 @dataclass(frozen=True)
@@ -88,8 +95,13 @@ class FailureParams:
     F1: float
     t_half: float
 
+    @cached_property
+    def _rate(self) -> float:
+        """f1, the descent rate, computed once."""
+        return rate_for_half(self.t_half)
+
     def __call__(self, t: float, t0: float | None) -> float:
-        return failure_fitness(t, t0, self.F1, rate_for_half(self.t_half))
+        return failure_fitness(t, t0, self.F1, self._rate)
 
 
 @dataclass(frozen=True)
@@ -233,10 +245,11 @@ class FitnessTracker:
         """The fitness values at time ``t`` with the robot's current ``coverage`` fraction."""
         p, on = self.params, self.enabled
         elapsed = t - self.start if self.start is not None else 0.0
-        rate = (lambda count: count / elapsed) if elapsed > 0 else (lambda count: 0.0)
+        trf_rate = self.targets_reached / elapsed if elapsed > 0 else 0.0
+        oas_rate = self.avoided / elapsed if elapsed > 0 else 0.0
         return FitnessTerms(
-            trf=p.target_reaching(rate(self.targets_reached)) if "trf" in on else 0.0,
-            oas=p.avoidance_success(rate(self.avoided)) if "oas" in on else 0.0,
+            trf=p.target_reaching(trf_rate) if "trf" in on else 0.0,
+            oas=p.avoidance_success(oas_rate) if "oas" in on else 0.0,
             coverage=p.coverage(coverage) if "coverage" in on else 0.0,
             cff=p.communication_failure(t, self.last_communication_failure) if "cff" in on else 0.0,
             oaf=p.avoidance_failure(t, self.last_avoidance_failure) if "oaf" in on else 0.0,

@@ -23,13 +23,17 @@ MARKER_HIDDEN_Z = -50.0  # parked markers sit out of sight under the world
 
 @dataclass(frozen=True)
 class World:
-    """A built (not yet compiled) world."""
+    """A built (not yet compiled) world. ``xml`` and ``assets`` are the MJCF the
+    ``dm_control.mjcf`` tree wrote; the tree itself is not kept: it is ~2,500 Python objects
+    per robot, which the garbage collector then rescanned all run long (25 % of a 1,000-robot
+    run's CPU time, BENCHMARKS.md)."""
 
     scenario: Scenario
     terrain: Terrain
     obstacles: tuple  # obstacle_lib.Primitive, walls included
     robots: tuple[RobotSpec, ...]
-    root: mjcf.RootElement
+    xml: str
+    assets: dict
     marker_count: int
 
     @property
@@ -39,7 +43,7 @@ class World:
 
     def compile(self) -> mujoco.MjModel:
         """Compile the MJCF to a MuJoCo model."""
-        return mujoco.MjModel.from_xml_string(self.root.to_xml_string(), self.root.get_assets())
+        return mujoco.MjModel.from_xml_string(self.xml, self.assets)
 
 
 def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
@@ -213,4 +217,5 @@ def build_world(
         )
         robots.append(spec)
     add_markers(root, marker_count)
-    return World(scenario, terrain, tuple(prims), tuple(robots), root, marker_count)
+    xml, assets = root.to_xml_string(), root.get_assets()
+    return World(scenario, terrain, tuple(prims), tuple(robots), xml, assets, marker_count)

@@ -37,6 +37,9 @@ class TerrainError(ValueError):
     """A terrain that cannot be built; the message names the mesh file and what is wrong."""
 
 
+_LEVEL_NORMAL = np.array([-0.0, -0.0, 1.0])  # what the general formula gives on level ground
+
+
 def _grid_shape(region: tuple[float, float, float, float], resolution: float) -> tuple[int, int]:
     """(nrow, ncol) of the coarsest grid over ``region`` with cells no larger than ``resolution`` m."""
     xmin, ymin, xmax, ymax = (float(v) for v in region)
@@ -71,6 +74,9 @@ class Terrain:
             raise ValueError("expected finite heights")
         _grid_shape(region, 1.0)  # validates the region
         heights.setflags(write=False)
+        # computed once: line-of-sight and normal queries run every tick
+        object.__setattr__(self, "_zmin", float(heights.min()))
+        object.__setattr__(self, "_zmax", float(heights.max()))
         object.__setattr__(self, "region", region)
         object.__setattr__(self, "heights", heights)
 
@@ -87,12 +93,12 @@ class Terrain:
     @property
     def zmin(self) -> float:
         """Lowest point, m."""
-        return float(self.heights.min())
+        return self._zmin
 
     @property
     def zmax(self) -> float:
         """Highest point, m."""
-        return float(self.heights.max())
+        return self._zmax
 
     # ----------------------------------------------------------------- construction
     @classmethod
@@ -194,6 +200,9 @@ class Terrain:
     def normal(self, x, y) -> np.ndarray:
         """(..., 3) unit up-facing normal of the hfield triangle under (x, y) m (thesis
         §3.2.3.4: the normal of the terrain triangle the robot is on)."""
+        if self._zmin == self._zmax:  # level ground: every slope is +0.0, so n = (−0, −0, 1)
+            shape = np.broadcast_shapes(np.shape(x), np.shape(y))
+            return np.broadcast_to(_LEVEL_NORMAL, (*shape, 3)).copy()
         sx, sy, _ = self._slopes(x, y)
         n = np.stack([-sx, -sy, np.ones_like(sx)], axis=-1)
         return n / np.linalg.norm(n, axis=-1, keepdims=True)

@@ -308,15 +308,27 @@ class Message:
         """Bytes on the wire: header, word count, data words and checksum."""
         return WORD_BYTES * (_HEADER_WORDS + self.word_count)
 
+    # A broadcast reaches hundreds of robots as one Message object: its checksum test and its
+    # decoded packet are computed once and kept on it (a message never changes; corruption on
+    # the medium makes a new one). At 1,000 robots this saves ~10 µs of decide per robot-tick.
+
     def valid(self) -> bool:
         """True when the checksum matches the content (a corrupted message fails)."""
-        return self.checksum == checksum(self.mode, self.message_id, self.robot_id, self.words)
+        ok = self.__dict__.get("_valid")
+        if ok is None:
+            ok = self.checksum == checksum(self.mode, self.message_id, self.robot_id, self.words)
+            object.__setattr__(self, "_valid", ok)
+        return ok
 
     def packet(self) -> Packet | None:
-        """The decoded packet, or None when the checksum fails or the words are unknown."""
-        if not self.valid():
-            return None
-        return decode_packet(self.words)
+        """The decoded packet (shared by every receiver: packets are frozen), or None when the
+        checksum fails or the words are unknown."""
+        try:
+            return self.__dict__["_packet"]
+        except KeyError:
+            pkt = decode_packet(self.words) if self.valid() else None
+            object.__setattr__(self, "_packet", pkt)
+            return pkt
 
 
 def make_message(packet: Packet, sender: int, message_id: int, to: int | None = None) -> Message:

@@ -164,3 +164,18 @@ def test_blocking_drops_obstructed_links_only_when_enabled():
     assert [
         len(b) for b in open_air.deliver(0.0, _broadcast_from(0, 3), pos, np.ones(3, bool))
     ] == [0, 1, 1]
+
+
+def test_a_broadcast_is_checked_and_decoded_once_for_all_its_receivers():
+    """Every receiver of a broadcast gets the same Message object: the checksum test and the
+    decoded packet are kept on it, and a corrupted copy is judged afresh."""
+    msg = make_message(TRP, sender=2, message_id=1)
+    first = msg.packet()
+    assert first == TRP and msg.packet() is first and msg.valid()
+    medium = Medium(CommsConfig(range=50.0), np.random.default_rng(0))
+    inboxes = medium.deliver(0.0, [(msg,), (), (), ()], _line(4, 10.0), np.ones(4, bool))
+    assert [len(b) for b in inboxes] == [0, 1, 1, 1]
+    got = [box[0] for box in inboxes[1:]]
+    assert all(m is msg and m.packet() is first for m in got)
+    bad = dataclasses.replace(msg, words=(msg.words[0] + 1.0,) + msg.words[1:])
+    assert not bad.valid() and bad.packet() is None

@@ -49,17 +49,8 @@ def wheels_from_twist(v: float, omega: float, p: DiffDriveParams) -> WheelComman
     return WheelCommand(float(left), float(right))
 
 
-def signed_angle(a: np.ndarray, b: np.ndarray, normal: np.ndarray) -> float:
-    """Signed angle (rad) from ``a`` to ``b`` about ``normal`` (positive CCW); 3-vectors."""
-    return _angle_about(
-        (float(a[0]), float(a[1]), float(a[2])),
-        (float(b[0]), float(b[1]), float(b[2])),
-        (float(normal[0]), float(normal[1]), float(normal[2])),
-    )
-
-
-def _angle_about(a: tuple[float, ...], b: tuple[float, ...], n: tuple[float, ...]) -> float:
-    """:func:`signed_angle` on 3-tuples of floats."""
+def signed_angle(a: tuple[float, ...], b: tuple[float, ...], n: tuple[float, ...]) -> float:
+    """Signed angle (rad) from ``a`` to ``b`` about ``n`` (positive CCW); 3-tuples of floats."""
     (ax, ay, az), (bx, by, bz), (nx, ny, nz) = a, b, n
     cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
     sin = cx * nx + cy * ny + cz * nz
@@ -93,7 +84,7 @@ def twist_towards(
     hx, hy, hz = perception.heading.tolist()
     hx, hy, hz = hx - s * nx, hy - s * ny, hz - s * nz  # heading on the tangent plane
     dx, dy, dz = d.tolist()
-    err = _angle_about((hx, hy, hz), (dx / norm, dy / norm, dz / norm), (nx, ny, nz))
+    err = signed_angle((hx, hy, hz), (dx / norm, dy / norm, dz / norm), (nx, ny, nz))
     omega = _clip(p.heading_gain * err, -p.max_turn_rate, p.max_turn_rate)
     v = min(speed, p.max_speed) * max(math.cos(err), 0.0)
     return v, omega

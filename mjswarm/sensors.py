@@ -48,7 +48,11 @@ _NOTHING = np.zeros((0, 3))  # no points sensed: shared, it has no element to wr
 
 def obstacle_ray_xml(world: World) -> tuple[str, dict]:
     """MJCF text and assets of a model holding only the world's obstacles and walls, each a
-    static body with one geom (``mjswarm.world.obstacles.add_to``)."""
+    static body with one geom (``mjswarm.world.obstacles.add_to``).
+
+    ``mj_ray``/``mj_multiRay`` test every geom of a model, masked ones included, so casting the
+    obstacle sensor against the full world costs more with every robot; against this static
+    copy (and its tiles, ``mjswarm.ray_tiles``) it costs the same at 5 or 1,000 robots."""
     root = mjcf.RootElement(model="obstacle_rays")
     # Static geoms only, so no contacts: a small arena instead of MuJoCo's default 13 MB per
     # MjData (this model is cut into up to ~100 tiles, mjswarm.ray_tiles).
@@ -63,15 +67,6 @@ def _compiled(xml: str, assets: dict) -> tuple[mujoco.MjModel, mujoco.MjData]:
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     return model, data
-
-
-def obstacle_ray_model(world: World) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    """A model holding only the world's obstacles and walls (the same geoms as the world's).
-
-    ``mj_ray``/``mj_multiRay`` test every geom of a model, masked ones included, so casting the
-    obstacle sensor against the full world costs more with every robot; against this static
-    copy it costs the same at 5 or 1,000 robots (measured 4-45x faster, BENCHMARKS.md)."""
-    return _compiled(*obstacle_ray_xml(world))
 
 
 def _row_norms(v: np.ndarray) -> np.ndarray:

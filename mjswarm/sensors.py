@@ -32,7 +32,7 @@ from mjswarm.ray_tiles import (
     geom_footprints,
 )
 from mjswarm.scenario import SensorsConfig
-from mjswarm.types import Perception, RobotDetection, TargetDetection, TaskKind
+from mjswarm.types import NO_ROBOTS, Perception, RobotDetections, TargetDetection, TaskKind
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.arena import World
 from mjswarm.world.groups import GROUP_OBSTACLE, group_mask
@@ -363,12 +363,12 @@ class Sensors:
             )
         return tuple(out)
 
-    def robots(self, origins: np.ndarray, tree: cKDTree) -> list[tuple[RobotDetection, ...]]:
+    def robots(self, origins: np.ndarray, tree: cKDTree) -> list[RobotDetections]:
         """Robot detector for all robots: neighbours within RSDSR with line of sight, ordered by
         robot id."""
         pairs = tree.query_pairs(self.cfg.rsdsr, output_type="ndarray")
         if len(pairs) == 0:
-            return [()] * self.n
+            return [NO_ROBOTS] * self.n
         pairs = pairs[self._segment_clear(origins[pairs[:, 0]], origins[pairs[:, 1]])]
         a, b = pairs[:, 0], pairs[:, 1]
         dist = _row_norms(origins[a] - origins[b])
@@ -378,13 +378,12 @@ class Sensors:
         dist = np.concatenate([dist[ok[a]], dist[ok[b]]])
         order = np.lexsort((seen, seer))
         seer, seen, dist = seer[order], seen[order], dist[order]
-        where = origins[seen]  # a fresh row per detection
-        dets = [
-            RobotDetection(j, p, d)
-            for j, p, d in zip(seen.tolist(), where, dist.tolist(), strict=True)
-        ]
+        where = origins[seen]
         ends = np.cumsum(np.bincount(seer, minlength=self.n)).tolist()
-        return [tuple(dets[s:e]) for s, e in zip([0, *ends[:-1]], ends, strict=True)]
+        return [
+            RobotDetections(seen[s:e], where[s:e], dist[s:e]) if e > s else NO_ROBOTS
+            for s, e in zip([0, *ends[:-1]], ends, strict=True)
+        ]
 
     def steep_points(self, positions: np.ndarray) -> list[np.ndarray]:
         """Per robot at ``positions`` (n, 3) m: terrain points within STEEP_RADIUS whose slope

@@ -49,12 +49,36 @@ class TargetDetection:
 
 
 @dataclass(frozen=True)
-class RobotDetection:
-    """Another robot seen by the robot detector (auxiliary sensor): identity and position (m)."""
+class RobotDetections:
+    """The other robots the robot detector (auxiliary sensor) sees this tick, as arrays: ``ids``
+    (k,) int robot ids in increasing order, ``positions`` (k, 3) m, ``distances`` (k,) m.
 
-    robot_id: int
-    position: np.ndarray
-    distance: float
+    One object per robot and tick, not one per detection: at 1,000 robots a robot sees ~30
+    others, and building 30,000 small objects a tick cost more than all the ray casts.
+    """
+
+    ids: np.ndarray
+    positions: np.ndarray
+    distances: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    @classmethod
+    def of(cls, *detections: tuple[int, object, float]) -> RobotDetections:
+        """From ``(robot_id, position (3,) m, distance m)`` tuples (tests, scripted robots)."""
+        if not detections:
+            return NO_ROBOTS
+        ids, pos, dist = zip(*detections, strict=True)
+        return cls(
+            np.array(ids, dtype=int),
+            np.array(pos, dtype=float).reshape(-1, 3),
+            np.array(dist, dtype=float),
+        )
+
+
+NO_ROBOTS = RobotDetections(np.zeros(0, dtype=int), np.zeros((0, 3)), np.zeros(0))
+"""No robot seen."""
 
 
 @dataclass(frozen=True)
@@ -66,7 +90,8 @@ class Perception:
     unit vector in the world (3,); ``velocity`` (3,) m/s; ``terrain_normal`` the unit normal of
     the terrain triangle under the robot. ``obstacle_points`` (k, 3) are obstacle-sensor hit
     points ("obstacle particles", thesis Fig 17) in world coordinates; ``steep_points`` (m, 3)
-    terrain points whose slope exceeds the slope limit (§3.2.3.7). ``wheel_speeds`` (2,) are the
+    terrain points whose slope exceeds the slope limit (§3.2.3.7); ``robots`` the robot
+    detector's readings. ``wheel_speeds`` (2,) are the
     measured left/right wheel angular velocities in rad/s. ``chassis_contact`` is True when the
     chassis touches an obstacle, wall or robot this tick (a bump sensor).
     """
@@ -81,7 +106,7 @@ class Perception:
     primary_type: int
     has_comm_unit: bool
     targets: tuple[TargetDetection, ...] = ()
-    robots: tuple[RobotDetection, ...] = ()
+    robots: RobotDetections = NO_ROBOTS
     obstacle_points: np.ndarray = field(default_factory=lambda: _EMPTY3)
     steep_points: np.ndarray = field(default_factory=lambda: _EMPTY3)
     wheel_speeds: np.ndarray = field(default_factory=lambda: np.zeros(2))

@@ -26,7 +26,7 @@ from controllers.behaviors.state_evaluation import StateEvaluation
 from controllers.behaviors.target_reaching import TargetReaching, nearest_target
 from controllers.fields import field_force, force_magnitude, table1
 from mjswarm.scenario import BannedRegion
-from mjswarm.types import Perception, RobotDetection, TargetDetection, TaskKind
+from mjswarm.types import Perception, RobotDetections, TargetDetection, TaskKind
 
 T1 = table1(psr=10.0, odsr=10.0, rsdsr=5.0, cr=50.0)
 UP = np.array([0.0, 0.0, 1.0])
@@ -90,10 +90,7 @@ def test_target_reaching_attracts_with_eq1_magnitude_and_is_silent_beyond_x3():
 
 def test_robot_separation_repels_from_robots_inside_rsdsr_only():
     rs = RobotSeparation(T1["robot_separation"], rsdsr=5.0)
-    robots = (
-        RobotDetection(1, np.array([2.5, 0.0, 0.0]), 2.5),
-        RobotDetection(2, np.array([0.0, 7.0, 0.0]), 7.0),
-    )
+    robots = RobotDetections.of((1, [2.5, 0.0, 0.0], 2.5), (2, [0.0, 7.0, 0.0], 7.0))
     out = rs.respond(Stimulus(perception(robots=robots)))
     assert out.triggered and out.info["count"] == 1
     np.testing.assert_allclose(out.force, [-11.0, 0.0, 0.0])  # F2 = 11 at x2 = RSDSR − 2.5
@@ -330,13 +327,10 @@ def test_obstacle_avoidance_fan_weight_scales_the_repulsive_field():
 
 def test_robot_separation_is_quiet_when_every_robot_is_beyond_rsdsr():
     rs = RobotSeparation(T1["robot_separation"], rsdsr=5.0)
-    robots = (
-        RobotDetection(1, np.array([6.0, 0.0, 0.0]), 6.0),
-        RobotDetection(2, np.array([0.0, -5.5, 0.0]), 5.5),
-    )
-    out = rs.respond(Stimulus(perception(robots=robots)))
+    robots = ((1, [6.0, 0.0, 0.0], 6.0), (2, [0.0, -5.5, 0.0], 5.5))
+    out = rs.respond(Stimulus(perception(robots=RobotDetections.of(*robots))))
     assert not out.triggered and not np.any(out.force) and out.info == {}
-    near = robots + (RobotDetection(3, np.array([0.0, 1.0, 0.0]), 1.0),)
+    near = RobotDetections.of(*robots, (3, [0.0, 1.0, 0.0], 1.0))
     out = rs.respond(Stimulus(perception(robots=near)))
     assert out.info == {"nearest": 1.0, "count": 1.0}
     np.testing.assert_allclose(out.force, [0.0, -40.0, 0.0])  # F1 inside x1 = 2 m

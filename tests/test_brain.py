@@ -19,7 +19,7 @@ from controllers.coverage import CoverageMeter
 from controllers.lowlevel import DiffDriveParams
 from controllers.maps import coverage_grid
 from mjswarm.scenario import default_scenario
-from mjswarm.types import Perception, PlannerOutput, RobotDetection, TargetDetection, TaskKind
+from mjswarm.types import Perception, PlannerOutput, RobotDetections, TargetDetection, TaskKind
 
 UP = np.array([0.0, 0.0, 1.0])
 Box = tuple[float, float, float, float]
@@ -89,10 +89,12 @@ def run(
         outs = []
         for i in range(n):
             gap = np.linalg.norm(pos - pos[i], axis=1)
-            robots = tuple(
-                RobotDetection(j, pos[j].copy(), float(gap[j]))
-                for j in range(n)
-                if j != i and gap[j] <= sens.rsdsr
+            robots = RobotDetections.of(
+                *(
+                    (j, pos[j].copy(), float(gap[j]))
+                    for j in range(n)
+                    if j != i and gap[j] <= sens.rsdsr
+                )
             )
             per = Perception(
                 robot_id=i,

@@ -273,7 +273,7 @@ def _assert_same_readings(a, b, tol):
     points within ``tol`` m (one grazing ray may differ when tol > 0); returns the hit count."""
     hits = 0
     for pa, pb in zip(a, b, strict=True):
-        assert [r.robot_id for r in pa.robots] == [r.robot_id for r in pb.robots]
+        assert pa.robots.ids.tolist() == pb.robots.ids.tolist()
         assert np.array_equal(pa.steep_points, pb.steep_points)
         if tol == 0.0:
             assert np.array_equal(pa.obstacle_points, pb.obstacle_points)

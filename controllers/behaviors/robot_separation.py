@@ -7,8 +7,6 @@ is repulsive, "from the detected robot to the one that detected", which is what 
 
 from __future__ import annotations
 
-import numpy as np
-
 from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, point_distances, summed_force
 
@@ -27,7 +25,7 @@ class RobotSeparation(Behavior):
         if not robots:
             return QUIET
         me = stimulus.perception.position
-        diff = me - np.array([r.position for r in robots], dtype=float)  # away from each robot
+        diff = me - robots.positions  # away from each robot
         dist = point_distances(diff)
         near = dist <= self.rsdsr
         if not near.all():

@@ -71,7 +71,7 @@ _ROBOT_TOUCH = 1.2  # m: a bump with a detected robot this close is a robot cont
 def _obstacle_contact(p: Perception) -> bool:
     """An obstacle-avoidance failure (§4.2.2.7.3): the bump sensor fired and no robot the robot
     detector sees is close enough to be what it hit (bumping a robot is not an obstacle crash)."""
-    return p.chassis_contact and not any(r.distance < _ROBOT_TOUCH for r in p.robots)
+    return p.chassis_contact and not bool((p.robots.distances < _ROBOT_TOUCH).any())
 
 
 def draw_clock_offsets(config: AllocationConfig, n: int, rng: np.random.Generator) -> np.ndarray:

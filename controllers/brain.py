@@ -176,12 +176,8 @@ class Brain:
         self.last_planner_output = out
         target_goal, comm_goal = self._goals(p, out)
         hold = bool(out.hold)
-        exempt = (
-            hold
-            or self._at_goal(p.position, target_goal, "target_reaching")
-            or self._at_goal(p.position, comm_goal, "communication")
-        )
-        situation = self.situation.update(p, exempt, self._reaching_goal(p, target_goal, comm_goal))
+        at_goal, reaching = self._goal_status(p.position, target_goal, comm_goal)
+        situation = self.situation.update(p, hold or at_goal, reaching)
         buses = self.state_evaluation.evaluate(hold, situation)
         stimulus = Stimulus(p, target_goal, comm_goal, self.mean_speed)
         result = self.coordinator.step(stimulus, buses, situation.noise)
@@ -191,11 +187,10 @@ class Brain:
             wheels = command_from_force(result.force, p, self.drive)
             self._speed_sum += vector_length(p.velocity)
             self._speed_n += 1
-        activity = result.activity | {
-            "physical_situation": float(situation.stuck),
-            "state_evaluation": float(hold),
-            "fitness_coverage": coverage,
-        }
+        activity = result.activity  # the coordinator's fresh dict of this tick, extended
+        activity["physical_situation"] = float(situation.stuck)
+        activity["state_evaluation"] = float(hold)
+        activity["fitness_coverage"] = coverage
         return ControlOutput(
             wheels=wheels,
             outbox=tuple(out.outbox),
@@ -207,19 +202,23 @@ class Brain:
             fitness=dict(out.fitness),
         )
 
-    def _reaching_goal(
-        self, p: Perception, target: np.ndarray | None, communication: np.ndarray | None
-    ) -> np.ndarray | None:
-        """The goal whose field pulls the robot now (for the progress check), or None."""
-        for goal, field in ((target, "target_reaching"), (communication, "communication")):
-            if goal is not None:
-                if self.fields[field].at(vector_length(goal - p.position)) > 0.0:
-                    return goal
-        return None
-
-    def _at_goal(self, position: np.ndarray, goal: np.ndarray | None, field: str) -> bool:
-        """Within the constant-force region R1 (x1) of the goal: the robot is at it."""
-        return goal is not None and vector_length(goal - position) < self.fields[field].x1
+    def _goal_status(
+        self, position: np.ndarray, target: np.ndarray | None, communication: np.ndarray | None
+    ) -> tuple[bool, np.ndarray | None]:
+        """For the physical situation: whether the robot is at a goal (within its field's
+        constant-force region R1, x1 m) and the goal whose field pulls the robot now (for the
+        progress check, target first), or None. Each goal's distance is computed once."""
+        at_goal = False
+        reaching = None
+        for goal, name in ((target, "target_reaching"), (communication, "communication")):
+            if goal is None:
+                continue
+            distance = vector_length(goal - position)
+            field = self.fields[name]
+            at_goal = at_goal or distance < field.x1
+            if reaching is None and field.at(distance) > 0.0:
+                reaching = goal
+        return at_goal, reaching
 
 
 _NO_POINTS = np.zeros((0, 3))

@@ -26,12 +26,12 @@ Heuristic wander is run only when it can act and is reset when it starts acting 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.behaviors.base import QUIET, BehaviorOutput, BehaviorUnit, Stimulus
+from controllers.behaviors.base import QUIET, ZERO3, BehaviorOutput, BehaviorUnit, Stimulus
 from controllers.behaviors.state_evaluation import Buses
 from controllers.fields import vector_length
 
@@ -45,6 +45,25 @@ BEHAVIORS = PRIORITY
 STRATEGIES = ("hybrid", "subsumption", "motor_schema")
 #: ``activity["evaluator2"]`` for Evaluator 2's winner.
 WINNER_CODE = {None: 0.0, TARGET: 1.0, COMMUNICATION: 2.0}
+#: The behaviors the hybrid strategy senses every tick, in this order (heuristic wander is run
+#: only when Evaluator 3 lets it act).
+HYBRID_SENSED = (OBSTACLE, MONITOR, SEPARATION, TARGET, COMMUNICATION, ADAPTIVE)
+
+
+def sum_forces(forces: Iterable[np.ndarray]) -> np.ndarray:
+    """``f1 + f2 + …`` of (3,) force vectors, added left to right, as a new (3,) array.
+
+    The sum runs on Python floats: the same IEEE additions in the same order as numpy's
+    ``f1 + f2 + …`` (bit for bit, signed zeros included) without a ufunc call per term.
+    """
+    it = iter(forces)
+    x, y, z = next(it).tolist()
+    for f in it:
+        a, b, c = f.tolist()
+        x += a
+        y += b
+        z += c
+    return np.array((x, y, z))
 
 
 @dataclass(frozen=True)
@@ -95,13 +114,26 @@ def evaluator1(
     active = obstacle.triggered or monitor.triggered
     if not active:
         return Evaluator1Out(False, np.zeros(3), False)
-    inhibits = True
-    if goal_exception and goal_distance is not None:
-        near_obstacle = obstacle.info.get("nearest", np.inf) if obstacle.triggered else np.inf
-        near_monitor = monitor.info.get("nearest", np.inf) if monitor.triggered else np.inf
-        clear = goal_distance < near_obstacle or goal_path_clear
-        inhibits = not (goal_distance < near_monitor and clear)
+    inhibits = not (
+        goal_exception
+        and goal_distance is not None
+        and goal_spared(obstacle, monitor, goal_distance, lambda: goal_path_clear)
+    )
     return Evaluator1Out(True, obstacle.force + monitor.force, inhibits)
+
+
+def goal_spared(
+    obstacle: BehaviorOutput,
+    monitor: BehaviorOutput,
+    goal_distance: float,
+    path_clear: Callable[[], bool],
+) -> bool:
+    """Evaluator 1's goal exception: True when a goal ``goal_distance`` m away is nearer than
+    the nearest slope point / banned region and either nearer than the nearest obstacle
+    particle or ``path_clear()`` (called only when the distances alone do not decide)."""
+    near_obstacle = obstacle.info.get("nearest", np.inf) if obstacle.triggered else np.inf
+    near_monitor = monitor.info.get("nearest", np.inf) if monitor.triggered else np.inf
+    return goal_distance < near_monitor and (goal_distance < near_obstacle or path_clear())
 
 
 def evaluator2(
@@ -169,10 +201,11 @@ class Coordinator:
         self.goal_inhibits_heuristic = goal_inhibits_heuristic
         self.goal_clearance = goal_clearance
 
-    def _sense(self, name: str, stimulus: Stimulus, buses: Buses) -> BehaviorOutput:
-        return self.units[name].sense(
-            stimulus, suppress=name in buses.suppress, reset=name in buses.reset
-        )
+    def _sense(self, names: Iterable[str], stimulus: Stimulus, buses: Buses) -> None:
+        """Run the input side of the units ``names``, in order, with their bus lines."""
+        units, suppress, reset = self.units, buses.suppress, buses.reset
+        for name in names:
+            units[name].sense(stimulus, suppress=name in suppress, reset=name in reset)
 
     def _heuristic(self, on: bool, stimulus: Stimulus, buses: Buses) -> BehaviorOutput:
         unit = self.units[HEURISTIC]
@@ -190,90 +223,101 @@ class Coordinator:
         self, stimulus: Stimulus, buses: Buses, noise: np.ndarray | None = None
     ) -> CoordinationResult:
         """Coordinate one tick; ``noise`` (3,) is added to the final response."""
-        evaluators = {"evaluator1": 0.0, "evaluator2": 0.0, "evaluator3": 0.0}
         if self.strategy == "hybrid":
-            force = self._hybrid(stimulus, buses, evaluators)
-        elif self.strategy == "subsumption":
-            force = self._subsumption(stimulus, buses)
+            force, e1, e2, e3 = self._hybrid(stimulus, buses)
         else:
-            force = self._motor_schema(stimulus, buses)
+            e1 = e2 = e3 = 0.0
+            if self.strategy == "subsumption":
+                force = self._subsumption(stimulus, buses)
+            else:
+                force = self._motor_schema(stimulus, buses)
         forces: dict[str, np.ndarray] = {}
         activity: dict[str, float] = {}
         for n, u in self.units.items():  # one pass: active forces and every unit's activity
             out = u.out
-            activity[n] = 1.0 if out.triggered else 0.0
             if out.triggered:
+                activity[n] = 1.0
                 forces[n] = out.force
-        activity.update(evaluators)
+            else:
+                activity[n] = 0.0
+        activity["evaluator1"] = e1
+        activity["evaluator2"] = e2
+        activity["evaluator3"] = e3
         if noise is not None:
             noise = np.asarray(noise, dtype=float)
-            if noise.any():
+            if any(noise.tolist()):  # noise.any() of the (3,) vector, without a reduction
                 force = force + noise
                 forces["physical_situation"] = noise
         return CoordinationResult(np.asarray(force, dtype=float), forces, activity)
 
-    def _hybrid(self, stimulus: Stimulus, buses: Buses, evaluators: dict[str, float]) -> np.ndarray:
+    def _hybrid(self, stimulus: Stimulus, buses: Buses) -> tuple[np.ndarray, float, float, float]:
+        """The hybrid force (3,) and the activity of Evaluators 1, 2 (winner code) and 3."""
         u, inh = self.units, buses.inhibit
-        for name in (OBSTACLE, MONITOR, SEPARATION, TARGET, COMMUNICATION, ADAPTIVE):
-            self._sense(name, stimulus, buses)
+        self._sense(HYBRID_SENSED, stimulus, buses)
         # level 2 decision first (Evaluator 2 over what the state evaluation lets through)
         tr = QUIET if TARGET in inh else u[TARGET].raw
         cm = QUIET if COMMUNICATION in inh else u[COMMUNICATION].raw
         winner = evaluator2(tr, cm, self.previous_winner)
         self.previous_winner = winner
         goal_distance = None if winner is None else u[winner].raw.info.get("distance")
+        # level 1: Evaluator 1 (as :func:`evaluator1`; its force is summed below)
+        obstacle = u[OBSTACLE].emit(inhibit=OBSTACLE in inh)
+        monitor = u[MONITOR].emit(inhibit=MONITOR in inh)
+        e1_active = obstacle.triggered or monitor.triggered
+        inhibits_goal = e1_active and not (
+            self.goal_exception
+            and goal_distance is not None
+            and goal_spared(
+                obstacle, monitor, goal_distance, lambda: self._goal_path_clear(stimulus, winner)
+            )
+        )
+        u[TARGET].emit(inhibit=winner != TARGET or inhibits_goal)
+        u[COMMUNICATION].emit(inhibit=winner != COMMUNICATION or inhibits_goal)
+        goal_active = winner is not None and not inhibits_goal
+        # level 3: adaptive wander, subsumed by both levels above
+        adaptive = u[ADAPTIVE].emit(inhibit=ADAPTIVE in inh or e1_active or goal_active)
+        layer = [obstacle.force, monitor.force] if e1_active else [ZERO3]
+        if goal_active:
+            layer.append(u[winner].out.force)
+        layer.append(adaptive.force)
+        # motor-schema layer: robot separation + heuristic wander through Evaluator 3
+        sep = u[SEPARATION].emit(inhibit=SEPARATION in inh)
+        hw_on = evaluator3(adaptive.triggered, goal_active and self.goal_inhibits_heuristic)
+        hw = self._heuristic(hw_on, stimulus, buses)
+        force = sum_forces((*layer, sep.force, hw.force))
+        return force, float(e1_active), WINNER_CODE[winner], float(hw.triggered)
+
+    def _goal_path_clear(self, stimulus: Stimulus, winner: str | None) -> bool:
+        """:func:`path_clear` to the goal of Evaluator 2's ``winner`` (False when the check is
+        off, ``goal_clearance`` 0, or there is no goal)."""
         goal = stimulus.target_goal if winner == TARGET else stimulus.communication_goal
         p = stimulus.perception
-        clear = (
+        return (
             self.goal_clearance > 0
             and goal is not None
             and path_clear(p.position, goal, p.obstacle_points, self.goal_clearance)
         )
-        # level 1: Evaluator 1
-        e1 = evaluator1(
-            u[OBSTACLE].emit(inhibit=OBSTACLE in inh),
-            u[MONITOR].emit(inhibit=MONITOR in inh),
-            goal_distance,
-            self.goal_exception,
-            clear,
-        )
-        u[TARGET].emit(inhibit=winner != TARGET or e1.inhibits_goal)
-        u[COMMUNICATION].emit(inhibit=winner != COMMUNICATION or e1.inhibits_goal)
-        goal_active = winner is not None and not e1.inhibits_goal
-        # level 3: adaptive wander, subsumed by both levels above
-        u[ADAPTIVE].emit(inhibit=ADAPTIVE in inh or e1.active or goal_active)
-        layer = e1.force
-        if goal_active:
-            layer = layer + u[winner].out.force
-        layer = layer + u[ADAPTIVE].out.force
-        # motor-schema layer: robot separation + heuristic wander through Evaluator 3
-        sep = u[SEPARATION].emit(inhibit=SEPARATION in inh)
-        hw_on = evaluator3(u[ADAPTIVE].active, goal_active and self.goal_inhibits_heuristic)
-        hw = self._heuristic(hw_on, stimulus, buses)
-        evaluators["evaluator1"] = float(e1.active)
-        evaluators["evaluator2"] = WINNER_CODE[winner]
-        evaluators["evaluator3"] = float(u[HEURISTIC].active)
-        return layer + sep.force + hw.force
 
     def _subsumption(self, stimulus: Stimulus, buses: Buses) -> np.ndarray:
         chosen: str | None = None
+        units, inh = self.units, buses.inhibit
         for name in PRIORITY:  # lower priorities still run (their state advances) but are inhibited
             if name == HEURISTIC:
                 out = self._heuristic(chosen is None, stimulus, buses)
             else:
-                self._sense(name, stimulus, buses)
-                out = self.units[name].emit(inhibit=name in buses.inhibit or chosen is not None)
+                self._sense((name,), stimulus, buses)
+                out = units[name].emit(inhibit=name in inh or chosen is not None)
             if chosen is None and out.triggered:
                 chosen = name
-        return self.units[chosen].out.force if chosen else np.zeros(3)
+        return units[chosen].out.force if chosen else np.zeros(3)
 
     def _motor_schema(self, stimulus: Stimulus, buses: Buses) -> np.ndarray:
-        total = np.zeros(3)
+        forces = [ZERO3]
         for name in PRIORITY:
             if name == HEURISTIC:
                 out = self._heuristic(True, stimulus, buses)
             else:
-                self._sense(name, stimulus, buses)
+                self._sense((name,), stimulus, buses)
                 out = self.units[name].emit(inhibit=name in buses.inhibit)
-            total = total + out.force
-        return total
+            forces.append(out.force)
+        return sum_forces(forces)

@@ -12,6 +12,7 @@ TO_obs = 1.5·TO_cov, TO_tar = TO_cov/4 (unless configured).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -26,9 +27,9 @@ class GridSpec:
     size: float
     cell: float
 
-    @property
+    @functools.cached_property
     def cells(self) -> int:
-        """M, cells per side."""
+        """M, cells per side (computed once: every cell lookup needs it)."""
         return max(1, math.ceil(self.size / self.cell - 1e-9))
 
     @property
@@ -42,12 +43,27 @@ class GridSpec:
         np.maximum(idx, 0, out=idx)  # the same as np.clip for integers, without its overhead
         return np.minimum(idx, self.cells - 1, out=idx)
 
+    def index_one(self, v: float) -> int:
+        """Cell index floor(v / cell) of one coordinate ``v`` m, clipped into [0, M − 1]."""
+        top = self.cells - 1
+        i = math.floor(v / self.cell)
+        return 0 if i < 0 else (top if i > top else i)
+
+    def center_one(self, i: int, j: int) -> tuple[float, float]:
+        """:meth:`center` of one cell (i, j), in float arithmetic (the same operations)."""
+        cell, size = self.cell, self.size
+        x, y = i * cell, j * cell
+        return 0.5 * (x + min(x + cell, size)), 0.5 * (y + min(y + cell, size))
+
     def flat_one(self, x: float, y: float) -> int:
         """:meth:`flat` of one point (x, y) m, in float arithmetic (the same floor(x / cell))."""
-        top = self.cells - 1
-        i = min(max(math.floor(x / self.cell), 0), top)
-        j = min(max(math.floor(y / self.cell), 0), top)
-        return i * self.cells + j
+        m = self.cells
+        top = m - 1
+        i = math.floor(x / self.cell)
+        j = math.floor(y / self.cell)
+        i = 0 if i < 0 else (top if i > top else i)  # min(max(i, 0), top), without the calls
+        j = 0 if j < 0 else (top if j > top else j)
+        return i * m + j
 
     def flat(self, xy: np.ndarray) -> np.ndarray:
         """Flat cell index i·M + j of points ``xy`` (..., 2)."""
@@ -74,7 +90,9 @@ class TimedGridMap:
     """Grid of (time, position) entries that expire after ``timeout`` s (§3.2.3.5).
 
     ``counts`` (M, M) is the number of live entries per cell (the list lengths). Entries must be
-    added in non-decreasing time.
+    added in non-decreasing time. ``counts`` is kept by :meth:`add`, :meth:`add_per_cell` and
+    :meth:`expire` together with a tally of the occupied cells (what
+    :meth:`fraction_occupied` reads): change it only through them.
     """
 
     #: bytes per entry: time (float64) + position (3 × float64)
@@ -85,11 +103,14 @@ class TimedGridMap:
         self.timeout = float(timeout)
         self.counts = np.zeros((grid.cells, grid.cells), dtype=np.int64)
         self._flat_counts = self.counts.reshape(-1)
+        self._occupied = 0  # cells with a live entry (count > 0)
         self._t = np.empty(capacity)
         self._p = np.empty((capacity, 3))
         self._c = np.empty(capacity, dtype=np.int64)
         self._s = 0  # first live entry
         self._e = 0  # one past the last
+        self._oldest = math.inf  # time (s) of the first live entry, as a float
+        self._newest = -math.inf  # time (s) of the last entry added
 
     @property
     def entries(self) -> int:
@@ -117,69 +138,109 @@ class TimedGridMap:
         self._t, self._p, self._c = t, p, c
         self._s, self._e = 0, live
 
+    def _check_order(self, time: float) -> None:
+        """Raise ValueError when ``time`` s is before the last entry's."""
+        if self._e > self._s and time < self._newest:
+            raise ValueError(f"entries must be added in time order: {time} < {self._newest}")
+
+    def _bump(self, cells: list[int], step: int) -> None:
+        """Add ``step`` (±1) to the counts of flat ``cells``, keeping the occupied tally."""
+        fc = self._flat_counts
+        for cell in cells:
+            before = fc.item(cell)
+            fc[cell] = before + step
+            self._occupied += (before + step > 0) - (before > 0)
+
+    def add_point(self, time: float, x: float, y: float, z: float) -> None:
+        """Add one entry at position (x, y, z) m at ``time`` s (:meth:`add` of one row, in
+        float arithmetic)."""
+        time = float(time)
+        self._check_order(time)
+        self._reserve(1)
+        e = self._e
+        if e == self._s:
+            self._oldest = time  # the map was empty
+        cell = self.grid.flat_one(x, y)
+        self._t[e] = time
+        self._p[e] = (x, y, z)
+        self._c[e] = cell
+        self._e = e + 1
+        self._newest = time
+        self._bump((cell,), 1)
+
     def add(self, time: float, positions: np.ndarray) -> None:
         """Add one entry per row of ``positions`` (k, 3) m at ``time`` s."""
         pos = np.asarray(positions, dtype=float).reshape(-1, 3)
         k = len(pos)
         if k == 0:
             return
-        if self.entries and time < self._t[self._e - 1]:
-            raise ValueError(
-                f"entries must be added in time order: {time} < {self._t[self._e - 1]}"
-            )
-        self._reserve(k)
         if k == 1:
-            x, y = pos[0, :2].tolist()
-            cells = np.array([self.grid.flat_one(x, y)])
-        else:
-            cells = self.grid.flat(pos[:, :2])
+            self.add_point(time, *pos[0].tolist())
+            return
+        time = float(time)
+        self._check_order(time)
+        self._reserve(k)
+        cells = self.grid.flat(pos[:, :2])
         e = self._e
+        if e == self._s:
+            self._oldest = time
         self._t[e : e + k] = time
         self._p[e : e + k] = pos
         self._c[e : e + k] = cells
         self._e = e + k
-        if k == 1:
-            self._flat_counts[cells[0]] += 1
-        else:
-            np.add.at(self._flat_counts, cells, 1)
+        self._newest = time
+        self._bump(cells.tolist(), 1)
 
     def add_per_cell(self, time: float, positions: np.ndarray) -> None:
         """Add one entry per cell touched by ``positions`` (k, 3), at the mean of its points
-        (the obstacle map's record of "obstacle seen in this cell at this time")."""
+        (the obstacle map's record of "obstacle seen in this cell at this time").
+
+        Cells are added in increasing flat index; each mean is the left-to-right sum of the
+        cell's points (from 0.0) over their number, in float arithmetic.
+        """
         pos = np.asarray(positions, dtype=float).reshape(-1, 3)
         if len(pos) == 0:
             return
-        cells = self.grid.flat(pos[:, :2])
-        if (cells == cells[0]).all():  # the common case: every point in one cell
-            self.add(time, pos.sum(axis=0, keepdims=True) / len(pos))  # = the add.at sum below
-            return
-        uniq, inv = np.unique(cells, return_inverse=True)
-        sums = np.zeros((len(uniq), 3))
-        np.add.at(sums, inv, pos)
-        self.add(time, sums / np.bincount(inv)[:, None])
+        flat_one = self.grid.flat_one
+        sums: dict[int, list[float]] = {}  # cell -> [Σx, Σy, Σz, n]
+        for x, y, z in pos.tolist():
+            cell = flat_one(x, y)
+            acc = sums.get(cell)
+            if acc is None:
+                acc = sums[cell] = [0.0, 0.0, 0.0, 0]
+            acc[0] += x
+            acc[1] += y
+            acc[2] += z
+            acc[3] += 1
+        for cell in sorted(sums):
+            sx, sy, sz, n = sums[cell]
+            self.add_point(time, sx / n, sy / n, sz / n)
 
     def expire(self, now: float) -> int:
         """Delete entries with ``now − time > timeout``; returns how many were deleted."""
         s, e = self._s, self._e
-        if s == e or not now - float(self._t[s]) > self.timeout:
+        if s == e or not now - self._oldest > self.timeout:
             return 0  # nothing live, or the oldest entry is still fresh (the common case)
-        t = self._t[s:e]
-        k = int(np.searchsorted(t, now - self.timeout, side="left"))
-        while k < len(t) and now - t[k] > self.timeout:  # exact rule at float boundaries
+        t = self._t
+        k = s + 1  # entries are time-ordered: delete the run of stale ones from the front
+        while k < e and now - t.item(k) > self.timeout:
             k += 1
-        while k > 0 and not now - t[k - 1] > self.timeout:
-            k -= 1
-        if k:
-            np.subtract.at(self._flat_counts, self._c[s : s + k], 1)
-            self._s = s + k
-            if self._s == self._e:
-                self._s = self._e = 0
-        return k
+        self._bump(self._c[s:k].tolist(), -1)
+        if k == e:
+            self._s = self._e = 0
+        else:
+            self._s = k
+            self._oldest = t.item(k)
+        return k - s
 
     def live(self) -> tuple[np.ndarray, np.ndarray]:
         """Copies of the live entries: times (n,) s and positions (n, 3) m."""
         sl = slice(self._s, self._e)
         return self._t[sl].copy(), self._p[sl].copy()
+
+    def live_cells(self) -> np.ndarray:
+        """Copy of the flat cell index i·M + j (n,) of each live entry, in :meth:`live` order."""
+        return self._c[self._s : self._e].copy()
 
     def occupied(self) -> np.ndarray:
         """Boolean (M, M): cells with at least one live entry."""
@@ -187,7 +248,7 @@ class TimedGridMap:
 
     def fraction_occupied(self) -> float:
         """Occupied cells / all cells, C = c_n / G_{M×M} (§6.2) over the live entries."""
-        return float(np.count_nonzero(self.counts)) / self.counts.size
+        return float(self._occupied) / self.counts.size
 
 
 class WanderMaps:
@@ -221,9 +282,9 @@ class WanderMaps:
         due = time >= self._next - 1e-9
         if due:
             self._next = time + self.update_period
-            pos = np.asarray(position, dtype=float).reshape(1, 3)
-            self.coverage.add(time, pos)
-            self.fitness_coverage.add(time, pos)
+            x, y, z = np.asarray(position, dtype=float).reshape(3).tolist()
+            self.coverage.add_point(time, x, y, z)
+            self.fitness_coverage.add_point(time, x, y, z)
             self.obstacle.add_per_cell(time, obstacle_points)
             self.target.add_per_cell(time, target_points)
         for m in self._maps:

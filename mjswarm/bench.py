@@ -182,7 +182,9 @@ def _case(
     ticks = max(sim.tick, 1)
     phase = {p: 1e6 * sim.phase_time[p] / (ticks * robots) for p in PHASES}
     rss_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    floor = mujoco_floor(profile, robots * result.sim_time, ticks * robots) if profile else {}
     return {
+        **floor,
         "robots": robots,
         "dynamics": dynamics,
         "controller": controller,
@@ -204,6 +206,34 @@ def _case(
         "collisions": int(np.sum(sim.backend.collisions)),
         "peak_rss_mb": rss_kb / 1024.0,
         "load_average": [load0, os.getloadavg()[0]],  # 1-min load at start and end (others' work)
+    }
+
+
+def mujoco_call_seconds(profile: str) -> dict[str, float]:
+    """Seconds spent inside each MuJoCo C function (``mj_step``, ``mj_multiRay``, ``mj_ray``
+    …) in the cProfile dump at path ``profile``: their own time, nothing of Python's."""
+    import pstats
+
+    out: dict[str, float] = {}
+    for (file, _line, name), (_cc, _nc, own, _cum, _callers) in pstats.Stats(profile).stats.items():
+        if file == "~" and "mujoco._functions." in name:
+            fn = name.split("mujoco._functions.", 1)[1].rstrip(">")
+            out[fn] = out.get(fn, 0.0) + own
+    return out
+
+
+def mujoco_floor(profile: str, robot_seconds: float, robot_ticks: int) -> dict[str, Any]:
+    """The MuJoCo calls of a profiled full loop (``profile``: its cProfile dump) as a bound:
+    their µs per robot-tick, and the robot-seconds per second the loop could reach if every
+    line of Python above them cost nothing (``robot_seconds`` simulated over ``robot_ticks``
+    robot-ticks). The profiler adds ~0.1 µs to each call, so the bound is a little low."""
+    calls = mujoco_call_seconds(profile)
+    total = sum(calls.values())
+    return {
+        "mujoco_calls_us_per_robot_tick": {
+            k: 1e6 * v / robot_ticks for k, v in sorted(calls.items(), key=lambda kv: -kv[1])
+        },
+        "mujoco_only_robot_seconds_per_second": robot_seconds / total if total > 0 else None,
     }
 
 
@@ -274,6 +304,14 @@ def format_table(report: dict[str, Any]) -> str:
             f"{c['sense_us_per_robot_tick']:>7.1f} {c['decide_us_per_robot_tick']:>7.1f} "
             f"{c['move_us_per_robot_tick']:>7.1f} {c['real_time_factor']:>6.2f} {c['peak_rss_mb']:>6.0f}"
         )
+        if c.get("mujoco_only_robot_seconds_per_second"):
+            calls = c["mujoco_calls_us_per_robot_tick"]
+            top = ", ".join(f"{k} {v:.1f}" for k, v in list(calls.items())[:4])
+            rows.append(
+                f"{'':>6} MuJoCo calls {sum(calls.values()):.1f} µs per robot-tick ({top}):"
+                f" at most {c['mujoco_only_robot_seconds_per_second']:.0f} r-s/s if Python cost"
+                " nothing"
+            )
     for dyn, k in report.get("scaling_exponent", {}).items():
         rows.append(f"scaling exponent ({dyn}, CPU time per tick vs robots): {k:.2f}")
     return "\n".join(rows)
@@ -311,7 +349,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sweep-workers", type=int, default=2, help="workers of the parallel sweep")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument(
-        "--profile-dir", metavar="DIR", help="write a cProfile of each case's full loop to DIR"
+        "--profile-dir",
+        metavar="DIR",
+        help="write a cProfile of each case's full loop to DIR, and report the time spent in "
+        "MuJoCo's C functions (the rate no Python above them can beat)",
     )
 
 

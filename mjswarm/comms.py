@@ -172,6 +172,8 @@ class Medium:
     def _arrivals(self, t: float, n: int) -> list[list[Message]]:
         inboxes: list[list[Message]] = [[] for _ in range(n)]
         keep = []
+        receivers: list[int] = []
+        sizes: list[int] = []
         for item in self._in_flight:
             arrival, _seq, receiver, msg = item
             if arrival > t + 1e-9:
@@ -181,8 +183,12 @@ class Medium:
                 self.dropped["checksum"] += 1
                 continue
             inboxes[receiver].append(msg)
-            self.messages_received[receiver] += 1
-            self.bytes_received[receiver] += msg.size_bytes
+            receivers.append(receiver)
+            sizes.append(msg.size_bytes)
+        if receivers:  # counted together: one numpy call, not two per message
+            self.messages_received += np.bincount(receivers, minlength=n)
+            per_robot = np.bincount(receivers, weights=sizes, minlength=n)
+            self.bytes_received += per_robot.astype(np.int64)
         self._in_flight = keep
         return inboxes
 

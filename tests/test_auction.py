@@ -368,3 +368,76 @@ def test_same_seed_gives_the_same_allocation():
         return [(round(e.time, 6), e.kind, e.task_id, e.robots) for e in w.events], len(w.sent)
 
     assert history(7) == history(7)
+
+
+def test_free_output_is_reused_only_while_nothing_is_sent_and_the_terms_are_unchanged():
+    planner = TaskAllocator(0, 0, CFG, np.random.default_rng(0))
+
+    def step(t, coverage, inbox=()):
+        p = Perception(
+            0,
+            t,
+            np.zeros(3),
+            0.0,
+            np.array([1.0, 0, 0]),
+            np.zeros(3),
+            np.array([0, 0, 1.0]),
+            0,
+            True,
+        )
+        return planner.step(p, inbox, coverage)
+
+    first = step(0.1, 0.2)
+    again = step(0.2, 0.2)
+    assert again is first and again.outbox == () and again.role == "free"
+    changed = step(0.3, 0.25)
+    assert changed is not first and changed.fitness == planner.terms.as_dict()
+    assert changed.fitness != first.fitness
+    # an unexpected acknowledge is refused with a report: a new output carrying it
+    tap = TaskAcknowledgePacket(5, 6, 7, 0, 0.3, 9.0, 11, (1.0, 2.0, 0.0))
+    refused = step(0.4, 0.25, (make_message(tap, 7, 1, to=0),))
+    assert refused is not changed and len(refused.outbox) == 1
+    assert step(0.5, 0.25) is not refused
+
+
+def test_a_free_robot_answers_the_best_of_its_buffered_requests_with_one_draw_each():
+    planner = TaskAllocator(0, 0, CFG, np.random.default_rng(3))
+    trps = [
+        TaskRequestPacket(
+            100 + k,
+            10 + k,
+            0,
+            0,
+            1,
+            20 + k,
+            20 + k,
+            0.1,
+            60.0,
+            0.0,
+            -100.0,
+            (0.0, 0.0, 0.0),
+            50.0,
+            (float(x), 0.0, 0.0),
+        )
+        for k, x in enumerate((30.0, 5.0, 12.0))
+    ]
+    inbox = tuple(make_message(trp, trp.own_id, 1) for trp in trps)
+    outs = []
+    for k in range(4):
+        p = Perception(
+            0,
+            0.1 * (k + 1),
+            np.zeros(3),
+            0.0,
+            np.array([1.0, 0, 0]),
+            np.zeros(3),
+            np.array([0, 0, 1.0]),
+            0,
+            True,
+        )
+        outs.append(planner.step(p, inbox if k == 0 else (), 0.5))
+    sent = [m.packet() for out in outs for m in out.outbox]
+    assert [type(s) for s in sent] == [TaskResponsePacket] and sent[0].packet_id == 101  # nearest
+    reference = np.random.default_rng(3)
+    reference.random(3)  # one tie-break draw per buffered request, nothing else
+    assert planner.rng.bit_generator.state == reference.bit_generator.state

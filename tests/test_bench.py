@@ -50,6 +50,19 @@ def test_bench_json_has_every_case_field_for_both_backends():
     assert report["machine"]["cpu_count"] >= 1
 
 
+def test_profiled_bench_bounds_each_case_by_the_time_in_its_mujoco_calls(tmp_path):
+    cmd = [sys.executable, "-m", "mjswarm.bench", "--robots", "3", "--seconds", "0.5"]
+    cmd += ["--dynamics", "mujoco", "kinematic", "--json", "--profile-dir", str(tmp_path)]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=True)
+    for case in json.loads(out.stdout)["cases"]:
+        calls = case["mujoco_calls_us_per_robot_tick"]
+        assert calls["mj_multiRay"] > 0  # the obstacle-sensor fan, on both backends
+        assert ("mj_step" in calls) == (case["dynamics"] == "mujoco")
+        # the MuJoCo calls are part of the loop's time, so the loop is slower than the bound
+        assert case["mujoco_only_robot_seconds_per_second"] > case["robot_seconds_per_wall_second"]
+        assert (tmp_path / f"{case['dynamics']}-3.prof").stat().st_size > 0
+
+
 def test_bench_world_is_the_thesis_region_with_the_same_obstacles_for_every_robot_count():
     small, large = bench_scenario(5, 1.0), bench_scenario(50, 1.0, "kinematic")
     assert small.world.size == 100.0

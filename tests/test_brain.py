@@ -354,3 +354,18 @@ def test_a_robot_that_cannot_move_is_stuck_loses_target_reaching_and_gets_noise(
     assert stuck.activity["target_reaching"] == 0.0 and stuck.activity["heuristic_wander"] == 1.0
     noise = stuck.behavior_forces["physical_situation"]
     assert np.all(np.abs(noise) <= 10.0) and np.any(noise)
+
+
+def test_goal_status_is_at_a_goal_inside_r1_and_names_the_goal_that_pulls():
+    brain = _brain()
+    pos = np.array([50.0, 50.0, 0.0])
+    at_target = pos + [1.0, 0.0, 0.0]  # inside x1 = 2 m of target reaching
+    far_target = pos + [20.0, 0.0, 0.0]  # beyond x3 = 8 m: no pull
+    comm = pos + [0.0, 30.0, 0.0]  # inside communication's x3 = 48 m
+    assert brain._goal_status(pos, None, None) == (False, None)
+    at, reaching = brain._goal_status(pos, at_target, None)
+    assert at and reaching is at_target
+    at, reaching = brain._goal_status(pos, far_target, comm)
+    assert not at and reaching is comm
+    at, reaching = brain._goal_status(pos, far_target, None)
+    assert not at and reaching is None

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from controllers.behaviors.base import Behavior, BehaviorOutput, BehaviorUnit, Stimulus
+from controllers.behaviors.base import ZERO3, Behavior, BehaviorOutput, BehaviorUnit, Stimulus
 from controllers.behaviors.state_evaluation import Buses
 from controllers.coordination import (
     ADAPTIVE,
@@ -22,6 +23,9 @@ from controllers.coordination import (
     evaluator1,
     evaluator2,
     evaluator3,
+    goal_spared,
+    path_clear,
+    sum_forces,
 )
 from controllers.lowlevel import DiffDriveParams, command_from_force, twist_towards
 from mjswarm.types import Perception
@@ -268,3 +272,67 @@ def test_wheel_command_speed_is_proportional_to_the_tangential_force():
     assert full.left == pytest.approx(drive.max_wheel_speed)
     stop = command_from_force(np.zeros(3), _facing_x(), drive)
     assert (stop.left, stop.right) == (0.0, 0.0)
+
+
+# --- exact force sums and the lazy goal-exception path check ---------------------------------
+
+
+def test_sum_forces_adds_left_to_right_bit_for_bit_like_numpy():
+    rng = np.random.default_rng(3)
+    pool = [np.zeros(3), -np.zeros(3), np.array([-0.0, 0.0, -0.0]), ZERO3]
+    for _ in range(300):
+        k = int(rng.integers(1, 8))
+        vs = [
+            pool[int(rng.integers(len(pool)))] if rng.random() < 0.4 else rng.normal(0, 50, 3)
+            for _ in range(k)
+        ]
+        expected = vs[0]
+        for v in vs[1:]:
+            expected = expected + v
+        got = sum_forces(vs)
+        assert got.dtype == np.float64 and got.shape == (3,)
+        assert got.tobytes() == np.asarray(expected, dtype=float).tobytes()
+        assert got is not vs[0]
+
+
+def test_goal_spared_runs_the_path_check_only_when_the_distances_do_not_decide():
+    calls = []
+
+    def clear() -> bool:
+        calls.append(1)
+        return True
+
+    o, m = out(1.0, 0.0, nearest=3.0), out(0.0, 1.0, nearest=5.0)
+    assert goal_spared(o, m, 2.0, clear) and not calls  # nearer than the obstacle
+    assert not goal_spared(o, m, 6.0, clear) and not calls  # beyond the slope / banned point
+    assert goal_spared(o, m, 4.0, clear) and len(calls) == 1  # the path decides
+
+
+def test_path_clear_looks_for_particles_near_the_straight_path_only():
+    pos, goal = np.array([0.0, 0.0, 0.0]), np.array([10.0, 0.0, 0.0])
+    assert path_clear(pos, goal, np.zeros((0, 3)), 1.0)
+    assert not path_clear(pos, goal, np.array([[5.0, 0.5, 0.0]]), 1.0)
+    assert path_clear(pos, goal, np.array([[5.0, 1.5, 0.0], [-2.0, 0.0, 0.0]]), 1.0)
+    assert path_clear(pos, goal, np.array([[12.0, 0.0, 0.0]]), 1.0)  # beyond the goal
+
+
+@pytest.mark.parametrize("particle_y, pursued", [(3.0, True), (0.2, False)])
+def test_hybrid_goal_exception_with_clearance_spares_a_goal_with_a_clear_path(particle_y, pursued):
+    # the goal (6 m) is beyond the nearest obstacle particle (2 m) but nearer than the slope
+    # point (10 m): it is pursued only when no particle lies within 1 m of the way to it
+    f = FORCES | {MONITOR: out(0.0, -1.0, nearest=10.0)}
+    c = Coordinator(units(**f), "hybrid", goal_clearance=1.0)
+    p = dataclasses.replace(
+        stimulus().perception, obstacle_points=np.array([[3.0, particle_y, 0.0]])
+    )
+    s = Stimulus(p, target_goal=np.array([6.0, 0.0, 0.0]))
+    r = c.step(s, Buses())
+    assert r.activity["evaluator1"] == 1.0
+    assert r.activity[TARGET] == (1.0 if pursued else 0.0)
+    expected = FORCES[OBSTACLE].force + f[MONITOR].force
+    if pursued:
+        expected = expected + FORCES[TARGET].force
+    expected = expected + FORCES[SEPARATION].force
+    if not pursued:
+        expected = expected + FORCES[HEURISTIC].force  # Evaluator 3: no goal pursued
+    np.testing.assert_array_equal(r.force, expected)

@@ -125,3 +125,42 @@ def test_ablations_enable_only_the_selected_fitness_terms(terms, nonzero):
     assert {k for k in ("trf", "oas", "coverage", "cff", "oaf") if v[k] != 0.0} == nonzero
     assert (tr.distance(25.0) != 0.0) == (terms in ("all", "distance"))
     assert tr.total(100.0, 0.2, 25.0) == pytest.approx(v["net"] - tr.distance(25.0))
+
+
+def _terms_from_scratch(tr: FitnessTracker, t: float, coverage: float) -> tuple[float, ...]:
+    """The five terms evaluated directly from the parameters (no reuse)."""
+    p = tr.params
+    elapsed = t - tr.start
+    return (
+        p.target_reaching(tr.targets_reached / elapsed if elapsed > 0 else 0.0),
+        p.avoidance_success(tr.avoided / elapsed if elapsed > 0 else 0.0),
+        p.coverage(coverage),
+        p.communication_failure(t, tr.last_communication_failure),
+        p.avoidance_failure(t, tr.last_avoidance_failure),
+    )
+
+
+def test_terms_are_reused_only_while_their_inputs_are_unchanged():
+    tr = FitnessTracker(TABLE6)
+    tr.observe(0.0, False, False)
+    first = tr.terms(1.0, 0.3)
+    assert tr.terms(2.0, 0.3) is first  # nothing happened yet: rates 0, same coverage
+    assert tr.terms(3.0, 0.4) is not first  # coverage changed
+    steps = [
+        (4.0, 0.4, None),
+        (5.0, 0.4, "target"),
+        (6.0, 0.4, None),
+        (7.0, 0.5, "comm"),
+        (7.0, 0.5, "comm"),  # a failure at the time of the last evaluation
+        (8.0, 0.5, None),
+        (8.0, 0.5, None),
+    ]
+    for t, coverage, event in steps:
+        if event == "target":
+            tr.target_reached(t)
+        elif event == "comm":
+            tr.communication_failure(t)
+        terms = tr.terms(t, coverage)
+        got = (terms.trf, terms.oas, terms.coverage, terms.cff, terms.oaf)
+        assert got == _terms_from_scratch(tr, t, coverage)
+        assert terms.as_dict()["net"] == terms.net == terms.success - terms.failure

@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from controllers.behaviors.base import Behavior, BehaviorOutput, Stimulus
-from controllers.fields import FieldParams, vector_length
+from controllers.fields import FieldParams, point_distances, vector_length
 from controllers.maps import TimedGridMap, WanderMaps
 
 
@@ -44,6 +44,12 @@ def ring_offsets(depth: int) -> np.ndarray:
     return out
 
 
+@functools.lru_cache(maxsize=256)
+def ring_cells(depth: int) -> tuple[tuple[int, int], ...]:
+    """:func:`ring_offsets` as (di, dj) int pairs, in the same order."""
+    return tuple((di, dj) for di, dj in ring_offsets(depth).tolist())
+
+
 def free_cells(
     coverage: TimedGridMap,
     obstacle: TimedGridMap,
@@ -53,30 +59,35 @@ def free_cells(
     enough: int,
     target: TimedGridMap | None = None,
 ) -> np.ndarray:
-    """Centres (k, 2) m of free cells found by the expanding-ring search (step 1)."""
-    grid = coverage.grid
+    """Centres (k, 2) m of free cells found by the expanding-ring search (step 1).
+
+    Cell by cell in plain ints and floats (a ring has 8·depth cells of a small grid): the
+    candidates come in ring order, depth by depth.
+    """
+    grid, ogrid = coverage.grid, obstacle.grid
     m = grid.cells
-    ij0 = grid.ij(robot_xy)
-    found: list[np.ndarray] = []
-    total = 0
+    x, y = np.asarray(robot_xy, dtype=float)[:2].tolist()
+    i0, j0 = grid.index_one(x), grid.index_one(y)
+    cov, obs = coverage.counts, obstacle.counts
+    tar = None if target is None else target.counts
+    found: list[tuple[float, float]] = []
     for depth in range(1, max_depth + 1):
-        ij = ij0 + ring_offsets(depth)
-        inside = np.all((ij >= 0) & (ij < m), axis=1)
-        if not inside.any():
+        inside = False
+        for di, dj in ring_cells(depth):
+            i, j = i0 + di, j0 + dj
+            if not (0 <= i < m and 0 <= j < m):
+                continue  # rings are clipped at the region boundary
+            inside = True
+            if cov.item(i, j) != 0 or (tar is not None and tar.item(i, j) != 0):
+                continue
+            cx, cy = grid.center_one(i, j)
+            if obs.item(ogrid.index_one(cx), ogrid.index_one(cy)) == 0:
+                found.append((cx, cy))
+        if not inside:
             break  # the whole grid has been searched
-        ij = ij[inside]
-        free = coverage.counts[ij[:, 0], ij[:, 1]] == 0
-        centres = grid.center(ij)
-        oij = obstacle.grid.ij(centres)
-        free &= obstacle.counts[oij[:, 0], oij[:, 1]] == 0
-        if target is not None:
-            free &= target.counts[ij[:, 0], ij[:, 1]] == 0
-        if free.any():
-            found.append(centres[free])
-            total += int(free.sum())
-        if depth >= min_depth and total >= enough:
+        if depth >= min_depth and len(found) >= enough:
             break
-    return np.concatenate(found) if found else np.zeros((0, 2))
+    return np.array(found) if found else np.zeros((0, 2))
 
 
 def angle_check(
@@ -85,12 +96,17 @@ def angle_check(
     """Mask of ``points`` (k, 2) whose bearing from the robot is within ``threshold`` rad of
     ``direction_xy`` (2,) (step 2)."""
     d = points - robot_xy
-    nd = np.linalg.norm(d, axis=1)
-    nh = float(np.linalg.norm(direction_xy))
+    nd = point_distances(d)  # = np.linalg.norm(d, axis=1), without its overhead
+    nh = vector_length(np.asarray(direction_xy, dtype=float).ravel())  # = np.linalg.norm
     if nh < 1e-9:
         return np.ones(len(points), dtype=bool)
     cos = (d @ direction_xy) / np.maximum(nd * nh, 1e-12)
-    return np.arccos(np.clip(cos, -1.0, 1.0)) < threshold + 1e-12
+    cos = np.minimum(np.maximum(cos, -1.0), 1.0)  # = np.clip(cos, -1, 1)
+    return np.arccos(cos) < threshold + 1e-12
+
+
+#: Up to this many (rectangle, entry) pairs the crash check runs on floats, beyond on arrays.
+SMALL_PAIRS = 64
 
 
 def crash_density(obstacle: TimedGridMap, robot_xy: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -102,19 +118,33 @@ def crash_density(obstacle: TimedGridMap, robot_xy: np.ndarray, points: np.ndarr
     grid = obstacle.grid
     lo = np.minimum(points, robot_xy)
     hi = np.maximum(points, robot_xy)
-    r0 = grid.ij(lo)[:, 1]
-    r1 = grid.ij(hi)[:, 1]
-    rows = r1 - r0 + 1
+    row = grid.index_one
+    ys = zip(lo[:, 1].tolist(), hi[:, 1].tolist(), strict=True)
+    rows = np.array([row(y1) - row(y0) + 1 for y0, y1 in ys])  # rows the rectangle overlaps
     _, pos = obstacle.live()
     if len(pos) == 0:
         return np.zeros(len(points))
-    xy = pos[:, :2]
-    inside = np.all((xy[None, :, :] >= lo[:, None, :]) & (xy[None, :, :] <= hi[:, None, :]), axis=2)
-    entry_row = grid.ij(xy)[:, 1]
+    entry_row = obstacle.live_cells() % grid.cells  # the j of each entry's cell
+    if len(pos) * len(points) <= SMALL_PAIRS:
+        return np.array(_rows_hit_small(lo, hi, pos, entry_row)) / rows
+    x, y = pos[:, 0], pos[:, 1]
+    inside = (x >= lo[:, :1]) & (x <= hi[:, :1]) & (y >= lo[:, 1:]) & (y <= hi[:, 1:])  # (k, n)
     hits = np.zeros((len(points), grid.cells), dtype=bool)
     k, n = np.nonzero(inside)
     hits[k, entry_row[n]] = True
     return hits.sum(axis=1) / rows
+
+
+def _rows_hit_small(
+    lo: np.ndarray, hi: np.ndarray, pos: np.ndarray, entry_row: np.ndarray
+) -> list[int]:
+    """Per rectangle [lo, hi] (k, 2) m: how many distinct rows ``entry_row`` (n,) hold an entry
+    ``pos`` (n, ≥2) m inside it (the same comparisons as the array path, on floats)."""
+    entries = list(zip(pos[:, 0].tolist(), pos[:, 1].tolist(), entry_row.tolist(), strict=True))
+    return [
+        len({r for x, y, r in entries if x0 <= x <= x1 and y0 <= y <= y1})
+        for (x0, y0), (x1, y1) in zip(lo.tolist(), hi.tolist(), strict=True)
+    ]
 
 
 def next_wander_point(
@@ -177,29 +207,34 @@ class AdaptiveWander(Behavior):
         p = stimulus.perception
         xy = p.position[:2]
         if self.point is not None:
-            done = (
-                p.time - self.since >= self.t_est
-                or vector_length(self.point - xy) < self.cfg.adaptive_arrive_distance
-            )
-            if done:
+            d = self.point - xy  # (2,) m to the wander point, reused for the pull below
+            dist = vector_length(d)
+            if p.time - self.since >= self.t_est or dist < self.cfg.adaptive_arrive_distance:
                 self.point = None
-        if self.point is None and p.time >= self.next_search - 1e-9:
-            point, self.last_info = next_wander_point(
-                self.maps, xy, p.heading[:2], self.rng, self.cfg, self.angle
-            )
-            if point is None:
-                self.next_search = p.time + self.retry
-            else:
-                self.point = point
-                self.since = p.time
-                self.t_est = vector_length(point - xy) / max(stimulus.mean_speed, 1e-6)
         if self.point is None:
-            return BehaviorOutput(info=dict(self.last_info))
-        d = self.point - xy
-        dist = vector_length(d)
+            if p.time >= self.next_search - 1e-9:
+                self._search(stimulus, xy)
+            if self.point is None:
+                return BehaviorOutput(info=dict(self.last_info))
+            d = self.point - xy
+            dist = vector_length(d)
+            self.t_est = dist / max(stimulus.mean_speed, 1e-6)
         mag = self.params.at(dist)
         s = mag / max(dist, 1e-9)
         dx, dy = d.tolist()
         force = np.array([dx * s, dy * s, 0.0 * s])  # (d, 0) · s
         info = {**self.last_info, "distance": dist, "t_est": self.t_est}
         return BehaviorOutput(force, mag > 0.0, info)
+
+    def _search(self, stimulus: Stimulus, xy: np.ndarray) -> None:
+        """Steps 1-4 from the robot at ``xy`` (2,) m: hold the new point from now (``t_est`` is
+        set by the caller), or search again after ``retry`` s when there is none."""
+        p = stimulus.perception
+        point, self.last_info = next_wander_point(
+            self.maps, xy, p.heading[:2], self.rng, self.cfg, self.angle
+        )
+        if point is None:
+            self.next_search = p.time + self.retry
+        else:
+            self.point = point
+            self.since = p.time

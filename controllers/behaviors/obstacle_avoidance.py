@@ -23,6 +23,8 @@ Tangential, the algorithm of §3.2.3.2:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
@@ -34,21 +36,32 @@ REFERENCE_RAYS = 32
 
 def boundary_points(points_xy: np.ndarray, nearest: int, n: int, gap: float) -> np.ndarray:
     """Indices of up to ``n`` particles on the boundary around particle ``nearest``: those linked
-    to it through chains of particles at most ``gap`` m apart, nearest first (step 2)."""
-    rel = points_xy - points_xy[nearest]
-    d0 = np.sqrt(np.add.reduce(rel * rel, axis=1))  # np.linalg.norm(rel, axis=1)
-    order = np.argsort(d0, kind="stable")[: max(4 * n, n + 1)]
-    pts = points_xy[order]
-    pair = pts[:, None, :] - pts[None, :, :]
-    link = np.sqrt(np.add.reduce(pair * pair, axis=2)) <= gap
-    member = np.zeros(len(pts), dtype=bool)
-    member[0] = True  # order[0] is the nearest particle itself (distance 0)
-    frontier = member.copy()
-    while frontier.any():
-        reach = link[frontier].any(axis=0) & ~member
-        member |= reach
-        frontier = reach
-    return order[member][:n]
+    to it through chains of particles at most ``gap`` m apart, nearest first (step 2).
+
+    Only the ``max(4n, n + 1)`` particles nearest to ``nearest`` are chained. Plain floats: with
+    the usual 10-30 particles a search over lists is several times cheaper than numpy's pairwise
+    link matrix, and the distances are the same floating-point operations (|Δ| = √(Δx² + Δy²)).
+    """
+    xs, ys = points_xy.T.tolist()
+    x0, y0 = xs[nearest], ys[nearest]
+    d0 = [math.sqrt((x - x0) * (x - x0) + (y - y0) * (y - y0)) for x, y in zip(xs, ys, strict=True)]
+    order = sorted(range(len(d0)), key=d0.__getitem__)[: max(4 * n, n + 1)]  # stable, as argsort
+    pts = [(xs[i], ys[i]) for i in order]
+    member = [True] + [False] * (len(order) - 1)  # order[0]: the nearest particle itself
+    frontier = [pts[0]]
+    unlinked = list(range(1, len(order)))
+    while frontier and unlinked:
+        xi, yi = frontier.pop()
+        still = []
+        for j in unlinked:
+            dx, dy = xi - pts[j][0], yi - pts[j][1]
+            if math.sqrt(dx * dx + dy * dy) <= gap:
+                member[j] = True
+                frontier.append(pts[j])
+            else:
+                still.append(j)
+        unlinked = still
+    return np.array([i for i, m in zip(order, member, strict=True) if m][:n], dtype=np.intp)
 
 
 def boundary_tangent(points_xy: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
@@ -58,19 +71,35 @@ def boundary_tangent(points_xy: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
     v = robot_xy - p0
     nv = vector_length(v)
     v = v / nv if nv > 1e-9 else np.array([0.0, 1.0])
-    u = np.array([v[1], -v[0]])
+    vx, vy = v.tolist()
+    u = np.array([vy, -vx])
     rel = points_xy - p0
     a, b = rel @ u, rel @ v
     slope = 0.0
-    spread = float(np.ptp(a)) if len(a) else 0.0
-    if len(a) >= 2 and spread > 1e-6:
-        deg = min(3, len(a) - 1)
+    xs = a.tolist()
+    spread = _spread(xs)
+    if len(xs) >= 2 and spread > 1e-6:
+        deg = min(3, len(xs) - 1)
         scale = spread
-        vander = np.vander(a / scale, deg + 1, increasing=True)
-        coef, *_ = np.linalg.lstsq(vander, b, rcond=None)
+        coef, *_ = np.linalg.lstsq(_vander([x / scale for x in xs], deg), b, rcond=None)
         slope = float(coef[1]) / scale  # d b / d a at a = 0
     t = u + slope * v
     return t / vector_length(t)
+
+
+def _spread(xs: list[float]) -> float:
+    """``np.ptp`` of the floats ``xs``: max − min (0 when empty, NaN when one is NaN)."""
+    if not xs:
+        return 0.0
+    if any(x != x for x in xs):
+        return math.nan
+    return max(xs) - min(xs)
+
+
+def _vander(xs: list[float], deg: int) -> np.ndarray:
+    """``np.vander(xs, deg + 1, increasing=True)`` (k, deg + 1) built from floats: columns
+    1, x, x·x, x·x·x (the same products, in the same order, as numpy's)."""
+    return np.array([[1.0, x, x * x, x * x * x][: deg + 1] for x in xs])
 
 
 def tangential_direction(tangent_xy: np.ndarray, heading: np.ndarray) -> np.ndarray:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.fields import vector_length
 from mjswarm.types import Perception
 
 NOT_STUCK, LOCAL_MINIMUM, PHYSICAL_STUCK, GOAL_MINIMUM = 0, 1, 2, 3
@@ -92,11 +93,11 @@ class PhysicalSituation:
             self._forget_goal()
             return False
         g = np.asarray(goal, dtype=float)
-        moved = self.goal is not None and np.linalg.norm(g[:2] - self.goal[:2]) > 1e-6
+        moved = self.goal is not None and vector_length(g[:2] - self.goal[:2]) > 1e-6
         if self.goal is None or moved:
             self._forget_goal()
             self.goal = g.copy()
-        d = float(np.linalg.norm(g[:2] - position[:2]))
+        d = vector_length(g[:2] - position[:2])
         if d < self.best - self.progress_distance or self.best_time == -math.inf:
             self.best = min(d, self.best)
             self.best_time = t
@@ -122,7 +123,8 @@ class PhysicalSituation:
             self.history.clear()
             self._forget_goal()
         elif self.kind == NOT_STUCK:
-            rim = 0.5 * float(np.abs(perception.wheel_speeds).sum()) * self.wheel_radius
+            left, right = perception.wheel_speeds.tolist()
+            rim = 0.5 * (abs(left) + abs(right)) * self.wheel_radius  # mean rim speed, m/s
             x, y = float(perception.position[0]), float(perception.position[1])
             h = self.history
             h.append((t, x, y, rim))

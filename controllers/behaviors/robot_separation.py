@@ -24,15 +24,14 @@ class RobotSeparation(Behavior):
         robots = stimulus.perception.robots
         if not robots:
             return QUIET
-        me = stimulus.perception.position
-        diff = me - robots.positions  # away from each robot
+        diff = stimulus.perception.position - robots.positions  # away from each robot
         dist = point_distances(diff)
-        near = dist <= self.rsdsr
-        if not near.all():
+        dl = dist.tolist()
+        if not all(d <= self.rsdsr for d in dl):  # the detector usually reaches just RSDSR
+            near = dist <= self.rsdsr
             diff, dist = diff[near], dist[near]
-            if len(dist) == 0:
+            dl = dist.tolist()
+            if not dl:
                 return QUIET
         force, triggered = summed_force(diff, dist, self.params)
-        return BehaviorOutput(
-            force, triggered, {"nearest": float(dist.min()), "count": float(len(dist))}
-        )
+        return BehaviorOutput(force, triggered, {"nearest": min(dl), "count": float(len(dl))})

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.planner.fitness import PRESETS, FitnessTracker
+from controllers.planner.fitness import PRESETS, FitnessTerms, FitnessTracker
 from mjswarm.messages import (
     ExecuteCommandPacket,
     Message,
@@ -178,6 +178,8 @@ class TaskAllocator:
         self._requested_fitness = 0.0
         self._first_execute: float | None = None
         self._out: list[Message] = []
+        # the last "free" output that sent nothing, and the fitness terms it logs
+        self._idle: tuple[FitnessTerms, PlannerOutput] | None = None
 
     # -- one tick -----------------------------------------------------------------------------
 
@@ -193,7 +195,7 @@ class TaskAllocator:
             self.now, len(perception.obstacle_points) > 0, _obstacle_contact(perception)
         )
         self.terms = self.fitness.terms(self.now, coverage)
-        self._targets = {d.task_id: d for d in perception.targets}
+        self._targets = {d.task_id: d for d in perception.targets} if perception.targets else {}
         for msg in inbox:
             packet = msg.packet()
             if packet is not None:
@@ -453,6 +455,8 @@ class TaskAllocator:
 
     def _respond(self) -> None:
         """§4.2.2.3: answer the buffered TRP for which this robot's fitness is highest."""
+        if not self._buffer:
+            return
         self._buffer = [b for b in self._buffer if b[1] > self.now]
         if not self._buffer or self.now - self._buffer[0][0] < self.config.response_delay - _EPS:
             return
@@ -461,9 +465,13 @@ class TaskAllocator:
         if not self.can_allocate:
             return
         best, best_key = None, None
-        for _received, _expires, trp in candidates:
-            fit = self.terms.net - self.fitness.distance(_dist(self.p.position, trp.task_position))
-            key = (fit, float(self.rng.random()))
+        # one tie-break draw per buffered TRP, in order: drawn together, the same numbers
+        draws = self.rng.random(len(candidates)).tolist()
+        net, position = self.terms.net, tuple(self.p.position)
+        distance_fitness = self.fitness.distance
+        for (_received, _expires, trp), draw in zip(candidates, draws, strict=True):
+            fit = net - distance_fitness(_dist(position, trp.task_position))
+            key = (fit, draw)
             if fit >= trp.requested_fitness and (best_key is None or key > best_key):
                 best, best_key = trp, key
         if best is None:
@@ -819,9 +827,9 @@ class TaskAllocator:
 
     def _output(self) -> PlannerOutput:
         lock = self._lock
-        fitness = self.terms.as_dict()
         if lock is None or self.state in ("free", "candidate"):
-            return PlannerOutput(outbox=tuple(self._out), role="free", fitness=fitness)
+            return self._free_output()
+        fitness = self.terms.as_dict()
         fitness["distance"] = self.fitness.distance(_dist(self.p.position, lock.position))
         fitness["total"] = fitness["net"] - fitness["distance"]
         executing = lock.engaged_at is not None and not lock.done
@@ -837,3 +845,12 @@ class TaskAllocator:
             role={"manager": "manager", "worker": "worker"}.get(self.state, "free"),
             fitness=fitness,
         )
+
+    def _free_output(self) -> PlannerOutput:
+        """No goal, role "free". Most ticks nothing is sent and the fitness terms are those of
+        the last tick (the same object): the last such output is then given again."""
+        if self._out:
+            return PlannerOutput(outbox=tuple(self._out), role="free", fitness=self.terms.as_dict())
+        if self._idle is None or self._idle[0] is not self.terms:
+            self._idle = self.terms, PlannerOutput(role="free", fitness=self.terms.as_dict())
+        return self._idle[1]

@@ -175,15 +175,17 @@ class FitnessTerms:
         return self.success - self.failure
 
     def as_dict(self) -> dict[str, float]:
+        """The five terms and the sums, name → value (a new dict)."""
+        success, failure = self.success, self.failure
         return {
             "trf": self.trf,
             "oas": self.oas,
             "coverage": self.coverage,
             "cff": self.cff,
             "oaf": self.oaf,
-            "success": self.success,
-            "failure": self.failure,
-            "net": self.net,
+            "success": success,
+            "failure": failure,
+            "net": success - failure,
         }
 
 
@@ -213,6 +215,8 @@ class FitnessTracker:
         self._encounter_failed = False
         self._last_sensed = -math.inf
         self._in_contact = False
+        self._terms_key: tuple | None = None  # the inputs of ``_terms``
+        self._terms: FitnessTerms | None = None
 
     def observe(self, t: float, obstacle_sensed: bool, contact: bool) -> None:
         """Feed one tick of the obstacle sensor and bump sensor."""
@@ -242,18 +246,29 @@ class FitnessTracker:
         self.last_communication_failure = t
 
     def terms(self, t: float, coverage: float) -> FitnessTerms:
-        """The fitness values at time ``t`` with the robot's current ``coverage`` fraction."""
-        p, on = self.params, self.enabled
+        """The fitness values at time ``t`` with the robot's current ``coverage`` fraction.
+
+        Most ticks nothing they depend on changed (no target reached or obstacle avoided yet,
+        same coverage, never failed): the last terms are then returned again. The failure
+        terms depend on ``t`` only once a failure happened. ``params`` and ``enabled`` are
+        fixed after construction."""
         elapsed = t - self.start if self.start is not None else 0.0
         trf_rate = self.targets_reached / elapsed if elapsed > 0 else 0.0
         oas_rate = self.avoided / elapsed if elapsed > 0 else 0.0
-        return FitnessTerms(
-            trf=p.target_reaching(trf_rate) if "trf" in on else 0.0,
-            oas=p.avoidance_success(oas_rate) if "oas" in on else 0.0,
-            coverage=p.coverage(coverage) if "coverage" in on else 0.0,
-            cff=p.communication_failure(t, self.last_communication_failure) if "cff" in on else 0.0,
-            oaf=p.avoidance_failure(t, self.last_avoidance_failure) if "oaf" in on else 0.0,
-        )
+        t_cff, t_oaf = self.last_communication_failure, self.last_avoidance_failure
+        failed = t_cff is not None or t_oaf is not None
+        key = (trf_rate, oas_rate, coverage, t_cff, t_oaf, t if failed else None)
+        if key != self._terms_key:
+            p, on = self.params, self.enabled
+            self._terms = FitnessTerms(
+                trf=p.target_reaching(trf_rate) if "trf" in on else 0.0,
+                oas=p.avoidance_success(oas_rate) if "oas" in on else 0.0,
+                coverage=p.coverage(coverage) if "coverage" in on else 0.0,
+                cff=p.communication_failure(t, t_cff) if "cff" in on and t_cff is not None else 0.0,
+                oaf=p.avoidance_failure(t, t_oaf) if "oaf" in on and t_oaf is not None else 0.0,
+            )
+            self._terms_key = key
+        return self._terms
 
     def distance(self, distance: float) -> float:
         """F_d for a task ``distance`` m away (0 when the distance term is disabled)."""

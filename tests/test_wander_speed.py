@@ -1,0 +1,169 @@
+"""The fast paths of the wander maps and behaviors give the same bits as the plain array
+algorithms they replace (§3.2.3.4, §3.2.3.5)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.behaviors import adaptive_wander
+from controllers.behaviors.adaptive_wander import (
+    angle_check,
+    crash_density,
+    free_cells,
+    ring_offsets,
+)
+from controllers.behaviors.base import Stimulus
+from controllers.behaviors.heuristic_wander import HeuristicWander, tangent_unit
+from controllers.fields import FieldParams
+from controllers.maps import GridSpec, TimedGridMap, WanderMaps, obstacle_grid
+from mjswarm.scenario import MapsConfig
+from mjswarm.types import Perception
+
+
+def _points(rng: np.random.Generator, k: int, size: float) -> np.ndarray:
+    """k random points (k, 3) m: clustered, on cell edges or spread past the region."""
+    kind = rng.integers(3)
+    if kind == 0:
+        xy = rng.uniform(-5.0, size + 5.0, 2) + rng.normal(0.0, 3.0, (k, 2))
+    elif kind == 1:
+        xy = rng.integers(-1, 15, (k, 2)) * 8.0
+    else:
+        xy = rng.uniform(-20.0, size + 20.0, (k, 2))
+    return np.concatenate([xy, rng.normal(0.0, 1.0, (k, 1))], axis=1)
+
+
+def _mean_per_cell_reference(grid: GridSpec, pos: np.ndarray) -> np.ndarray:
+    """Per-cell means (c, 3) in increasing cell order, with numpy's add.at sums."""
+    uniq, inv = np.unique(grid.flat(pos[:, :2]), return_inverse=True)
+    sums = np.zeros((len(uniq), 3))
+    np.add.at(sums, inv, pos)
+    return sums / np.bincount(inv)[:, None]
+
+
+def test_add_per_cell_adds_the_numpy_per_cell_means_in_cell_order():
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        m = TimedGridMap(obstacle_grid(100.0, 5.0), 600.0)
+        pos = _points(rng, int(rng.integers(1, 25)), 100.0)
+        m.add_per_cell(1.0, pos)
+        _, got = m.live()
+        want = _mean_per_cell_reference(m.grid, pos)
+        assert got.tobytes() == want.tobytes()
+        assert m.counts.sum() == len(want)
+
+
+def test_fraction_occupied_follows_the_counts_through_adds_and_expiry():
+    rng = np.random.default_rng(4)
+    m = TimedGridMap(GridSpec(100.0, 16.0), timeout=3.0, capacity=2)
+    for k in range(400):
+        t = 0.25 * k
+        pos = _points(rng, int(rng.integers(0, 4)), 100.0)
+        if k % 3:
+            m.add(t, pos)
+        else:
+            m.add_per_cell(t, pos)
+        m.expire(t)
+        assert m.fraction_occupied() == float(np.count_nonzero(m.counts)) / m.counts.size
+        assert m.entries == m.counts.sum()
+
+
+def _free_cells_reference(coverage, obstacle, robot_xy, min_depth, max_depth, enough):
+    """The expanding-ring search on arrays, ring by ring."""
+    grid = coverage.grid
+    m = grid.cells
+    ij0 = grid.ij(robot_xy)
+    found, total = [], 0
+    for depth in range(1, max_depth + 1):
+        ij = ij0 + ring_offsets(depth)
+        inside = np.all((ij >= 0) & (ij < m), axis=1)
+        if not inside.any():
+            break
+        ij = ij[inside]
+        free = coverage.counts[ij[:, 0], ij[:, 1]] == 0
+        centres = grid.center(ij)
+        oij = obstacle.grid.ij(centres)
+        free &= obstacle.counts[oij[:, 0], oij[:, 1]] == 0
+        if free.any():
+            found.append(centres[free])
+            total += int(free.sum())
+        if depth >= min_depth and total >= enough:
+            break
+    return np.concatenate(found) if found else np.zeros((0, 2))
+
+
+def _crash_density_reference(obstacle, robot_xy, points):
+    """D_obs on arrays: a (k, n, 2) rectangle test and a (k, rows) hit table."""
+    grid = obstacle.grid
+    lo, hi = np.minimum(points, robot_xy), np.maximum(points, robot_xy)
+    rows = grid.ij(hi)[:, 1] - grid.ij(lo)[:, 1] + 1
+    _, pos = obstacle.live()
+    if len(pos) == 0:
+        return np.zeros(len(points))
+    xy = pos[:, :2]
+    inside = np.all((xy[None] >= lo[:, None]) & (xy[None] <= hi[:, None]), axis=2)
+    hits = np.zeros((len(points), grid.cells), dtype=bool)
+    k, n = np.nonzero(inside)
+    hits[k, grid.ij(xy)[n, 1]] = True
+    return hits.sum(axis=1) / rows
+
+
+def _angle_check_reference(robot_xy, direction_xy, points, threshold):
+    d = points - robot_xy
+    nh = float(np.linalg.norm(direction_xy))
+    if nh < 1e-9:
+        return np.ones(len(points), dtype=bool)
+    cos = (d @ direction_xy) / np.maximum(np.linalg.norm(d, axis=1) * nh, 1e-12)
+    return np.arccos(np.clip(cos, -1.0, 1.0)) < threshold + 1e-12
+
+
+@pytest.mark.parametrize("small_pairs", [0, 64, 10**9])  # array path, mixed, float path
+def test_the_wander_point_search_matches_the_array_algorithm(monkeypatch, small_pairs):
+    monkeypatch.setattr(adaptive_wander, "SMALL_PAIRS", small_pairs)
+    rng = np.random.default_rng(5)
+    searched = 0
+    for _ in range(300):
+        maps = WanderMaps(100.0, psr=10.0, odsr=5.0, maps_cfg=MapsConfig())
+        for i in range(int(rng.integers(0, 40))):
+            p = _points(rng, int(rng.integers(1, 6)), 100.0)
+            maps.update(0.5 * i, p[0], p, np.zeros((0, 3)))
+        robot = rng.uniform(-5.0, 105.0, 2)
+        args = (int(rng.integers(1, 3)), int(rng.integers(1, 9)), int(rng.integers(1, 12)))
+        got = free_cells(maps.coverage, maps.obstacle, robot, *args)
+        want = _free_cells_reference(maps.coverage, maps.obstacle, robot, *args)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()
+        if len(got):
+            searched += 1
+            heading = rng.normal(size=2)
+            thr = float(rng.uniform(0.1, 3.2))
+            assert np.array_equal(
+                angle_check(robot, heading, got, thr),
+                _angle_check_reference(robot, heading, got, thr),
+            )
+            d = crash_density(maps.obstacle, robot, got)
+            assert d.tobytes() == _crash_density_reference(maps.obstacle, robot, got).tobytes()
+    assert searched > 100
+
+
+def _stimulus(t: float, normal: np.ndarray) -> Stimulus:
+    heading = np.array([0.8, 0.6, 0.0])
+    p = Perception(0, t, np.zeros(3), 0.0, heading, np.zeros(3), normal, 0, True)
+    return Stimulus(p)
+
+
+def test_heuristic_wander_keeps_its_pull_until_the_direction_or_normal_changes():
+    hw = HeuristicWander(FieldParams(40.0), np.random.default_rng(0), 1.0, 0.1, dwell=10.0)
+    up = np.array([0.0, 0.0, 1.0])
+    first = hw.respond(_stimulus(0.0, up))
+    again = hw.respond(_stimulus(0.1, up.copy()))
+    assert again.force is first.force and not first.force.flags.writeable
+    assert again.info == {"age": pytest.approx(0.1)}
+    tilted = np.array([0.0, math.sin(0.2), math.cos(0.2)])
+    out = hw.respond(_stimulus(0.2, tilted))
+    want = 40.0 * tangent_unit(hw.direction, tilted)
+    assert out.force.tobytes() == want.tobytes() and out.triggered
+    renewed = hw.respond(_stimulus(10.5, tilted))  # past the dwell: a new direction
+    assert renewed.force is not out.force
+    assert renewed.force.tobytes() == (40.0 * tangent_unit(hw.direction, tilted)).tobytes()

@@ -43,8 +43,9 @@ def wheels_from_twist(v: float, omega: float, p: DiffDriveParams) -> WheelComman
     left = (v - omega * half) / p.wheel_radius
     right = (v + omega * half) / p.wheel_radius
     peak = max(abs(left), abs(right))
-    if peak > p.max_wheel_speed:
-        s = p.max_wheel_speed / peak
+    limit = p.max_wheel_speed
+    if peak > limit:
+        s = limit / peak
         left, right = left * s, right * s
     return WheelCommand(float(left), float(right))
 
@@ -66,6 +67,18 @@ def _clip(x: float, lo: float, hi: float) -> float:
     return hi if hi < x else x
 
 
+def _tangent(
+    v: np.ndarray, n: np.ndarray, nx: float, ny: float, nz: float
+) -> tuple[float, float, float]:
+    """Components of ``v - np.dot(v, n) * n``: the (3,) vector ``v`` projected on the plane of
+    the unit normal ``n`` (3,), whose components are ``nx, ny, nz``. The same dot product and
+    the same elementwise float operations as the numpy expression, bit for bit, without the
+    per-operation overhead of numpy on a 3-vector."""
+    a = float(v.dot(n))
+    vx, vy, vz = v.tolist()
+    return vx - a * nx, vy - a * ny, vz - a * nz
+
+
 def twist_towards(
     direction: np.ndarray, speed: float, perception: Perception, p: DiffDriveParams
 ) -> tuple[float, float]:
@@ -74,16 +87,17 @@ def twist_towards(
     The direction is projected onto the terrain tangent plane; forward speed falls with the
     cosine of the heading error and is zero while facing more than 90° away.
     """
-    n = perception.terrain_normal
-    d = direction - np.dot(direction, n) * n
-    norm = vector_length(d)
-    if norm < 1e-9 or speed <= 0.0:
+    if speed <= 0.0:
         return 0.0, 0.0
+    n = perception.terrain_normal
     nx, ny, nz = n.tolist()
-    s = float(np.dot(perception.heading, n))
+    dx, dy, dz = _tangent(direction, n, nx, ny, nz)
+    norm = vector_length(np.array((dx, dy, dz)))
+    if norm < 1e-9:
+        return 0.0, 0.0
+    s = float(perception.heading.dot(n))
     hx, hy, hz = perception.heading.tolist()
     hx, hy, hz = hx - s * nx, hy - s * ny, hz - s * nz  # heading on the tangent plane
-    dx, dy, dz = d.tolist()
     err = signed_angle((hx, hy, hz), (dx / norm, dy / norm, dz / norm), (nx, ny, nz))
     omega = _clip(p.heading_gain * err, -p.max_turn_rate, p.max_turn_rate)
     v = min(speed, p.max_speed) * max(math.cos(err), 0.0)
@@ -95,7 +109,7 @@ def command_from_force(
 ) -> WheelCommand:
     """Wheel command for a potential-field force (3,): speed ∝ |tangential force| up to the max."""
     n = perception.terrain_normal
-    ft = force - np.dot(force, n) * n
+    ft = np.array(_tangent(force, n, *n.tolist()))
     mag = vector_length(ft)
     speed = p.max_speed * min(mag / p.full_speed_force, 1.0)
     v, omega = twist_towards(ft, speed, perception, p)

@@ -99,11 +99,17 @@ class MujocoBackend:
         # map geom id -> robot index for chassis geoms (-1 elsewhere)
         self._geom_robot = np.full(m.ngeom, -1)
         self._geom_robot[self.chassis_geom] = np.arange(n)
+        self._is_chassis = self._geom_robot >= 0  # (ngeom,) bool
+        # gather indices for state(): chassis heading (xmat column 0) and root linear velocity
+        self._heading_idx = (self.body[:, None] * 9 + np.array([0, 3, 6])).ravel()
+        self._vel_idx = self.qvel_adr[:, None] + np.arange(3)  # (n, 3)
+        self._warn_idx = np.array([int(w) for w in _WARNINGS])
         self.energy = np.zeros(n)
         self.collisions = np.zeros(n, dtype=int)
         self._last_contact = np.full(n, -np.inf)
         self._tick_contact = np.zeros(n, dtype=bool)
         self._warn_seen = {w: 0 for w in _WARNINGS}
+        self._warn_counts: list[int] | None = None  # _WARNINGS' counters at the last clean check
         self._nominal_gain = m.actuator_gainprm[self.act, 0].copy()  # (n, 2)
         self._nominal_forcerange = m.actuator_forcerange[self.act].copy()  # (n, 2, 2)
         mujoco.mj_forward(m, self.data)
@@ -130,43 +136,61 @@ class MujocoBackend:
         m, d = self.model, self.data
         dt = m.opt.timestep
         self._tick_contact[:] = False
-        for _ in range(substeps):
+        force = np.empty((substeps, self.n, 2))  # wheel actuator torque τ per substep, N·m
+        omega = np.empty((substeps, self.n, 2))  # wheel joint speed ω per substep, rad/s
+        for k in range(substeps):
             mujoco.mj_step(m, d)
-            power = np.abs(d.actuator_force[self.act] * d.qvel[self.wheel_dof])
-            self.energy += power.sum(axis=1) * dt
+            force[k] = d.actuator_force[self.act]
+            omega[k] = d.qvel[self.wheel_dof]
             self._account_contacts()
+        self._add_energy(force, omega, dt)
         self._check_stable()
 
+    def _add_energy(self, force: np.ndarray, omega: np.ndarray, dt: float) -> None:
+        """Add Σ|τ·ω|·dt (J) of each substep of ``force``, ``omega`` (substeps, n, 2) to the
+        robots' energy, substep after substep (the same sums, in the same order, as adding each
+        substep's power right after it was stepped)."""
+        power = np.abs(force * omega).sum(axis=2) * dt  # (substeps, n) J per substep
+        for row in power:
+            self.energy += row
+
     def _account_contacts(self) -> None:
+        """Count chassis contacts of the substep just stepped (at ``data.time`` s)."""
         d = self.data
+        geoms = d.contact.geom  # (ncon, 2)
+        if not np.count_nonzero(self._is_chassis[geoms]):
+            return  # no chassis touches anything: nothing to count or remember
         now = np.zeros(self.n, dtype=bool)
-        if d.ncon:
-            g = d.contact.geom[: d.ncon]
-            hit = self._geom_robot[g]  # (ncon, 2)
-            hit = hit[hit >= 0]
-            now[hit] = True
+        hit = self._geom_robot[geoms]  # (ncon, 2)
+        now[hit[hit >= 0]] = True
         t = d.time
         self.collisions += now & (t - self._last_contact > self.COLLISION_GAP)
         self._last_contact[now] = t
         self._tick_contact |= now
 
     def _check_stable(self) -> None:
+        """Raise Unstable on a MuJoCo warning not seen before or a non-finite qpos/qvel."""
         d = self.data
-        for w in _WARNINGS:
-            count = d.warning[w].number
-            if count > self._warn_seen[w]:
-                self._warn_seen[w] = count
-                raise Unstable(f"MuJoCo warning {mujoco.mjtWarning(w).name} at t={d.time:.3f} s")
+        counts = d.warning.number[self._warn_idx].tolist()
+        if counts != self._warn_counts:  # a warning counter moved since the last clean check
+            for w in _WARNINGS:
+                count = d.warning[w].number
+                if count > self._warn_seen[w]:
+                    self._warn_seen[w] = count
+                    raise Unstable(
+                        f"MuJoCo warning {mujoco.mjtWarning(w).name} at t={d.time:.3f} s"
+                    )
+            self._warn_counts = counts
         if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             raise Unstable(f"non-finite state at t={d.time:.3f} s")
 
     # -- state -----------------------------------------------------------------------------
     def state(self) -> RobotState:
+        """The robots' state now, in fresh arrays (see ``RobotState``)."""
         d = self.data
-        pos = d.xpos[self.body].copy()
-        xmat = d.xmat[self.body].reshape(-1, 3, 3)
-        heading = xmat[:, :, 0].copy()
+        pos = d.xpos[self.body]
+        heading = np.take(d.xmat, self._heading_idx).reshape(self.n, 3)  # xmat column 0
         yaw = np.arctan2(heading[:, 1], heading[:, 0])
-        vel = d.qvel[self.qvel_adr[:, None] + np.arange(3)].copy()
-        wheels = d.qvel[self.wheel_dof].copy()
+        vel = d.qvel[self._vel_idx]
+        wheels = d.qvel[self.wheel_dof]
         return RobotState(pos, yaw, heading, vel, wheels, self._tick_contact.copy())

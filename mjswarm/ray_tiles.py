@@ -42,6 +42,9 @@ TILE_SIZE = 10.0
 # 6.3 / 7.0 ms with 5 / 10 / 20 / 50 m tiles (385 / 100 / 25 / 4 models) and 8.7 ms against
 # the full model: 20 m tiles are as fast as 10 m ones with a quarter of the models.
 SEGMENT_TILE_SIZE = 20.0
+# Points per call up to which ``models_at`` finds tiles in Python floats (~0.4 µs a point)
+# rather than numpy (~9 µs a call, whatever the count; equal at ~30 points).
+_PER_POINT_UP_TO = 24
 _MARGIN = 1e-3  # m added to the reach when selecting a tile's geoms (rounding at tile borders)
 
 ModelData = tuple[mujoco.MjModel, mujoco.MjData]
@@ -119,9 +122,21 @@ class RayTiles:
         """The model and data to cast from each point ``xy`` (n, 2) m: its tile's, or None where
         no geom is within reach of the tile; the full model outside the region and where
         ``full`` (n,) bool asks for it (a ray that may need a hit beyond ``reach``)."""
-        tile = np.where(full, -1, self.index(xy))
         table = self._table
+        if len(xy) <= _PER_POINT_UP_TO:
+            points = zip(xy.tolist(), full.tolist(), strict=True)
+            return [table[self._tile_of(x, y, f)] for (x, y), f in points]
+        tile = np.where(full, -1, self.index(xy))
         return [table[t] for t in tile.tolist()]
+
+    def _tile_of(self, x: float, y: float, full: bool) -> int:
+        """``index`` of one point (x, y) m, −1 also where ``full``: the same tile, in Python
+        floats (a NaN or infinite coordinate is outside)."""
+        fx = (x - self.x0) / self.size
+        fy = (y - self.y0) / self.size
+        if full or not (0 <= fx < self.nx and 0 <= fy < self.ny):
+            return -1
+        return int(fy) * self.nx + int(fx)  # int() is floor() here: fx, fy >= 0
 
     def geoms_in_reach(self, tile: int) -> np.ndarray:
         """Ids (in the full model) of the geoms whose footprint is within reach of ``tile``."""

@@ -43,6 +43,9 @@ _OBSTACLE_MASK = np.array(group_mask(GROUP_OBSTACLE), dtype=np.uint8)
 # Segments per call from which footprint culling pays: it costs ~55 µs per call and saves ~1.5 µs
 # per segment (measured: 3/4 of the segments need no mj_ray, one costs ~2 µs with its loop).
 _CULL_FROM = 40
+# Robots up to which the robot detector pairs them in Python floats (~0.15 µs a pair) rather
+# than through a cKDTree (~11-20 µs to build and query at 5 robots; even at ~12).
+_PAIRS_BY_HAND_UP_TO = 12
 _NOTHING = np.zeros((0, 3))  # no points sensed: shared, it has no element to write
 
 
@@ -77,6 +80,42 @@ def _row_norms(v: np.ndarray) -> np.ndarray:
     dot once per row."""
     v = np.ascontiguousarray(v, dtype=float)
     return np.sqrt(np.matmul(v[:, None, :], v[:, :, None])[:, 0, 0])
+
+
+def _last_axis_norms(v: np.ndarray) -> np.ndarray:
+    """Euclidean length along the last axis of ``v`` (..., 3): ``np.linalg.norm(v, axis=-1)``
+    without its argument handling, the same square root of the same ``add.reduce``."""
+    return np.sqrt(np.add.reduce(v * v, axis=-1))
+
+
+def _pairs_within(xy: np.ndarray, r: float) -> np.ndarray:
+    """(p, 2) index pairs i < j of the points ``xy`` (n, 2) m at most ``r`` m apart: those of
+    ``cKDTree(xy).query_pairs(r)``, in row-major order rather than the tree's (callers sort).
+
+    Up to ``_PAIRS_BY_HAND_UP_TO`` points are paired in Python floats; the tree decides when
+    any squared distance is within 1e-9 (relative) of r² or not finite, where its own rounding
+    could decide otherwise."""
+    if len(xy) <= _PAIRS_BY_HAND_UP_TO:
+        pairs = _pairs_by_hand(xy.tolist(), r * r)
+        if pairs is not None:
+            return pairs
+    return cKDTree(xy).query_pairs(r, output_type="ndarray")
+
+
+def _pairs_by_hand(xy: list[list[float]], r2: float) -> np.ndarray | None:
+    """(p, 2) pairs i < j of the points ``xy`` (n lists [x, y], m) less than √``r2`` m apart;
+    None where a squared distance is not clearly on one side of ``r2`` (m²)."""
+    band = 1e-9 * r2
+    found = []
+    for i, (xi, yi) in enumerate(xy):
+        for j in range(i + 1, len(xy)):
+            dx, dy = xy[j][0] - xi, xy[j][1] - yi
+            d2 = dx * dx + dy * dy
+            if not abs(d2 - r2) > band:  # also NaN
+                return None
+            if d2 < r2:
+                found.append((i, j))
+    return np.array(found, dtype=np.intp).reshape(-1, 2)
 
 
 @dataclass
@@ -167,6 +206,13 @@ class Sensors:
             self.footprints = FootprintGrid(
                 geom_footprints(self._ray_model, self._ray_data), self.terrain.region
             )
+        # _source_groups' cache: the sources' (sensor type, root id) list it was computed for
+        self._groups_key: list[tuple[int, int]] | None = None
+        self._groups_types: np.ndarray | None = None
+        self._groups: tuple[np.ndarray, np.ndarray] = (
+            np.zeros((self.n, 0), bool),
+            np.zeros((0, 0), bool),
+        )
         self._steep = self._steep_points(config.slope_limit)
         self._steep_tree = cKDTree(self._steep[:, :2]) if len(self._steep) else None
 
@@ -274,11 +320,12 @@ class Sensors:
         todo = np.flatnonzero(clear)
         if self.footprints is not None and len(todo) >= _CULL_FROM:
             todo = todo[self.footprints.may_cross(p0[todo, :2], p1[todo, :2])]
-        v = p1[todo] - p0[todo]
+        start = np.ascontiguousarray(p0) if len(todo) == len(p0) else p0[todo]  # all: no copy
+        v = (p1 if len(todo) == len(p1) else p1[todo]) - start
         length = _row_norms(v)
         real = length >= 1e-9
-        todo, v, length = todo[real], v[real], length[real]
-        start = p0[todo]
+        if not real.all():
+            todo, v, length, start = todo[real], v[real], length[real], start[real]
         full = (self._ray_model, self._ray_data)
         if self.segment_tiles is None:
             models = [full] * len(todo)
@@ -286,14 +333,13 @@ class Sensors:
             long = np.hypot(v[:, 0], v[:, 1]) > self._segment_reach
             models = self.segment_tiles.models_at(start[:, :2], long)
         gid = np.zeros(1, dtype=np.int32)
-        for j, p, unit, far, md in zip(
-            todo.tolist(), start, v / length[:, None], length, models, strict=True
-        ):
+        unit, far, which = v / length[:, None], length.tolist(), todo.tolist()
+        for k, md in enumerate(models):
             if md is None:
                 continue
-            hit = mujoco.mj_ray(md[0], md[1], p, unit, _OBSTACLE_MASK, 1, -1, gid)
-            if 0 <= hit < far:
-                clear[j] = False
+            hit = mujoco.mj_ray(md[0], md[1], start[k], unit[k], _OBSTACLE_MASK, 1, -1, gid)
+            if 0 <= hit < far[k]:
+                clear[which[k]] = False
         return clear
 
     def targets(
@@ -306,34 +352,46 @@ class Sensors:
         if len(sources.positions) == 0:
             return out
         sigma = self.cfg.noise * self.health.noise_scale
-        types = np.array([s.sensor_type for s in sources.detections])
-        dist = np.linalg.norm(sources.positions[None, :, :] - origins[:, None, :], axis=2)
-        near = (types == self.primary_types[:, None]) & (
-            dist < (self.cfg.psr * (1 + 4 * sigma))[:, None]
-        )
+        serves, same_task = self._source_groups(sources.detections)
+        dist = _last_axis_norms(sources.positions[None, :, :] - origins[:, None, :])
+        near = serves & (dist < (self.cfg.psr * (1 + 4 * sigma))[:, None])
         near &= self.health.primary_ok[:, None]
-        robots, cands = [], []
-        for i in np.flatnonzero(near.any(axis=1)).tolist():
-            cand = np.flatnonzero(near[i])
-            eff = self.cfg.psr * (1.0 + sigma[i] * self.rngs[i].standard_normal(cand.size))
-            cand = cand[dist[i, cand] < eff]
-            if cand.size:
-                robots.append(i)
-                cands.append(cand)
-        if not robots:
+        counts = near.sum(axis=1)
+        rows = np.flatnonzero(counts).tolist()
+        if not rows:
             return out
-        src = np.concatenate(cands)
-        who = np.repeat(robots, [c.size for c in cands])
+        who, src = np.nonzero(near)  # candidates, robot by robot, in source order
+        per_robot = zip(rows, counts[rows].tolist(), strict=True)
+        draws = [self.rngs[i].standard_normal(c) for i, c in per_robot]
+        eff = self.cfg.psr * (1.0 + sigma[who] * np.concatenate(draws))  # §5.5 noisy range
+        inside = dist[who, src] < eff
+        who, src = who[inside], src[inside]
         clear = self._segment_clear(origins[who], sources.positions[src])
-        roots = np.array([s.root_id for s in sources.detections])
-        same_task = roots[:, None] == roots[None, :]
-        end = 0
-        for i, cand in zip(robots, cands, strict=True):
-            seen = cand[clear[end : end + cand.size]]
-            end += cand.size
-            if seen.size:
-                out[i] = self._detections(same_task[seen].any(axis=0), dist[i], sources)
+        seen = np.zeros(near.shape, bool)
+        seen[who[clear], src[clear]] = True
+        told = np.matmul(seen, same_task)  # bool: the tasks of the sources each robot sees
+        for i in np.flatnonzero(seen.any(axis=1)).tolist():
+            out[i] = self._detections(told[i], dist[i], sources)
         return out
+
+    def _source_groups(
+        self, detections: Sequence[TargetDetection]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(n, k) bool: robot i's primary sensor serves source j; (k, k) bool: sources j and l
+        belong to the same task. Kept (read-only) while the sources' sensor types and root ids
+        are the same as last call: the simulation passes a new view every tick, mostly of the
+        same sources."""
+        key = [(d.sensor_type, d.root_id) for d in detections]
+        if key != self._groups_key or self._groups_types is not self.primary_types:
+            types = np.array([t for t, _ in key])
+            roots = np.array([r for _, r in key])
+            serves = types == self.primary_types[:, None]
+            same_task = roots[:, None] == roots[None, :]
+            serves.setflags(write=False)
+            same_task.setflags(write=False)
+            self._groups = serves, same_task
+            self._groups_key, self._groups_types = key, self.primary_types
+        return self._groups
 
     @staticmethod
     def _detections(
@@ -345,28 +403,30 @@ class Sensors:
         # the task into subtasks and requests robots for them): sibling subtasks of any type
         # are reported too, so a manager can ask for robots with other primary sensors.
         out = []
-        for j in np.flatnonzero(told):
+        far = dist.tolist()
+        for j in np.flatnonzero(told).tolist():
             tmpl = sources.detections[j]
+            kind = tmpl.kind
             out.append(
                 TargetDetection(
                     tmpl.task_id,
                     tmpl.root_id,
-                    TaskKind(tmpl.kind),
+                    kind if type(kind) is TaskKind else TaskKind(kind),
                     tmpl.sensor_type,
                     tmpl.kappa,
                     tmpl.execution_time,
                     tmpl.order,
                     tmpl.ready,
                     sources.positions[j].copy(),
-                    float(dist[j]),
+                    far[j],
                 )
             )
         return tuple(out)
 
-    def robots(self, origins: np.ndarray, tree: cKDTree) -> list[RobotDetections]:
-        """Robot detector for all robots: neighbours within RSDSR with line of sight, ordered by
-        robot id."""
-        pairs = tree.query_pairs(self.cfg.rsdsr, output_type="ndarray")
+    def robots(self, origins: np.ndarray) -> list[RobotDetections]:
+        """Robot detector for all robots at ``origins`` (n, 3) m: neighbours within RSDSR
+        (horizontally) with line of sight, ordered by robot id."""
+        pairs = _pairs_within(origins[:, :2], self.cfg.rsdsr)
         if len(pairs) == 0:
             return [NO_ROBOTS] * self.n
         pairs = pairs[self._segment_clear(origins[pairs[:, 0]], origins[pairs[:, 1]])]
@@ -401,7 +461,7 @@ class Sensors:
         normals = np.asarray(
             self.terrain.normal(state.position[:, 0], state.position[:, 1])
         ).reshape(-1, 3)
-        neighbours = self.robots(origins, cKDTree(origins[:, :2]))
+        neighbours = self.robots(origins)
         targets = self.targets(origins, sources)  # each robot's draws: targets, then obstacles
         obstacles = self.obstacle_points(origins, xmat)
         steep = self.steep_points(state.position)

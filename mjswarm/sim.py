@@ -131,6 +131,8 @@ class Simulation:
         self.time = 0.0
         self.inboxes: list[list] = [[] for _ in range(n)]
         self.tasks = self._make_tasks()
+        self._sources_key: tuple[TaskManager, int] | None = None  # task_sources() cache key
+        self._sources_view: TaskSourceView | None = None
         self.task_events: list = []  # TaskEvents of the last tick
         self.medium = Medium(
             scenario.comms,
@@ -223,12 +225,23 @@ class Simulation:
 
     # -- the phases of one tick -------------------------------------------------------------
     def task_sources(self) -> TaskSourceView:
-        """Task sources the primary sensors can detect now."""
+        """Task sources the primary sensors can detect now (rebuilt only when the tasks'
+        ``version`` changed: sources appear, complete or become ready only then)."""
+        key = (self.tasks, self.tasks.version)
+        if self._sources_key != key:
+            self._sources_view = self._build_task_sources()
+            self._sources_key = key
+        return self._sources_view
+
+    def _build_task_sources(self) -> TaskSourceView:
+        """The TaskSourceView of ``tasks.sources()``: positions (k, 3) m and detection
+        templates (distance 0)."""
         sources = self.tasks.sources()
         if not sources:
             return TaskSourceView(np.zeros((0, 3)), ())
         positions = np.array([s.position for s in sources], dtype=float)
-        dets = [
+        positions.flags.writeable = False  # shared by every tick until the tasks change
+        dets = tuple(
             TargetDetection(
                 s.task_id,
                 s.root_id,
@@ -242,7 +255,7 @@ class Simulation:
                 0.0,
             )
             for s in sources
-        ]
+        )
         return TaskSourceView(positions, dets)
 
     def detect(self, state: RobotState) -> list[Perception]:
@@ -264,8 +277,8 @@ class Simulation:
 
     def actuate(self, outputs: list[ControlOutput]) -> None:
         self.faults.apply(self.time)
-        wheels = np.array([[o.wheels.left, o.wheels.right] for o in outputs])
-        self.backend.set_wheels(wheels)
+        flat = [v for o in outputs for v in (o.wheels.left, o.wheels.right)]
+        self.backend.set_wheels(np.array(flat).reshape(-1, 2))  # (n, 2) rad/s
 
     def move(self) -> RobotState:
         self.backend.advance(self.substeps)
@@ -281,8 +294,8 @@ class Simulation:
         )
         if self.task_events:
             self._update_markers()
-        step = np.linalg.norm(state.position[:, :2] - self._last_pos[:, :2], axis=1)
-        self.distance += step
+        step = state.position[:, :2] - self._last_pos[:, :2]
+        self.distance += np.sqrt((step * step).sum(axis=1))  # np.linalg.norm(step, axis=1)
         self._last_pos = state.position
         if self.tick % self.trajectory_stride == 0:
             self._record_pose(state)

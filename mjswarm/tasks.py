@@ -78,6 +78,13 @@ class TaskEvent:
     progress: float = 0.0
 
 
+def _planar_d2(p: list[float], x: float, y: float) -> float:
+    """Squared horizontal distance (m²) from ``p`` (x, y, ...) to (``x``, ``y``)."""
+    dx = p[0] - x
+    dy = p[1] - y
+    return dx * dx + dy * dy
+
+
 class _Node:
     """A task tree node (mutable world state; never handed to controllers)."""
 
@@ -100,6 +107,7 @@ class _Node:
         "spawn_time",
         "engaged_since",
         "banned",
+        "leaf_nodes",
     )
 
     def __init__(
@@ -123,6 +131,7 @@ class _Node:
         self.spawn_time = 0.0
         self.engaged_since: float | None = None  # roots: first engagement, for the timeout
         self.banned: set[int] = set()  # roots: robots released by a timeout until they disengage
+        self.leaf_nodes: list[_Node] = []  # roots: leaves(), set once the tree is built
 
     def leaves(self) -> list[_Node]:
         if self.kind == "uncorrelated":
@@ -164,6 +173,8 @@ class TaskManager:
         self._roots: list[_Node] = []
         self._leaves: dict[int, _Node] = {}
         self._pending: list[TaskEvent] = []
+        self.version = 0  # changes whenever sources() would (spawn, completion, removal)
+        self._sources: list[TaskSource] | None = None  # sources() of this version
         self.completed = np.zeros(0, dtype=np.int64)
         self.completion_log: list[tuple[float, int, int, int]] = []  # (t, robot, leaf, root)
         self._counts = {
@@ -226,6 +237,7 @@ class TaskManager:
             root.position = self._sample_position()
         root.spawn_time = t
         leaves = root.leaves()
+        root.leaf_nodes = leaves
         for k, leaf in enumerate(leaves):
             if len(leaves) == 1 or self.config.spread == 0:
                 leaf.position = root.position.copy()
@@ -236,18 +248,34 @@ class TaskManager:
                 )
             self._leaves[leaf.id] = leaf
         self._roots.append(root)
+        self._changed()
         self._counts["spawned"] += 1
         self._pending.append(TaskEvent("spawn", t, root.id, root.id))
         return root
 
+    def _changed(self) -> None:
+        """A root appeared or left, or a node became done: ``sources()`` must be rebuilt."""
+        self.version += 1
+        self._sources = None
+
+    def _set_done(self, node: _Node) -> None:
+        """Mark ``node`` done (the only way a node becomes done)."""
+        node.done = True
+        self._changed()
+
     # -- queries ----------------------------------------------------------------------------
 
     def sources(self) -> list[TaskSource]:
-        """Every leaf that is not done, with its readiness (§4.1.4)."""
-        out = []
-        for root in self._roots:
-            self._collect(root, True, out)
-        return out
+        """Every leaf that is not done, with its readiness (§4.1.4). Built once per ``version``;
+        the sources' positions are read-only."""
+        if self._sources is None:
+            out: list[TaskSource] = []
+            for root in self._roots:
+                self._collect(root, True, out)
+            for src in out:
+                src.position.flags.writeable = False
+            self._sources = out
+        return list(self._sources)
 
     def _collect(self, node: _Node, ready: bool, out: list[TaskSource]) -> None:
         if node.done:
@@ -314,21 +342,35 @@ class TaskManager:
         for i, task_id in enumerate(engaged):
             if task_id is not None and task_id in self._leaves:
                 by_leaf.setdefault(task_id, []).append(i)
+        xy = positions[:, :2].tolist() if by_leaf else []
+        types = np.asarray(sensor_types).tolist()
+        busy = {self._leaves[task_id].root for task_id in by_leaf}
         for root in list(self._roots):
-            self._step_root(root, t, dt, positions, np.asarray(sensor_types), by_leaf, events)
+            if not self._idle(root, busy):
+                self._step_root(root, t, dt, xy, types, by_leaf, events)
         return events
+
+    @staticmethod
+    def _idle(root: _Node, busy: set[_Node]) -> bool:
+        """True when stepping ``root`` would change nothing: no robot is engaged on it (it is
+        not in ``busy``), nobody was present after its last step (``engaged_since`` None, so
+        no progress is left to restart either) and no released robot awaits unbanning. Then
+        nobody can be present, so there is no staff, progress, restart or timeout."""
+        return root not in busy and root.engaged_since is None and not root.banned
 
     def _step_root(
         self,
         root: _Node,
         t: float,
         dt: float,
-        positions: np.ndarray,
-        types: np.ndarray,
+        xy: list[list[float]],
+        types: list[int],
         by_leaf: dict[int, list[int]],
         events: list[TaskEvent],
     ) -> None:
-        leaves = [leaf for leaf in root.leaves() if not leaf.done]
+        """One root's presence, staff, progress and timeout at time ``t`` s; ``xy`` the robots'
+        horizontal positions (m) and ``types`` their primary sensor types."""
+        leaves = [leaf for leaf in root.leaf_nodes if not leaf.done]
         engaged_here = {i for leaf in leaves for i in by_leaf.get(leaf.id, ())}
         root.banned &= engaged_here  # a released robot counts again once it disengaged
         r2 = self.config.arrival_radius**2
@@ -339,8 +381,8 @@ class TaskManager:
                 if i not in root.banned and types[i] == leaf.sensor_type
             ]
             if ids:
-                d2 = np.sum((positions[ids, :2] - leaf.position[:2]) ** 2, axis=1)
-                ids = [i for i, ok in zip(ids, d2 <= r2, strict=True) if ok]
+                px, py = leaf.position[:2].tolist()
+                ids = [i for i in ids if _planar_d2(xy[i], px, py) <= r2]
             leaf.present = {i: leaf.present.get(i, t) for i in ids}
             leaf.staff = tuple(
                 sorted(leaf.present, key=lambda i: (leaf.present[i], i))[: leaf.kappa]
@@ -379,7 +421,7 @@ class TaskManager:
                 if node.progress >= node.execution_time - _EPS:
                     for leaf in group:
                         self._complete_leaf(leaf, t, events)
-                    node.done = True
+                    self._set_done(node)
                     if node.kind == "sync" and node.parent is not None:
                         events.append(
                             TaskEvent("complete", t, node.id, node.root.id, robots, node.progress)
@@ -392,12 +434,12 @@ class TaskManager:
         for child in node.children:
             self._advance(child, ready and self._predecessors_done(child), t, dt, events)
         if all(c.done for c in node.children):
-            node.done = True
+            self._set_done(node)
             if node.parent is not None:
                 events.append(TaskEvent("complete", t, node.id, node.root.id))
 
     def _complete_leaf(self, leaf: _Node, t: float, events: list[TaskEvent]) -> None:
-        leaf.done = True
+        self._set_done(leaf)
         progress = (
             leaf.parent.progress
             if leaf.parent is not None and leaf.parent.kind == "sync"
@@ -424,6 +466,7 @@ class TaskManager:
         robots = tuple(sorted({i for leaf in root.leaves() for i in leaf.staff}))
         events.append(TaskEvent("complete", t, root.id, root.id, robots, t - root.spawn_time))
         self._roots.remove(root)
+        self._changed()
         self._counts["completed_tasks"] += 1
         self._completion_times.append(t - root.spawn_time)
         if self.config.deployment == "constant_density" or self.config.respawn:

@@ -17,6 +17,9 @@ import numpy as np
 from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, field_response, force_magnitude
 
+_NO_RECTS = np.zeros((0, 4))
+_NO_RECTS.flags.writeable = False
+
 
 def banned_rects(regions: Sequence, time: float) -> np.ndarray:
     """(k, 4) rectangles (x0, y0, x1, y1) of the regions banned at ``time`` s."""
@@ -62,7 +65,7 @@ class EnvironmentMonitor(Behavior):
     def respond(self, stimulus: Stimulus) -> BehaviorOutput:
         p = stimulus.perception
         steep = p.steep_points
-        rects = banned_rects(self.banned, p.time) if self.banned else np.zeros((0, 4))
+        rects = banned_rects(self.banned, p.time) if self.banned else _NO_RECTS
         if len(steep) == 0 and len(rects) == 0:
             return QUIET
         f_slope, d_slope, triggered = field_response(p.position, steep, self.params, attract=False)

@@ -201,8 +201,12 @@ class Terrain:
         """(..., 3) unit up-facing normal of the hfield triangle under (x, y) m (thesis
         §3.2.3.4: the normal of the terrain triangle the robot is on)."""
         if self._zmin == self._zmax:  # level ground: every slope is +0.0, so n = (−0, −0, 1)
-            shape = np.broadcast_shapes(np.shape(x), np.shape(y))
-            return np.broadcast_to(_LEVEL_NORMAL, (*shape, 3)).copy()
+            shape = np.shape(x)
+            if shape != np.shape(y):
+                shape = np.broadcast_shapes(shape, np.shape(y))
+            out = np.empty((*shape, 3))
+            out[...] = _LEVEL_NORMAL
+            return out
         sx, sy, _ = self._slopes(x, y)
         n = np.stack([-sx, -sy, np.ones_like(sx)], axis=-1)
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
@@ -222,7 +226,8 @@ class Terrain:
         touching the surface counts as visible. Returns bool (n,)."""
         p0 = np.atleast_2d(np.asarray(p0, dtype=float))
         p1 = np.atleast_2d(np.asarray(p1, dtype=float))
-        p0, p1 = np.broadcast_arrays(p0, p1)
+        if p0.shape != p1.shape:
+            p0, p1 = np.broadcast_arrays(p0, p1)
         step = 0.5 * min(self.dx, self.dy) if step is None else float(step)
         if not step > 0:
             raise ValueError(f"expected step > 0 m, got {step}")

@@ -370,22 +370,18 @@ def test_same_seed_gives_the_same_allocation():
     assert history(7) == history(7)
 
 
+def standing(t: float) -> Perception:
+    """Robot 0 at the origin at time ``t`` s, facing +x, seeing nothing."""
+    return Perception(
+        0, t, np.zeros(3), 0.0, np.array([1.0, 0, 0]), np.zeros(3), np.array([0, 0, 1.0]), 0, True
+    )
+
+
 def test_free_output_is_reused_only_while_nothing_is_sent_and_the_terms_are_unchanged():
     planner = TaskAllocator(0, 0, CFG, np.random.default_rng(0))
 
     def step(t, coverage, inbox=()):
-        p = Perception(
-            0,
-            t,
-            np.zeros(3),
-            0.0,
-            np.array([1.0, 0, 0]),
-            np.zeros(3),
-            np.array([0, 0, 1.0]),
-            0,
-            True,
-        )
-        return planner.step(p, inbox, coverage)
+        return planner.step(standing(t), inbox, coverage)
 
     first = step(0.1, 0.2)
     again = step(0.2, 0.2)
@@ -424,18 +420,7 @@ def test_a_free_robot_answers_the_best_of_its_buffered_requests_with_one_draw_ea
     inbox = tuple(make_message(trp, trp.own_id, 1) for trp in trps)
     outs = []
     for k in range(4):
-        p = Perception(
-            0,
-            0.1 * (k + 1),
-            np.zeros(3),
-            0.0,
-            np.array([1.0, 0, 0]),
-            np.zeros(3),
-            np.array([0, 0, 1.0]),
-            0,
-            True,
-        )
-        outs.append(planner.step(p, inbox if k == 0 else (), 0.5))
+        outs.append(planner.step(standing(0.1 * (k + 1)), inbox if k == 0 else (), 0.5))
     sent = [m.packet() for out in outs for m in out.outbox]
     assert [type(s) for s in sent] == [TaskResponsePacket] and sent[0].packet_id == 101  # nearest
     reference = np.random.default_rng(3)

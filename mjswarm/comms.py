@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 from collections import deque
 from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -41,6 +42,20 @@ def _corrupt(msg: Message, rng: np.random.Generator) -> Message:
     return dataclasses.replace(msg, words=tuple(words))
 
 
+class _Batch(NamedTuple):
+    """Deliveries routed in one tick, in the order they were routed (sent message, receiver).
+
+    All arrive together at ``arrival`` (s); ``valid`` is each copy's checksum test, made when it
+    was routed (a message never changes, so the test gives the same answer on arrival).
+    """
+
+    arrival: float
+    receivers: np.ndarray  # (k,) int robot index
+    messages: np.ndarray  # (k,) object: the Message (a corrupted copy where corrupted)
+    sizes: np.ndarray  # (k,) int64 bytes on the wire
+    valid: np.ndarray  # (k,) bool
+
+
 class Medium:
     """Range-, loss-, latency- and bandwidth-limited message delivery between robots.
 
@@ -49,6 +64,9 @@ class Medium:
     call): ``messages_sent``/``bytes_sent`` (transmitted), ``messages_received``/
     ``bytes_received`` (delivered) and ``dropped`` (name → total count: ``range``, ``no_unit``,
     ``blocked``, ``loss``, ``checksum``).
+
+    At 1,000 robots one broadcast has hundreds of receivers, so deliveries are handled as numpy
+    arrays per tick (:class:`_Batch`), never one Python object per (message, receiver) pair.
     """
 
     def __init__(
@@ -58,10 +76,8 @@ class Medium:
         self.rng = rng
         self.blocked = blocked
         self._queues: list[deque[Message]] = []
-        self._in_flight: list[
-            tuple[float, int, int, Message]
-        ] = []  # (arrival t, seq, receiver, msg)
-        self._seq = 0
+        self._in_flight: list[_Batch] = []  # in the order they were routed
+        self._seq = 0  # deliveries routed so far
         self.messages_sent = np.zeros(0, dtype=np.int64)
         self.bytes_sent = np.zeros(0, dtype=np.int64)
         self.messages_received = np.zeros(0, dtype=np.int64)
@@ -82,25 +98,41 @@ class Medium:
 
     def _transmit(
         self, n: int, outboxes: Sequence[Sequence[Message]], has_unit: np.ndarray
-    ) -> list[tuple[int, Message]]:
-        """Move outboxes into transmit queues and pop what each radio sends this tick."""
+    ) -> tuple[list[int], list[Message]]:
+        """Move outboxes into transmit queues and pop what each radio sends this tick.
+
+        Returns the senders (robot indices) and the messages sent, in transmit order.
+        """
         cap = self.config.bandwidth
-        sent: list[tuple[int, Message]] = []
-        for i in range(n):
-            queue = self._queues[i]
-            if i < len(outboxes) and outboxes[i]:
-                queue.extend(outboxes[i])
-            if not has_unit[i]:  # no (working) communication unit: nothing leaves this robot
-                self.dropped["no_unit"] += len(queue)
-                queue.clear()
-                continue
-            k = len(queue) if cap == 0 else min(cap, len(queue))
-            for _ in range(k):
-                msg = queue.popleft()
-                sent.append((i, msg))
-                self.messages_sent[i] += 1
-                self.bytes_sent[i] += msg.size_bytes
-        return sent
+        units = has_unit.tolist()
+        senders: list[int] = []
+        sent: list[Message] = []
+        if cap == 0 and not any(self._queues):  # no cap, nothing waiting: outboxes go out whole
+            for i in [i for i, out in enumerate(outboxes[:n]) if out]:
+                out = outboxes[i]
+                if not units[i]:  # no (working) communication unit: nothing leaves this robot
+                    self.dropped["no_unit"] += len(out)
+                    continue
+                senders.extend([i] * len(out))
+                sent.extend(out)
+        else:
+            for i in range(n):
+                queue = self._queues[i]
+                if i < len(outboxes) and outboxes[i]:
+                    queue.extend(outboxes[i])
+                if not units[i]:
+                    self.dropped["no_unit"] += len(queue)
+                    queue.clear()
+                    continue
+                k = len(queue) if cap == 0 else min(cap, len(queue))
+                for _ in range(k):
+                    senders.append(i)
+                    sent.append(queue.popleft())
+        if sent:  # counted together: one numpy call, not two per message
+            sizes = [msg.size_bytes for msg in sent]
+            self.messages_sent += np.bincount(senders, minlength=n)
+            self.bytes_sent += np.bincount(senders, weights=sizes, minlength=n).astype(np.int64)
+        return senders, sent
 
     def deliver(
         self,
@@ -118,32 +150,61 @@ class Medium:
         has_unit = np.asarray(has_unit, dtype=bool)
         n = len(positions)
         self._resize(n)
-        sent = self._transmit(n, outboxes, has_unit)
+        senders, sent = self._transmit(n, outboxes, has_unit)
         if sent:
-            self._route(t, sent, positions, has_unit)
+            self._route(t, senders, sent, positions, has_unit)
         return self._arrivals(t, n)
 
-    def _route(
-        self, t: float, sent: list[tuple[int, Message]], positions: np.ndarray, has_unit: np.ndarray
-    ) -> None:
-        cfg = self.config
-        n = len(positions)
-        senders = np.array([i for i, _m in sent])
-        # Candidate receivers of every sent message: (messages, robots) boolean matrix.
+    def _candidates(
+        self, senders: np.ndarray, sent: list[Message], n: int, has_unit: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Candidate receivers of every sent message, a (messages, robots) boolean matrix (the
+        addressee of an explicit message, every other robot for a broadcast), with the robots
+        that have no unit removed and counted as ``no_unit`` drops; and the explicit mask."""
+        explicit = np.array([m.mode == AddressingMode.EXPLICIT for m in sent])
         cand = np.zeros((len(sent), n), dtype=bool)
-        for row, (i, msg) in enumerate(sent):
-            if msg.mode == AddressingMode.EXPLICIT:
-                if 0 <= msg.robot_id < n and msg.robot_id != i:
-                    cand[row, msg.robot_id] = True
-            else:
-                cand[row, :] = True
-                cand[row, i] = False
+        broadcast = np.flatnonzero(~explicit)
+        cand[broadcast] = True
+        cand[broadcast, senders[broadcast]] = False
+        for row in np.flatnonzero(explicit).tolist():
+            j = sent[row].robot_id
+            if 0 <= j < n and j != senders[row]:
+                cand[row, j] = True
         no_unit = cand & ~has_unit[None, :]
         self.dropped["no_unit"] += int(no_unit.sum())
         cand &= has_unit[None, :]
-        dist = np.linalg.norm(positions[None, :, :] - positions[senders][:, None, :], axis=2)
-        in_range = dist <= cfg.range
-        explicit = np.array([m.mode == AddressingMode.EXPLICIT for _i, m in sent])
+        return cand, explicit
+
+    def _in_range(self, senders: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """(messages, robots) bool: the robot is within communication range of the sender.
+
+        Distances (m) are computed once per distinct sender (a manager broadcasts one TRP per
+        missing robot, all from the same place), as ``np.linalg.norm(..., axis=2)`` did: the
+        squares summed x, y, z from left to right (same bits; tests/test_mail_speed.py checks
+        it), without numpy's slow reduction over an axis of length 3.
+        """
+        unique, which = np.unique(senders, return_inverse=True)
+        squared = None
+        for k in range(positions.shape[1]):
+            d = positions[None, :, k] - positions[unique, k][:, None]  # (senders, robots) m
+            squared = d * d if squared is None else squared + d * d
+        return (np.sqrt(squared) <= self.config.range)[which]
+
+    def _route(
+        self,
+        t: float,
+        senders_list: list[int],
+        sent: list[Message],
+        positions: np.ndarray,
+        has_unit: np.ndarray,
+    ) -> None:
+        """Fix the receivers of this tick's sent messages (range, blocking, loss, corruption)
+        and put the deliveries in flight, to arrive at ``t`` + latency (s)."""
+        cfg = self.config
+        n = len(positions)
+        senders = np.array(senders_list)
+        cand, explicit = self._candidates(senders, sent, n, has_unit)
+        in_range = self._in_range(senders, positions)
         # An out-of-range addressee is a drop; robots outside a broadcast's range never heard it.
         self.dropped["range"] += int((cand & ~in_range)[explicit].sum())
         cand &= in_range
@@ -161,36 +222,43 @@ class Medium:
             if cfg.corruption > 0
             else np.zeros(len(rows), bool)
         )
-        arrival = t + cfg.latency
-        for row, col, bad in zip(rows.tolist(), cols.tolist(), corrupt.tolist(), strict=True):
-            msg = sent[row][1]
-            if bad:
-                msg = _corrupt(msg, self.rng)
-            self._in_flight.append((arrival, self._seq, col, msg))
-            self._seq += 1
+        if not len(rows):
+            return
+        k = len(sent)
+        messages = np.fromiter(sent, dtype=object, count=k)[rows]
+        sizes = np.fromiter((m.size_bytes for m in sent), dtype=np.int64, count=k)[rows]
+        valid = np.fromiter((m.valid() for m in sent), dtype=bool, count=k)[rows]
+        for j in np.flatnonzero(corrupt).tolist():  # in routing order: the rng draws keep theirs
+            copy = _corrupt(messages[j], self.rng)
+            messages[j], sizes[j], valid[j] = copy, copy.size_bytes, copy.valid()
+        self._in_flight.append(_Batch(t + cfg.latency, cols, messages, sizes, valid))
+        self._seq += len(rows)
 
     def _arrivals(self, t: float, n: int) -> list[list[Message]]:
-        inboxes: list[list[Message]] = [[] for _ in range(n)]
-        keep = []
-        receivers: list[int] = []
-        sizes: list[int] = []
-        for item in self._in_flight:
-            arrival, _seq, receiver, msg = item
-            if arrival > t + 1e-9:
-                keep.append(item)
-                continue
-            if not msg.valid():  # Table 2's checksum: a corrupted message is dropped
-                self.dropped["checksum"] += 1
-                continue
-            inboxes[receiver].append(msg)
-            receivers.append(receiver)
-            sizes.append(msg.size_bytes)
-        if receivers:  # counted together: one numpy call, not two per message
-            self.messages_received += np.bincount(receivers, minlength=n)
-            per_robot = np.bincount(receivers, weights=sizes, minlength=n)
-            self.bytes_received += per_robot.astype(np.int64)
+        """The inboxes of the deliveries due at ``t`` (s): per receiver in routing order."""
+        due: list[_Batch] = []
+        keep: list[_Batch] = []
+        for batch in self._in_flight:
+            (keep if batch.arrival > t + 1e-9 else due).append(batch)
         self._in_flight = keep
-        return inboxes
+        if not due:
+            return [[] for _ in range(n)]
+        receivers = np.concatenate([b.receivers for b in due])
+        messages = np.concatenate([b.messages for b in due])
+        sizes = np.concatenate([b.sizes for b in due])
+        valid = np.concatenate([b.valid for b in due])
+        if not valid.all():  # Table 2's checksum: a corrupted message is dropped
+            self.dropped["checksum"] += int((~valid).sum())
+            receivers, messages, sizes = receivers[valid], messages[valid], sizes[valid]
+        if not len(receivers):
+            return [[] for _ in range(n)]
+        counts = np.bincount(receivers, minlength=n)
+        self.messages_received += counts
+        self.bytes_received += np.bincount(receivers, weights=sizes, minlength=n).astype(np.int64)
+        # Grouped by receiver, keeping the routing order within each inbox.
+        flat = messages[np.argsort(receivers, kind="stable")].tolist()
+        ends = np.cumsum(counts).tolist()
+        return [flat[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True)]
 
     def summary(self) -> dict:
         """Communication cost for summary.json: totals and per-robot counts."""

@@ -287,6 +287,18 @@ class TaskAllocator:
 
     def _on_request(self, trp: TaskRequestPacket) -> None:
         self._heard[trp.root_id] = self.now
+        if self.state != "free" and self._request_while_busy(trp):
+            return
+        if self.state != "free" or trp.requested_type != self.primary_type:
+            return
+        offset = trp.request_time - self.now  # §4.2.2.2 RequestTime sync
+        self._sync[trp.own_id] = offset
+        # the expiration on our clock, as _local(own_id, expiration_time) gives it
+        self._buffer.append((self.now, trp.expiration_time - offset, trp))
+
+    def _request_while_busy(self, trp: TaskRequestPacket) -> bool:
+        """A TRP heard while not free: resolve two managers of one task, or give up a response
+        or a solo task the TRP makes moot. True when the TRP needs nothing more."""
         mine = self.state == "manager" and self._lock is not None and self._lock.root == trp.root_id
         if mine:
             if self._phase == "request" and trp.own_id < self.robot_id:
@@ -305,15 +317,12 @@ class TaskAllocator:
                         ),
                         to=trp.own_id,
                     )
-                return
+                return True
         if self.state == "candidate" and self._trp is not None and trp.own_id == self._trp.own_id:
             self._go_free()  # the manager re-announced: our response was not taken
         if self.state == "solo" and self._lock is not None and self._lock.root == trp.root_id:
             self._go_free()  # another robot manages the shared task we were heading for
-        if self.state != "free" or trp.requested_type != self.primary_type:
-            return
-        self._sync[trp.own_id] = trp.request_time - self.now  # §4.2.2.2 RequestTime sync
-        self._buffer.append((self.now, self._local(trp.own_id, trp.expiration_time), trp))
+        return False
 
     def _on_response(self, rsp: TaskResponsePacket) -> None:
         self._sync[rsp.own_id] = rsp.response_time - self.now  # Table 4 ResponseTime sync

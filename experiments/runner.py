@@ -542,6 +542,8 @@ def default_workers() -> int:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``mjswarm experiment``."""
+    from mjswarm.cli import add_set_option
+
     p.add_argument("name", nargs="?", metavar="NAME", help="experiment to run (see --list)")
     p.add_argument(
         "--list",
@@ -576,14 +578,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--out", metavar="DIR", help="output folder (default: runs/experiments/NAME-SCALE)"
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario key for every run (repeatable; VALUE is TOML)",
-    )
+    add_set_option(p, "override a scenario key for every run")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

@@ -38,14 +38,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "scenario", nargs="?", help="scenario TOML file (default: the embedded Table 11 scenario)"
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario key, e.g. --set run.duration=60 (repeatable; VALUE is TOML)",
-    )
+    add_set_option(p, "override a scenario key, e.g. --set run.duration=60")
     p.add_argument(
         "--out",
         metavar="DIR",
@@ -59,6 +52,19 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, metavar="S", help="shorthand for --set run.duration=S")
     _add_record_options(p)
     p.set_defaults(func=cmd_run)
+
+
+def add_set_option(p: argparse.ArgumentParser, what: str) -> None:
+    """The repeatable ``--set KEY=VALUE`` scenario override (into ``args.overrides``); ``what``
+    starts its help text."""
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help=f"{what} (repeatable; VALUE is TOML)",
+    )
 
 
 def _arg_type(parse, name: str):

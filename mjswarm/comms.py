@@ -77,7 +77,6 @@ class Medium:
         self.blocked = blocked
         self._queues: list[deque[Message]] = []
         self._in_flight: list[_Batch] = []  # in the order they were routed
-        self._seq = 0  # deliveries routed so far
         self.messages_sent = np.zeros(0, dtype=np.int64)
         self.bytes_sent = np.zeros(0, dtype=np.int64)
         self.messages_received = np.zeros(0, dtype=np.int64)
@@ -232,7 +231,6 @@ class Medium:
             copy = _corrupt(messages[j], self.rng)
             messages[j], sizes[j], valid[j] = copy, copy.size_bytes, copy.valid()
         self._in_flight.append(_Batch(t + cfg.latency, cols, messages, sizes, valid))
-        self._seq += len(rows)
 
     def _arrivals(self, t: float, n: int) -> list[list[Message]]:
         """The inboxes of the deliveries due at ``t`` (s): per receiver in routing order."""

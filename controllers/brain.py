@@ -22,13 +22,19 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from controllers.behaviors.adaptive_wander import AdaptiveWander
-from controllers.behaviors.base import BehaviorUnit, Stimulus
+from controllers.behaviors.base import (
+    NOTHING_PRECOMPUTED,
+    BehaviorOutput,
+    BehaviorUnit,
+    PerceptionBehavior,
+    Stimulus,
+)
 from controllers.behaviors.communication import Communication
 from controllers.behaviors.environment_monitor import EnvironmentMonitor
 from controllers.behaviors.heuristic_wander import HeuristicWander
@@ -164,8 +170,23 @@ class Brain:
             return None, goal
         return goal, None
 
-    def step(self, perception: Perception, inbox: Sequence) -> ControlOutput:
-        """One control tick: perception and messages in, wheel command and messages out."""
+    def perception_behaviors(self) -> list[PerceptionBehavior]:
+        """The behaviors whose responses :mod:`controllers.swarm` may compute for all robots
+        together (functions of the tick's perception only)."""
+        return [
+            u.behavior for u in self.units.values() if isinstance(u.behavior, PerceptionBehavior)
+        ]
+
+    def step(
+        self,
+        perception: Perception,
+        inbox: Sequence,
+        precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
+    ) -> ControlOutput:
+        """One control tick: perception and messages in, wheel command and messages out.
+        ``precomputed``: responses of this robot's :meth:`perception_behaviors` to
+        ``perception``, by name, when they were computed with other robots' (the rest are
+        computed here)."""
         p = perception
         targets = (
             np.array([t.position for t in p.targets], dtype=float) if p.targets else _NO_POINTS
@@ -179,7 +200,7 @@ class Brain:
         at_goal, reaching = self._goal_status(p.position, target_goal, comm_goal)
         situation = self.situation.update(p, hold or at_goal, reaching)
         buses = self.state_evaluation.evaluate(hold, situation)
-        stimulus = Stimulus(p, target_goal, comm_goal, self.mean_speed)
+        stimulus = Stimulus(p, target_goal, comm_goal, self.mean_speed, precomputed)
         result = self.coordinator.step(stimulus, buses, situation.noise)
         if hold:
             wheels = WheelCommand(0.0, 0.0)

@@ -207,6 +207,37 @@ def summed_force(diff: np.ndarray, dist: np.ndarray, p: FieldParams) -> tuple[np
     return np.array(scale) @ diff, felt
 
 
+def summed_forces(
+    owner: np.ndarray, n: int, diff: np.ndarray, dist: np.ndarray, p: FieldParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`summed_force` for ``n`` robots at once: row ``j`` of ``diff`` (P, 3) m with
+    length ``dist[j]`` (P,) m belongs to robot ``owner[j]`` (P,). Returns the forces (n, 3)
+    (read-only) and whether each robot feels the field (n,) bool.
+
+    Each robot's rows are added in order starting from 0.0 (``np.bincount``), so a robot's
+    force does not depend on which other robots are in the batch.
+    """
+    mag = _magnitude_array(dist, p)
+    safe = dist > 1e-9
+    weighted = diff * np.where(safe, mag / np.where(safe, dist, 1.0), 0.0)[:, None]
+    forces = np.empty((n, 3))
+    for k in range(3):
+        forces[:, k] = np.bincount(owner, weighted[:, k], minlength=n)
+    forces.flags.writeable = False
+    return forces, np.bincount(owner, mag > 0.0, minlength=n) > 0.0
+
+
+def nearest_distances(dist: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """The smallest of each robot's distances (n,) m: ``dist`` (P,) holds ``counts[i]``
+    consecutive entries per robot; inf for a robot with none."""
+    out = np.full(len(counts), INF)
+    has = counts > 0
+    if has.any():
+        starts = np.cumsum(counts) - counts
+        out[has] = np.minimum.reduceat(dist, starts[has])
+    return out
+
+
 def field_response(
     origin: np.ndarray, points: np.ndarray, p: FieldParams, attract: bool
 ) -> tuple[np.ndarray, np.ndarray, bool]:

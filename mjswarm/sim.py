@@ -19,6 +19,7 @@ import numpy as np
 
 from controllers.lowlevel import DiffDriveParams
 from controllers.planner.auction import TaskAllocator, draw_clock_offsets
+from controllers.swarm import Swarm
 from controllers.waypoint import WaypointController
 from mjswarm.comms import Medium
 from mjswarm.config_schema import to_dict
@@ -124,6 +125,7 @@ class Simulation:
         factory = controller_factory or self.default_controller
         rngs = self.streams.per_robot("brains", n)
         self.controllers = [factory(i, scenario, self.drive, rngs[i]) for i in range(n)]
+        self.swarm = Swarm()  # steps them together (stateless behaviors vectorised)
         self.recorders = list(recorders)
         self.dt = 1.0 / scenario.run.control_hz
         self.substeps = scenario.run.substeps
@@ -262,10 +264,7 @@ class Simulation:
         return self.sensors.sense(self.time, state, self.task_sources())
 
     def decide(self, perceptions: list[Perception]) -> list[ControlOutput]:
-        return [
-            c.step(p, self.inboxes[i])
-            for i, (c, p) in enumerate(zip(self.controllers, perceptions, strict=True))
-        ]
+        return self.swarm.step(self.controllers, perceptions, self.inboxes)
 
     def deliver(self, outputs: list[ControlOutput], state: RobotState) -> None:
         """Communication medium (§5.4): outboxes of this decision → inboxes for the next one."""

@@ -10,7 +10,9 @@ evaluator can look at a behavior's output before deciding whether to inhibit it.
 
 from __future__ import annotations
 
+from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -27,13 +29,16 @@ class Stimulus:
     ``perception`` is the robot's sensing; ``target_goal`` (3,) m the target to reach (nearest
     detected target or the planner's target goal, §3.2.3.1); ``communication_goal`` (3,) m the
     communication task location (§3.2.3.6); ``mean_speed`` m/s the robot's average speed
-    E{v_r} (adaptive wander's t_est, §3.2.3.5.2.3).
+    E{v_r} (adaptive wander's t_est, §3.2.3.5.2.3). ``precomputed`` holds, by behavior name,
+    the responses of :class:`PerceptionBehavior` s already computed for this tick's perception
+    together with every other robot's (:mod:`controllers.swarm`).
     """
 
     perception: Perception
     target_goal: np.ndarray | None = None
     communication_goal: np.ndarray | None = None
     mean_speed: float = 1.0
+    precomputed: Mapping[str, BehaviorOutput] = field(default_factory=lambda: NOTHING_PRECOMPUTED)
 
     @property
     def time(self) -> float:
@@ -53,6 +58,7 @@ class BehaviorOutput:
 
 
 QUIET = BehaviorOutput()
+NOTHING_PRECOMPUTED: Mapping[str, BehaviorOutput] = MappingProxyType({})
 
 
 class Behavior:
@@ -67,6 +73,48 @@ class Behavior:
 
     def reset(self) -> None:
         """Return to the initial state (the reset line)."""
+
+
+#: Fewest robots :meth:`PerceptionBehavior.respond_all` answers with one vectorised pass; for
+#: fewer, numpy's per-call cost exceeds what the pass saves over one robot at a time (measured:
+#: at 5 robots the pass costs ~13 µs per robot for obstacle avoidance, robot by robot ~4).
+VECTORISE_FROM = 16
+
+
+class PerceptionBehavior(Behavior):
+    """A behavior without state whose response is a function of one tick's perception only.
+
+    :meth:`respond_alone` answers for one robot in plain floats and small arrays;
+    :meth:`respond_all` answers for many robots at once, from ``VECTORISE_FROM`` robots on as
+    one vectorised pass over all their perceptions. The two agree to rounding (their sums add
+    the same terms in different orders); a robot's answer from the pass does not depend on the
+    other robots in it. :meth:`respond` returns the answer already computed for the robot
+    with the others (``Stimulus.precomputed``), or computes it alone. Two behaviors with equal
+    :attr:`batch_key` give the same answers, so one may answer for both.
+    """
+
+    @property
+    def batch_key(self) -> Hashable:
+        """What the responses depend on besides the perception (its parameters)."""
+        raise NotImplementedError
+
+    def respond_alone(self, perception: Perception) -> BehaviorOutput:
+        """The response to one robot's perception."""
+        raise NotImplementedError
+
+    def respond_all(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
+        """The response to each of ``perceptions`` (one per robot), in order."""
+        if len(perceptions) < VECTORISE_FROM:
+            return [self.respond_alone(p) for p in perceptions]
+        return self.respond_vectorised(perceptions)
+
+    def respond_vectorised(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
+        """:meth:`respond_all` as one vectorised pass, whatever the number of robots."""
+        raise NotImplementedError
+
+    def respond(self, stimulus: Stimulus) -> BehaviorOutput:
+        out = stimulus.precomputed.get(self.name)
+        return out if out is not None else self.respond_alone(stimulus.perception)
 
 
 class BehaviorUnit:

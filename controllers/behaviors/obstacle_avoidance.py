@@ -24,11 +24,21 @@ Tangential, the algorithm of §3.2.3.2:
 from __future__ import annotations
 
 import math
+from collections.abc import Hashable, Sequence
 
 import numpy as np
 
-from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
-from controllers.fields import FieldParams, field_response, vector_length
+from controllers.behaviors.base import QUIET, BehaviorOutput, PerceptionBehavior
+from controllers.fields import (
+    FieldParams,
+    field_response,
+    force_magnitude,
+    nearest_distances,
+    point_distances,
+    summed_forces,
+    vector_length,
+)
+from mjswarm.types import Perception
 
 #: Obstacle-sensor fan size the repulsive field is calibrated for (one particle per 11.25°).
 REFERENCE_RAYS = 32
@@ -109,7 +119,92 @@ def tangential_direction(tangent_xy: np.ndarray, heading: np.ndarray) -> np.ndar
     return float(np.dot(heading, t)) * t
 
 
-class ObstacleAvoidance(Behavior):
+def boundary_points_all(
+    point_sets: Sequence[np.ndarray], nearest: Sequence[int], n: int, gap: float
+) -> list[np.ndarray]:
+    """:func:`boundary_points` for many robots at once: robot ``r``'s particles
+    ``point_sets[r]`` (k_r, 2) m around its particle ``nearest[r]``.
+
+    Only the ``max(4n, n + 1)`` particles nearest to the nearest one (a stable sort, so ties
+    keep their order) are chained; the chains grow one link per pass for all robots together
+    (padded (robots, m, m) link matrices).
+    """
+    counts = np.array([len(p) for p in point_sets], dtype=np.intp)
+    r_all = np.arange(len(counts))
+    size = int(counts.max())
+    valid = np.arange(size) < counts[:, None]
+    pts = np.zeros((len(counts), size, 2))
+    pts[valid] = np.concatenate(point_sets)
+    x0 = pts[r_all, np.asarray(nearest, dtype=np.intp)]
+    dx, dy = pts[..., 0] - x0[:, :1], pts[..., 1] - x0[:, 1:]
+    d0 = np.where(valid, np.sqrt(dx * dx + dy * dy), math.inf)
+    m = min(size, max(4 * n, n + 1))
+    order = np.argsort(d0, axis=1, kind="stable")[:, :m]
+    ok = np.take_along_axis(valid, order, axis=1)
+    near = np.take_along_axis(pts, order[..., None], axis=1)  # (robots, m, 2)
+    dx = near[:, :, None, 0] - near[:, None, :, 0]
+    dy = near[:, :, None, 1] - near[:, None, :, 1]
+    link = (np.sqrt(dx * dx + dy * dy) <= gap) & ok[:, :, None] & ok[:, None, :]
+    member = np.zeros(order.shape, dtype=bool)
+    member[:, 0] = True  # order[:, 0]: the nearest particle itself
+    frontier = member.copy()
+    growing = r_all  # robots whose chains still grow
+    while growing.size:
+        reach = (link[growing] & frontier[growing, :, None]).any(axis=1) & ~member[growing]
+        member[growing] |= reach
+        frontier[growing] = reach
+        grew = reach.any(axis=1)
+        growing = growing[grew]
+    keep = member & (np.cumsum(member, axis=1) <= n)
+    return [o[k] for o, k in zip(order, keep, strict=True)]
+
+
+def boundary_tangents(point_sets: Sequence[np.ndarray], robots_xy: np.ndarray) -> np.ndarray:
+    """:func:`boundary_tangent` for many robots: robot ``r`` at ``robots_xy[r]`` (robots, 2) m
+    with boundary points ``point_sets[r]`` (k_r, 2) m, nearest first. Returns (robots, 2).
+
+    The cubic (degree k − 1 when fewer than 4 points) is fitted on abscissae scaled by their
+    spread; robots with the same number of points are solved together by the SVD
+    pseudo-inverse (the least-squares solution ``np.linalg.lstsq`` gives, with its default
+    cutoff for small singular values). A spread below 1e-6 m leaves the slope 0.
+    """
+    counts = np.array([len(p) for p in point_sets], dtype=np.intp)
+    size = int(counts.max())
+    valid = np.arange(size) < counts[:, None]
+    pts = np.zeros((len(counts), size, 2))
+    pts[valid] = np.concatenate(point_sets)
+    p0 = pts[:, 0]
+    v = robots_xy - p0
+    nv = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1])
+    far = nv > 1e-9
+    v = np.where(far[:, None], v / np.where(far, nv, 1.0)[:, None], [0.0, 1.0])
+    u = np.stack([v[:, 1], -v[:, 0]], axis=1)
+    rel = pts - p0[:, None]
+    a = rel[..., 0] * u[:, :1] + rel[..., 1] * u[:, 1:]  # abscissa, across the robot line
+    b = rel[..., 0] * v[:, :1] + rel[..., 1] * v[:, 1:]  # ordinate, towards the robot
+    spread = np.where(valid, a, -math.inf).max(axis=1) - np.where(valid, a, math.inf).min(axis=1)
+    slope = np.zeros(len(counts))
+    fit = (counts >= 2) & (spread > 1e-6)
+    for k in np.unique(counts[fit]).tolist():
+        sel = np.flatnonzero(fit & (counts == k))
+        scale = spread[sel]
+        x = a[sel, :k] / scale[:, None]
+        vander = np.stack([np.ones_like(x), x, x * x, x * x * x][: min(3, k - 1) + 1], axis=-1)
+        coef = np.linalg.pinv(vander) @ b[sel, :k, None]
+        slope[sel] = coef[:, 1, 0] / scale  # d b / d a at a = 0
+    t = u + slope[:, None] * v
+    return t / np.sqrt(t[:, 0] * t[:, 0] + t[:, 1] * t[:, 1])[:, None]
+
+
+def tangential_directions(tangents_xy: np.ndarray, headings: np.ndarray) -> np.ndarray:
+    """Headings (robots, 3) projected onto the vertical surfaces containing ``tangents_xy``
+    (robots, 2) (steps 5-6): their horizontal parts (d·t)·t (robots, 3), length |d·t| ≤ 1."""
+    t = np.zeros((len(tangents_xy), 3))
+    t[:, :2] = tangents_xy
+    return np.add.reduce(headings * t, axis=1)[:, None] * t
+
+
+class ObstacleAvoidance(PerceptionBehavior):
     """Repulsive + tangential obstacle avoidance force (Table 1: two parameter sets).
 
     ``rays`` is the number of rays in the robot's obstacle-sensor fan (``sensors.obstacle_rays``).
@@ -131,8 +226,58 @@ class ObstacleAvoidance(Behavior):
         self.gap = gap
         self.weight = REFERENCE_RAYS / rays
 
-    def respond(self, stimulus: Stimulus) -> BehaviorOutput:
-        p = stimulus.perception
+    @property
+    def batch_key(self) -> Hashable:
+        return (type(self), self.repulsive, self.tangential, self.n_points, self.gap, self.weight)
+
+    def respond_vectorised(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
+        """Every robot's response in one pass: the repulsive fields of all robots' particles,
+        then the tangential fit (steps 1-6) of every robot that feels the tangential field. ``info`` gives
+        the ``nearest`` particle's distance (m), the number of ``particles`` and the length of
+        the ``tangential`` force."""
+        n = len(perceptions)
+        counts = np.array([len(p.obstacle_points) for p in perceptions], dtype=np.intp)
+        if not counts.any():
+            return [QUIET] * n
+        owner = np.repeat(np.arange(n), counts)
+        points = np.concatenate([p.obstacle_points for p in perceptions]).reshape(-1, 3)
+        own = np.array([p.position for p in perceptions], dtype=float)
+        diff = own[owner] - points  # away from each particle
+        dist = point_distances(diff)
+        f_rep, rep_on = summed_forces(owner, n, diff, dist, self.repulsive)
+        if self.weight != 1.0:
+            f_rep = self.weight * f_rep
+        nearest = nearest_distances(dist, counts)
+        mag_tan = force_magnitude(nearest, self.tangential)  # inf (no particle): F3 = 0
+        f_tan = np.zeros((n, 3))
+        turn = np.flatnonzero(mag_tan > 0.0)
+        if turn.size:
+            starts = (np.cumsum(counts) - counts)[turn].tolist()
+            ends = np.cumsum(counts)[turn].tolist()
+            sets = [points[s:e, :2] for s, e in zip(starts, ends, strict=True)]
+            first = [int(dist[s:e].argmin()) for s, e in zip(starts, ends, strict=True)]
+            chosen = boundary_points_all(sets, first, self.n_points, self.gap)
+            tangent = boundary_tangents(
+                [p[i] for p, i in zip(sets, chosen, strict=True)], own[turn, :2]
+            )
+            heading = np.array([perceptions[i].heading for i in turn.tolist()], dtype=float)
+            f_tan[turn] = mag_tan[turn, None] * tangential_directions(tangent, heading)
+        force = f_rep + f_tan
+        tangential = np.sqrt(np.add.reduce(f_tan * f_tan, axis=1)).tolist()
+        felt = (rep_on | (mag_tan > 0.0)).tolist()
+        return [
+            BehaviorOutput(
+                force[i],
+                felt[i],
+                {"nearest": d, "particles": float(c), "tangential": tangential[i]},
+            )
+            if c
+            else QUIET
+            for i, (c, d) in enumerate(zip(counts.tolist(), nearest.tolist(), strict=True))
+        ]
+
+    def respond_alone(self, p: Perception) -> BehaviorOutput:
+        """One robot's response (as :meth:`respond_vectorised` for one robot)."""
         pts = p.obstacle_points
         if len(pts) == 0:
             return QUIET

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
@@ -43,7 +43,7 @@ from controllers.behaviors.physical_situation import PhysicalSituation
 from controllers.behaviors.robot_separation import RobotSeparation
 from controllers.behaviors.state_evaluation import StateEvaluation
 from controllers.behaviors.target_reaching import TargetReaching, nearest_target
-from controllers.coordination import Coordinator
+from controllers.coordination import CoordinationResult, Coordinator
 from controllers.fields import FieldParams, table1, vector_length, with_overrides
 from controllers.lowlevel import DiffDriveParams, command_from_force
 from controllers.maps import WanderMaps
@@ -71,6 +71,21 @@ def field_parameters(scenario: Scenario) -> dict[str, FieldParams]:
     return with_overrides(
         table1(s.psr, s.odsr, s.rsdsr, communication_range(scenario)), scenario.behaviors.fields
     )
+
+
+HALT = WheelCommand(0.0, 0.0)  # the wheels of a robot holding at its task
+
+
+class Coordinated(NamedTuple):
+    """One brain's tick up to the final force (:meth:`Brain.coordinate`): the planner's
+    output, the coordination result (``force``), whether the robot holds at its task, its
+    physical situation's ``stuck`` code and its fitness coverage (0-1)."""
+
+    planner_output: PlannerOutput
+    result: CoordinationResult
+    hold: bool
+    stuck: int
+    coverage: float
 
 
 class Brain:
@@ -187,6 +202,20 @@ class Brain:
         ``precomputed``: responses of this robot's :meth:`perception_behaviors` to
         ``perception``, by name, when they were computed with other robots' (the rest are
         computed here)."""
+        tick = self.coordinate(perception, inbox, precomputed)
+        wheels = (
+            HALT if tick.hold else command_from_force(tick.result.force, perception, self.drive)
+        )
+        return self.finish(tick, perception, wheels)
+
+    def coordinate(
+        self,
+        perception: Perception,
+        inbox: Sequence,
+        precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
+    ) -> Coordinated:
+        """:meth:`step` up to the final force: maps, planner, situation, behaviors and their
+        coordination (steps 1-4 of the module docstring)."""
         p = perception
         targets = (
             np.array([t.position for t in p.targets], dtype=float) if p.targets else _NO_POINTS
@@ -202,16 +231,21 @@ class Brain:
         buses = self.state_evaluation.evaluate(hold, situation)
         stimulus = Stimulus(p, target_goal, comm_goal, self.mean_speed, precomputed)
         result = self.coordinator.step(stimulus, buses, situation.noise)
-        if hold:
-            wheels = WheelCommand(0.0, 0.0)
-        else:
-            wheels = command_from_force(result.force, p, self.drive)
-            self._speed_sum += vector_length(p.velocity)
+        return Coordinated(out, result, hold, situation.stuck, coverage)
+
+    def finish(
+        self, tick: Coordinated, perception: Perception, wheels: WheelCommand
+    ) -> ControlOutput:
+        """:meth:`step` after the wheel command for ``tick`` 's force was worked out (step 5):
+        the robot's mean-speed record and its :class:`ControlOutput`."""
+        if not tick.hold:
+            self._speed_sum += vector_length(perception.velocity)
             self._speed_n += 1
+        out, result = tick.planner_output, tick.result
         activity = result.activity  # the coordinator's fresh dict of this tick, extended
-        activity["physical_situation"] = float(situation.stuck)
-        activity["state_evaluation"] = float(hold)
-        activity["fitness_coverage"] = coverage
+        activity["physical_situation"] = float(tick.stuck)
+        activity["state_evaluation"] = float(tick.hold)
+        activity["fitness_coverage"] = tick.coverage
         return ControlOutput(
             wheels=wheels,
             outbox=tuple(out.outbox),

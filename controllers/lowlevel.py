@@ -114,3 +114,35 @@ def command_from_force(
     speed = p.max_speed * min(mag / p.full_speed_force, 1.0)
     v, omega = twist_towards(ft, speed, perception, p)
     return wheels_from_twist(v, omega, p)
+
+
+def commands_from_forces(
+    forces: np.ndarray, normals: np.ndarray, headings: np.ndarray, p: DiffDriveParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`command_from_force` for many robots at once: forces (R, 3), terrain normals
+    (R, 3) and headings (R, 3). Returns the left and right wheel speeds (R,) rad/s each.
+
+    The same steps in numpy over all robots; the dot products add in a different order, so
+    the wheel speeds agree with the robot-by-robot ones to rounding.
+    """
+    ft = forces - np.add.reduce(forces * normals, axis=1)[:, None] * normals
+    mag = np.sqrt(np.add.reduce(ft * ft, axis=1))
+    speed = p.max_speed * np.minimum(mag / p.full_speed_force, 1.0)
+    # twist_towards(ft, speed): the direction projected once more, as the scalar path does
+    d = ft - np.add.reduce(ft * normals, axis=1)[:, None] * normals
+    norm = np.sqrt(np.add.reduce(d * d, axis=1))
+    moving = (speed > 0.0) & (norm >= 1e-9)
+    d = d / np.where(moving, norm, 1.0)[:, None]
+    h = headings - np.add.reduce(headings * normals, axis=1)[:, None] * normals
+    sin = np.add.reduce(np.cross(h, d) * normals, axis=1)
+    err = np.arctan2(sin, np.add.reduce(h * d, axis=1))
+    omega = np.where(moving, np.clip(p.heading_gain * err, -p.max_turn_rate, p.max_turn_rate), 0.0)
+    v = np.where(moving, np.minimum(speed, p.max_speed) * np.maximum(np.cos(err), 0.0), 0.0)
+    # wheels_from_twist
+    half = 0.5 * p.track_width
+    left = (v - omega * half) / p.wheel_radius
+    right = (v + omega * half) / p.wheel_radius
+    peak = np.maximum(np.abs(left), np.abs(right))
+    limit = p.max_wheel_speed
+    s = np.where(peak > limit, limit / np.where(peak > 0.0, peak, 1.0), 1.0)
+    return left * s, right * s

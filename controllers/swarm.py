@@ -9,6 +9,12 @@ finds its robot's answer in ``Stimulus.precomputed``. A robot's response does no
 which robots share the pass (each robot's sums run over its own rows only), so a brain
 stepped alone computes the same forces.
 
+From ``VECTORISE_FROM`` brains with the same drive on, their low-level controllers run as one
+pass too: each brain coordinates its force (:meth:`Brain.coordinate`), the wheel commands of
+all of them come from :func:`controllers.lowlevel.commands_from_forces`, and each brain
+finishes its output (:meth:`Brain.finish`). Brains do not share state, so coordinating all of
+them before finishing any changes nothing but the order of the work.
+
 Brains whose behavior parameters differ are grouped by ``batch_key``; any other controller
 is stepped as it is.
 """
@@ -18,9 +24,12 @@ from __future__ import annotations
 import operator
 from collections.abc import Sequence
 
-from controllers.behaviors.base import BehaviorOutput, PerceptionBehavior
-from controllers.brain import Brain
-from mjswarm.types import ControlOutput, Perception
+import numpy as np
+
+from controllers.behaviors.base import VECTORISE_FROM, BehaviorOutput, PerceptionBehavior
+from controllers.brain import HALT, Brain
+from controllers.lowlevel import DiffDriveParams, commands_from_forces
+from mjswarm.types import ControlOutput, Perception, WheelCommand
 
 
 class Swarm:
@@ -31,6 +40,7 @@ class Swarm:
         self._controllers: tuple = ()
         self._groups: list[tuple[PerceptionBehavior, list[int]]] = []
         self._brains: list[bool] = []
+        self._drives: list[tuple[DiffDriveParams, list[int]]] = []  # vectorised wheels
 
     def _plan(self, controllers: Sequence) -> None:
         groups: dict[tuple, tuple[PerceptionBehavior, list[int]]] = {}
@@ -40,6 +50,14 @@ class Swarm:
                     groups.setdefault((b.name, b.batch_key), (b, []))[1].append(i)
         self._groups = list(groups.values())
         self._brains = [isinstance(c, Brain) for c in controllers]
+        drives: dict[DiffDriveParams, list[int]] = {}
+        for i, c in enumerate(controllers):
+            if isinstance(c, Brain):
+                drives.setdefault(c.drive, []).append(i)
+        self._drives = [(d, m) for d, m in drives.items() if len(m) >= VECTORISE_FROM]
+        for _, members in self._drives:
+            for i in members:
+                self._brains[i] = False  # stepped by the drive group
         self._controllers = tuple(controllers)
 
     def step(
@@ -59,9 +77,35 @@ class Swarm:
             answers = behavior.respond_all([perceptions[i] for i in members])
             for i, out in zip(members, answers, strict=True):
                 precomputed[i][name] = out
-        return [
-            c.step(p, inbox, pre) if brain else c.step(p, inbox)
-            for c, p, inbox, pre, brain in zip(
-                controllers, perceptions, inboxes, precomputed, self._brains, strict=True
-            )
-        ]
+        outputs: list = [None] * len(controllers)
+        for drive, members in self._drives:
+            ticks = [
+                controllers[i].coordinate(perceptions[i], inboxes[i], precomputed[i])
+                for i in members
+            ]
+            wheels = _wheels(drive, ticks, [perceptions[i] for i in members])
+            for i, tick, w in zip(members, ticks, wheels, strict=True):
+                outputs[i] = controllers[i].finish(tick, perceptions[i], w)
+        for i, (c, p, inbox, pre, brain) in enumerate(
+            zip(controllers, perceptions, inboxes, precomputed, self._brains, strict=True)
+        ):
+            if outputs[i] is None:
+                outputs[i] = c.step(p, inbox, pre) if brain else c.step(p, inbox)
+        return outputs
+
+
+def _wheels(
+    drive: DiffDriveParams, ticks: list, perceptions: list[Perception]
+) -> list[WheelCommand]:
+    """The wheel commands of coordinated brains: their forces through the low-level controller
+    in one pass; a robot holding at its task stops."""
+    moving = [i for i, t in enumerate(ticks) if not t.hold]
+    wheels = [HALT] * len(ticks)
+    if moving:
+        forces = np.array([ticks[i].result.force for i in moving], dtype=float)
+        normals = np.array([perceptions[i].terrain_normal for i in moving], dtype=float)
+        headings = np.array([perceptions[i].heading for i in moving], dtype=float)
+        left, right = commands_from_forces(forces, normals, headings, drive)
+        for i, lw, rw in zip(moving, left.tolist(), right.tolist(), strict=True):
+            wheels[i] = WheelCommand(lw, rw)
+    return wheels

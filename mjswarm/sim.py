@@ -9,6 +9,7 @@ backend, several physics steps per control tick) · account (tasks, metrics) · 
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -340,6 +341,11 @@ class Simulation:
         ticks = int(round(duration / self.dt))
         for r in self.recorders:
             r.on_start(self)
+        # The objects built so far (world, brains, maps: ~200 k at 1,000 robots) live all run;
+        # frozen, the cyclic garbage collector stops rescanning them (unless the caller froze).
+        freeze = gc.isenabled() and gc.get_freeze_count() == 0
+        if freeze:
+            gc.freeze()
         t0 = time.perf_counter()
         status, reason = "ok", None
         try:
@@ -351,6 +357,9 @@ class Simulation:
             status, reason = "unstable", err.reason
         except KeyboardInterrupt:
             status, reason = "interrupted", f"interrupted at t={self.time:.1f} s"
+        finally:
+            if freeze:
+                gc.unfreeze()
         wall = time.perf_counter() - t0
         result = RunResult(status, reason, self.time, wall)
         result.summary = self.summary(result)

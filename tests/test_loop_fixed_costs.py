@@ -338,3 +338,31 @@ def test_a_run_with_task_completions_is_unchanged_by_the_view_cache():
     (summary, poses), (want, want_poses) = run(True), run(False)
     assert summary["tasks"]["completed_tasks"] >= 2
     assert summary == want and poses.tobytes() == want_poses.tobytes()
+
+
+def test_a_run_freezes_its_objects_for_the_garbage_collector_and_unfreezes_them_after():
+    import gc
+
+    sim = one_robot(["run.duration=0.5"])
+    frozen_during = []
+    sim.recorders.append(
+        type(
+            "Probe",
+            (),
+            {
+                "on_start": lambda self, s: None,
+                "on_tick": lambda self, s, t: frozen_during.append(gc.get_freeze_count()),
+                "on_end": lambda self, s, r: None,
+            },
+        )()
+    )
+    assert gc.get_freeze_count() == 0
+    sim.run()
+    assert min(frozen_during) > 0 and gc.get_freeze_count() == 0
+    gc.freeze()  # a caller that froze its own objects keeps them frozen
+    try:
+        before = gc.get_freeze_count()
+        one_robot(["run.duration=0.2"]).run()
+        assert gc.get_freeze_count() > before // 2  # not unfrozen (a few may have been freed)
+    finally:
+        gc.unfreeze()

@@ -16,6 +16,7 @@ from controllers.behaviors.obstacle_avoidance import (
 )
 from controllers.behaviors.robot_separation import RobotSeparation
 from controllers.fields import table1
+from controllers.lowlevel import DiffDriveParams, command_from_force, commands_from_forces
 from mjswarm.bench import bench_scenario
 from mjswarm.sim import Simulation
 from mjswarm.types import Perception, RobotDetections
@@ -172,3 +173,35 @@ def test_the_simulator_steps_a_small_swarm_exactly_as_each_brain_alone():
     together, alone = swarm_and_alone(5)
     for x, y in zip(together, alone, strict=True):
         assert x.force.tobytes() == y.force.tobytes() and x.wheels == y.wheels
+
+
+def test_wheel_commands_of_many_robots_are_the_robot_by_robot_ones():
+    rng = np.random.default_rng(17)
+    drive = DiffDriveParams()
+    n = 500
+    tilt = rng.uniform(0.0, 0.4, n)
+    azimuth = rng.uniform(-np.pi, np.pi, n)
+    normals = np.column_stack(
+        [np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), np.cos(tilt)]
+    )
+    yaw = rng.uniform(-np.pi, np.pi, n)
+    headings = np.column_stack([np.cos(yaw), np.sin(yaw), np.zeros(n)])
+    forces = rng.standard_normal((n, 3)) * rng.choice([1e-10, 0.5, 5.0, 60.0], (n, 1))
+    forces[::50] = 0.0  # no force: the robot stops
+    left, right = commands_from_forces(forces, normals, headings, drive)
+    for i in range(n):
+        p = Perception(
+            robot_id=i,
+            time=0.0,
+            position=np.zeros(3),
+            yaw=float(yaw[i]),
+            heading=headings[i],
+            velocity=np.zeros(3),
+            terrain_normal=normals[i],
+            primary_type=0,
+            has_comm_unit=True,
+        )
+        want = command_from_force(forces[i], p, drive)
+        assert left[i] == pytest.approx(want.left, rel=1e-9, abs=1e-9)
+        assert right[i] == pytest.approx(want.right, rel=1e-9, abs=1e-9)
+    assert (left != right).sum() > n // 2  # most robots turn, so the turn law was exercised

@@ -5,9 +5,9 @@ Brains (:class:`controllers.brain.Brain`) keep their per-robot ``step``; what ch
 the behaviors whose response is a function of the tick's perception alone
 (:class:`~controllers.behaviors.base.PerceptionBehavior`: obstacle avoidance, robot
 separation) answer for all robots in one vectorised pass (``respond_all``), and each brain
-finds its robot's answer in ``Stimulus.precomputed``. A robot's response does not depend on
-which robots share the pass (each robot's sums run over its own rows only), so a brain
-stepped alone computes the same forces.
+finds its robot's answer in ``Stimulus.precomputed``. A robot's answer does not depend on
+which robots share the pass (each robot's sums run over its own rows only); a brain stepped
+alone computes the same forces robot by robot, equal to rounding (``VECTORISE_FROM``).
 
 From ``VECTORISE_FROM`` brains with the same drive on, their low-level controllers run as one
 pass too: each brain coordinates its force (:meth:`Brain.coordinate`), the wheel commands of
@@ -39,7 +39,7 @@ class Swarm:
     def __init__(self) -> None:
         self._controllers: tuple = ()
         self._groups: list[tuple[PerceptionBehavior, list[int]]] = []
-        self._brains: list[bool] = []
+        self._with_answers: list[bool] = []  # stepped alone, with the precomputed answers
         self._drives: list[tuple[DiffDriveParams, list[int]]] = []  # vectorised wheels
 
     def _plan(self, controllers: Sequence) -> None:
@@ -49,7 +49,7 @@ class Swarm:
                 for b in c.perception_behaviors():
                     groups.setdefault((b.name, b.batch_key), (b, []))[1].append(i)
         self._groups = list(groups.values())
-        self._brains = [isinstance(c, Brain) for c in controllers]
+        self._with_answers = [isinstance(c, Brain) for c in controllers]
         drives: dict[DiffDriveParams, list[int]] = {}
         for i, c in enumerate(controllers):
             if isinstance(c, Brain):
@@ -57,7 +57,7 @@ class Swarm:
         self._drives = [(d, m) for d, m in drives.items() if len(m) >= VECTORISE_FROM]
         for _, members in self._drives:
             for i in members:
-                self._brains[i] = False  # stepped by the drive group
+                self._with_answers[i] = False  # coordinated and finished by the drive group
         self._controllers = tuple(controllers)
 
     def step(
@@ -86,11 +86,11 @@ class Swarm:
             wheels = _wheels(drive, ticks, [perceptions[i] for i in members])
             for i, tick, w in zip(members, ticks, wheels, strict=True):
                 outputs[i] = controllers[i].finish(tick, perceptions[i], w)
-        for i, (c, p, inbox, pre, brain) in enumerate(
-            zip(controllers, perceptions, inboxes, precomputed, self._brains, strict=True)
+        for i, (c, p, inbox, pre, answers) in enumerate(
+            zip(controllers, perceptions, inboxes, precomputed, self._with_answers, strict=True)
         ):
             if outputs[i] is None:
-                outputs[i] = c.step(p, inbox, pre) if brain else c.step(p, inbox)
+                outputs[i] = c.step(p, inbox, pre) if answers else c.step(p, inbox)
         return outputs
 
 

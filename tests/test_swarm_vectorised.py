@@ -64,6 +64,12 @@ def perception(rng: np.random.Generator, robot_id: int) -> Perception:
     )
 
 
+def perceptions(seed: int, n: int) -> list[Perception]:
+    """``n`` robots' perceptions (:func:`perception`) drawn from ``seed``."""
+    rng = np.random.default_rng(seed)
+    return [perception(rng, i) for i in range(n)]
+
+
 BEHAVIORS = {
     "obstacle_avoidance": ObstacleAvoidance(
         T1["obstacle_repulsive"], T1["obstacle_tangential"], n_points=7, gap=1.0
@@ -78,8 +84,7 @@ BEHAVIORS = {
 @pytest.mark.parametrize("name", sorted(BEHAVIORS))
 def test_one_vectorised_pass_agrees_with_one_robot_at_a_time(name):
     behavior = BEHAVIORS[name]
-    rng = np.random.default_rng(11)
-    ps = [perception(rng, i) for i in range(300)]
+    ps = perceptions(11, 300)
     together = behavior.respond_vectorised(ps)
     tangential = 0
     for p, got in zip(ps, together, strict=True):
@@ -97,8 +102,7 @@ def test_one_vectorised_pass_agrees_with_one_robot_at_a_time(name):
 @pytest.mark.parametrize("name", sorted(BEHAVIORS))
 def test_a_robots_answer_does_not_depend_on_the_others_in_the_pass(name):
     behavior = BEHAVIORS[name]
-    rng = np.random.default_rng(12)
-    ps = [perception(rng, i) for i in range(120)]
+    ps = perceptions(12, 120)
     everyone = behavior.respond_vectorised(ps)
     some = list(range(3, 120, 7))
     subset = behavior.respond_vectorised([ps[i] for i in some])
@@ -109,8 +113,7 @@ def test_a_robots_answer_does_not_depend_on_the_others_in_the_pass(name):
 
 def test_few_robots_are_answered_one_at_a_time_bit_for_bit():
     behavior = BEHAVIORS["obstacle_avoidance"]
-    rng = np.random.default_rng(13)
-    ps = [perception(rng, i) for i in range(VECTORISE_FROM - 1)]
+    ps = perceptions(13, VECTORISE_FROM - 1)
     for p, got in zip(ps, behavior.respond_all(ps), strict=True):
         want = behavior.respond_alone(p)
         assert got.force.tobytes() == want.force.tobytes() and got.info == want.info

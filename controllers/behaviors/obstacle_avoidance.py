@@ -232,9 +232,9 @@ class ObstacleAvoidance(PerceptionBehavior):
 
     def respond_vectorised(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
         """Every robot's response in one pass: the repulsive fields of all robots' particles,
-        then the tangential fit (steps 1-6) of every robot that feels the tangential field. ``info`` gives
-        the ``nearest`` particle's distance (m), the number of ``particles`` and the length of
-        the ``tangential`` force."""
+        then the tangential fit (steps 1-6) of every robot that feels the tangential field.
+        ``info`` gives the ``nearest`` particle's distance (m), the number of ``particles``
+        and the length of the ``tangential`` force."""
         n = len(perceptions)
         counts = np.array([len(p.obstacle_points) for p in perceptions], dtype=np.intp)
         if not counts.any():
@@ -277,7 +277,7 @@ class ObstacleAvoidance(PerceptionBehavior):
         ]
 
     def respond_alone(self, p: Perception) -> BehaviorOutput:
-        """One robot's response (as :meth:`respond_vectorised` for one robot)."""
+        """One robot's response (what :meth:`respond_vectorised` gives it, to rounding)."""
         pts = p.obstacle_points
         if len(pts) == 0:
             return QUIET

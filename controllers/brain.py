@@ -236,7 +236,7 @@ class Brain:
     def finish(
         self, tick: Coordinated, perception: Perception, wheels: WheelCommand
     ) -> ControlOutput:
-        """:meth:`step` after the wheel command for ``tick`` 's force was worked out (step 5):
+        """:meth:`step` once the wheel command for the force of ``tick`` is known (step 5):
         the robot's mean-speed record and its :class:`ControlOutput`."""
         if not tick.hold:
             self._speed_sum += vector_length(perception.velocity)

@@ -44,16 +44,14 @@ class Swarm:
 
     def _plan(self, controllers: Sequence) -> None:
         groups: dict[tuple, tuple[PerceptionBehavior, list[int]]] = {}
+        drives: dict[DiffDriveParams, list[int]] = {}
         for i, c in enumerate(controllers):
             if isinstance(c, Brain):
                 for b in c.perception_behaviors():
                     groups.setdefault((b.name, b.batch_key), (b, []))[1].append(i)
+                drives.setdefault(c.drive, []).append(i)
         self._groups = list(groups.values())
         self._with_answers = [isinstance(c, Brain) for c in controllers]
-        drives: dict[DiffDriveParams, list[int]] = {}
-        for i, c in enumerate(controllers):
-            if isinstance(c, Brain):
-                drives.setdefault(c.drive, []).append(i)
         self._drives = [(d, m) for d, m in drives.items() if len(m) >= VECTORISE_FROM]
         for _, members in self._drives:
             for i in members:

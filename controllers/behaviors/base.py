@@ -30,7 +30,7 @@ class Stimulus:
     detected target or the planner's target goal, §3.2.3.1); ``communication_goal`` (3,) m the
     communication task location (§3.2.3.6); ``mean_speed`` m/s the robot's average speed
     E{v_r} (adaptive wander's t_est, §3.2.3.5.2.3). ``precomputed`` holds, by behavior name,
-    the responses of :class:`PerceptionBehavior` s already computed for this tick's perception
+    the answers of the :class:`PerceptionBehavior` behaviors already computed for this tick's perception
     together with every other robot's (:mod:`controllers.swarm`).
     """
 

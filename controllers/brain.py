@@ -39,7 +39,7 @@ from controllers.behaviors.communication import Communication
 from controllers.behaviors.environment_monitor import EnvironmentMonitor
 from controllers.behaviors.heuristic_wander import HeuristicWander
 from controllers.behaviors.obstacle_avoidance import ObstacleAvoidance
-from controllers.behaviors.physical_situation import PhysicalSituation
+from controllers.behaviors.physical_situation import NOT_STUCK, PhysicalSituation
 from controllers.behaviors.robot_separation import RobotSeparation
 from controllers.behaviors.state_evaluation import StateEvaluation
 from controllers.behaviors.target_reaching import TargetReaching, nearest_target
@@ -56,7 +56,9 @@ if TYPE_CHECKING:
 class Planner(Protocol):
     """A task planner (the auction of §4.2): goals for the behaviors and messages to send."""
 
-    def step(self, perception: Perception, inbox: Sequence, coverage: float) -> PlannerOutput: ...
+    def step(
+        self, perception: Perception, inbox: Sequence, coverage: float, blocked: bool = False
+    ) -> PlannerOutput: ...
 
 
 def communication_range(scenario: Scenario) -> float:
@@ -156,6 +158,7 @@ class Brain:
         self._speed_sum = 0.0
         self._speed_n = 0
         self.last_planner_output = PlannerOutput()
+        self._stuck = NOT_STUCK  # the physical situation's last verdict, for the planner
 
     @property
     def mean_speed(self) -> float:
@@ -222,12 +225,17 @@ class Brain:
         )
         self.maps.update(p.time, p.position, p.obstacle_points, targets)
         coverage = self.coverage()
-        out = self.planner.step(p, inbox, coverage) if self.planner is not None else PlannerOutput()
+        out = (
+            self.planner.step(p, inbox, coverage, blocked=self._stuck != NOT_STUCK)
+            if self.planner is not None
+            else PlannerOutput()
+        )
         self.last_planner_output = out
         target_goal, comm_goal = self._goals(p, out)
         hold = bool(out.hold)
         at_goal, reaching = self._goal_status(p.position, target_goal, comm_goal)
         situation = self.situation.update(p, hold or at_goal, reaching)
+        self._stuck = situation.stuck
         buses = self.state_evaluation.evaluate(hold, situation)
         stimulus = Stimulus(p, target_goal, comm_goal, self.mean_speed, precomputed)
         result = self.coordinator.step(stimulus, buses, situation.noise)

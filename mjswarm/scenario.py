@@ -185,7 +185,10 @@ class SensorsConfig:
     """Sensor ranges in m: primary ``psr`` (thesis: 10), obstacle detector ``odsr``, robot
     separation detector ``rsdsr``. ``noise`` is the Gaussian range σ as a fraction of the range
     (§5.5: 0.05). ``obstacle_rays`` rays in the obstacle-sensor fan, ``slope_limit`` degrees
-    (α_s_thr, §3.2.3.7)."""
+    (α_s_thr, §3.2.3.7). ``primary_los``: what blocks the primary sensor's line of sight to a
+    task source — ``terrain`` only (§5.5, "searching intersection of LOS line and terrain": the
+    thesis's model, used to validate against it) or ``terrain_and_obstacles`` (a camera or a
+    short-range radio tag that obstacles also hide)."""
 
     psr: float = field(default=10.0, metadata=rng(gt=0))
     odsr: float = field(default=5.0, metadata=rng(gt=0))
@@ -193,6 +196,7 @@ class SensorsConfig:
     noise: float = field(default=0.05, metadata=rng(ge=0, lt=1))
     obstacle_rays: int = field(default=32, metadata=rng(ge=1, le=1024))
     slope_limit: float = field(default=30.0, metadata=rng(gt=0, lt=90))
+    primary_los: Literal["terrain", "terrain_and_obstacles"] = "terrain"
 
 
 @dataclass(frozen=True)
@@ -321,7 +325,9 @@ class AllocationConfig:
     expiration for the acknowledge. An acknowledged worker must arrive within
     ``arrival_timeout`` s; a task must complete within ``execution_timeout`` s of its first
     execute command. Workers report every ``report_period`` s. A robot counts itself at a task
-    within ``arrive_distance`` m (keep it below ``tasks.arrival_radius``). An obstacle encounter
+    within ``arrive_distance`` m (keep it below ``tasks.arrival_radius``: 2.3 m leaves 0.2 m
+    for the sensor's slant distance; a worker held off by obstacles and its manager's
+    separation force settles ~2 m out, docs/thesis-notes.md). An obstacle encounter
     ends after ``avoidance_clear_time`` s without obstacle points (a success if it had no
     contact). Robot clocks are offset uniformly in ±``clock_offset_spread`` s.
     """
@@ -338,7 +344,7 @@ class AllocationConfig:
     arrival_timeout: float = field(default=60.0, metadata=rng(gt=0))
     execution_timeout: float = field(default=300.0, metadata=rng(gt=0))
     report_period: float = field(default=1.0, metadata=rng(gt=0))
-    arrive_distance: float = field(default=1.5, metadata=rng(gt=0))
+    arrive_distance: float = field(default=2.3, metadata=rng(gt=0))
     avoidance_clear_time: float = field(default=1.0, metadata=rng(gt=0))
     clock_offset_spread: float = field(default=5.0, metadata=rng(ge=0))
 

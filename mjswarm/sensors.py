@@ -308,8 +308,9 @@ class Sensors:
             )
         return geomid, dist
 
-    def _segment_clear(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
-        """(m,3),(m,3) → bool (m,): nothing (terrain or obstacle) blocks the segment.
+    def _segment_clear(self, p0: np.ndarray, p1: np.ndarray, obstacles: bool = True) -> np.ndarray:
+        """(m,3),(m,3) → bool (m,): nothing (terrain, or obstacles too when ``obstacles``)
+        blocks the segment.
 
         A segment that may cross an obstacle footprint (FootprintGrid) is tested with one
         mj_ray, against the segment tile of its start where it is short enough for the tile
@@ -317,6 +318,8 @@ class Sensors:
         if len(p0) == 0:
             return np.zeros(0, bool)
         clear = np.asarray(self.terrain.line_of_sight(p0, p1), dtype=bool)
+        if not obstacles:
+            return clear
         todo = np.flatnonzero(clear)
         if self.footprints is not None and len(todo) >= _CULL_FROM:
             todo = todo[self.footprints.may_cross(p0[todo, :2], p1[todo, :2])]
@@ -366,7 +369,9 @@ class Sensors:
         eff = self.cfg.psr * (1.0 + sigma[who] * np.concatenate(draws))  # §5.5 noisy range
         inside = dist[who, src] < eff
         who, src = who[inside], src[inside]
-        clear = self._segment_clear(origins[who], sources.positions[src])
+        clear = self._segment_clear(
+            origins[who], sources.positions[src], self.cfg.primary_los != "terrain"
+        )
         seen = np.zeros(near.shape, bool)
         seen[who[clear], src[clear]] = True
         told = np.matmul(seen, same_task)  # bool: the tasks of the sources each robot sees

@@ -62,6 +62,7 @@ class World:
         speed=2.5,
         lock_ok=None,
         has_unit=None,
+        reach=np.inf,
         seed=0,
     ):
         n = len(robots)
@@ -86,11 +87,13 @@ class World:
                 np.random.default_rng(seed + 10 + i),
                 offsets[i],
                 communication_range=comms.range,
+                reach=reach,
                 lock_ok=lock_ok.get(i),
             )
             for i in range(n)
         ]
         self.t = 0.0
+        self.blocked: set[int] = set()  # robots whose physical situation reports them stuck
         self.outboxes = [[] for _ in range(n)]
         self.events, self.sent = [], []  # task events; (t, sender, packet)
         self.outputs = []
@@ -120,7 +123,7 @@ class World:
                 bool(self.has_unit[i]),
                 targets=seen,
             )
-            out = planner.step(perception, inboxes[i], coverage=0.6)
+            out = planner.step(perception, inboxes[i], coverage=0.6, blocked=i in self.blocked)
             self.outputs.append(out)
             self.outboxes.append(list(out.outbox))
             self.sent += [(self.t, i, m.packet()) for m in out.outbox]
@@ -189,6 +192,34 @@ def test_trp_expires_and_is_reannounced_with_lower_fitness_until_the_timeout():
     # after the request timeout the manager releases the task and keeps away from it
     assert w.robots[0].state == "free" and not w.roots_done()
     assert w.robots[0].fitness.communication_failures == 0
+
+
+@pytest.mark.parametrize("reach", [48.0, np.inf])
+def test_a_robot_beyond_its_communication_field_does_not_answer(reach):
+    # Robot 1 hears the manager (49 m apart, range 50 m) but its subtask lies 49.3 m away,
+    # where the communication force of Table 1 (zero beyond CR - 2 = 48 m) cannot move it.
+    w = World([sync_at(50, 50)], [(45, 50), (45, 99)], reach=reach)
+    w.run(6.0)
+    answered = bool(w.packets(TaskResponsePacket, sender=1))
+    assert answered == (reach == np.inf)
+    if reach < np.inf:  # nobody answered, nobody failed: the manager just re-announces
+        assert w.robots[0].state == "manager" and w.robots[1].state == "free"
+        assert w.robots[1].fitness.communication_failures == 0
+
+
+@pytest.mark.parametrize("blocked", [True, False])
+def test_a_blocked_worker_is_not_punished_like_a_slow_one(blocked):
+    # Robot 1 is acknowledged but cannot reach its subtask within the arrival timeout. Blocked
+    # (its physical situation reports it stuck) it gave up an unreachable task: no failure.
+    # Moving but slow (a motor fault, §6.5.3.3) it failed: a communication failure.
+    cfg = dataclasses.replace(CFG, arrival_timeout=10.0)
+    w = World([sync_at(50, 50)], [(45, 50), (50, 80)], config=cfg, speed=[2.5, 0.3])
+    if blocked:
+        w.blocked.add(1)
+    w.run(20.0)
+    assert w.robots[1].stats["allocated"] == 1 and not w.roots_done()
+    assert w.robots[1].state == "free"
+    assert w.robots[1].fitness.communication_failures == (0 if blocked else 1)
 
 
 def test_negative_fitness_robot_neither_bids_nor_is_acknowledged():

@@ -127,7 +127,9 @@ class TaskAllocator:
 
     ``robot_id`` and ``primary_type`` identify the robot; ``clock_offset`` s is added to the
     simulation time to give its own clock; ``communication_range`` m is what its TRPs
-    advertise. ``lock_ok`` is the target-lock hook (see :data:`LockOk`).
+    advertise. ``reach`` m is how far from a subtask the robot may be and still be drawn to it
+    by its communication behavior (Table 1: the field is zero beyond CR − 2); it answers no TRP
+    for a subtask farther than that. ``lock_ok`` is the target-lock hook (see :data:`LockOk`).
     """
 
     def __init__(
@@ -139,6 +141,7 @@ class TaskAllocator:
         clock_offset: float = 0.0,
         *,
         communication_range: float = math.inf,
+        reach: float = math.inf,
         lock_ok: LockOk | None = None,
     ) -> None:
         self.robot_id = robot_id
@@ -147,6 +150,7 @@ class TaskAllocator:
         self.rng = rng
         self.clock_offset = clock_offset
         self.communication_range = communication_range
+        self.reach = reach
         self.lock_ok: LockOk = lock_ok or (lambda t, task_id, allocated: True)
         self.fitness = FitnessTracker(
             PRESETS[config.fitness], config.terms, config.avoidance_clear_time
@@ -158,6 +162,9 @@ class TaskAllocator:
         # root -> local time a TRP from another manager was heard
         self._heard: dict[int, float] = {}
         self._avoid: dict[int, float] = {}  # root -> local time until which it is avoided
+        self._unreachable: dict[
+            int, float
+        ] = {}  # root -> local time until which no TRP is answered
         self._buffer: list[tuple[float, float, TaskRequestPacket]] = []  # (received, expires, TRP)
         self._lock: _Lock | None = None
         # candidate / worker
@@ -165,6 +172,7 @@ class TaskAllocator:
         self._deadline = 0.0
         self._ack_deadline = 0.0
         self._ready_since: float | None = None
+        self._blocked = False  # stuck or without progress on the way to the allocated subtask
         self._phase = ""
         self._last_report = -math.inf
         self._reported_ready = False
@@ -184,11 +192,19 @@ class TaskAllocator:
     # -- one tick -----------------------------------------------------------------------------
 
     def step(
-        self, perception: Perception, inbox: Sequence[Message], coverage: float
+        self,
+        perception: Perception,
+        inbox: Sequence[Message],
+        coverage: float,
+        blocked: bool = False,
     ) -> PlannerOutput:
         """Process ``inbox``, advance the protocol and say where to go. ``coverage`` is the
-        fraction of the region covered within the fitness coverage window (Table 12: 80 s)."""
+        fraction of the region covered within the fitness coverage window (Table 12: 80 s).
+        ``blocked``: the robot's physical situation found it stuck or making no progress
+        towards its goal (§3.2.2.9) on the last tick."""
         self.now = perception.time + self.clock_offset
+        if blocked and self.state == "worker" and self._phase == "travel":
+            self._blocked = True
         self.p = perception
         self._out = []
         self.fitness.observe(
@@ -291,6 +307,8 @@ class TaskAllocator:
             return
         if self.state != "free" or trp.requested_type != self.primary_type:
             return
+        if self._unreachable.get(trp.root_id, -math.inf) > self.now:
+            return  # it could not get there last time
         offset = trp.request_time - self.now  # §4.2.2.2 RequestTime sync
         self._sync[trp.own_id] = offset
         # the expiration on our clock, as _local(own_id, expiration_time) gives it
@@ -370,6 +388,7 @@ class TaskAllocator:
             self._go_free()
             return
         self.state, self._phase, self._ready_since = "worker", "travel", None
+        self._blocked = False
         self._deadline = self._ack_deadline = self._local(tap.manager_id, tap.expiration_time)
         self._last_report = self.now
         self._lock = _Lock(
@@ -401,7 +420,7 @@ class TaskAllocator:
     def _on_release(self, rel: ReleaseCommandPacket) -> None:
         if self.state == "worker" and self._trp is not None and rel.manager_id == self._trp.own_id:
             if rel.reason == ReleaseReason.TIMEOUT and self._phase == "travel":
-                self.fitness.communication_failure(self.now)  # §6.5.3.3: did not reach it in time
+                self._missed_arrival()
             self.stats["released"] += 1
             self._go_free()
         elif (
@@ -416,10 +435,13 @@ class TaskAllocator:
     # -- free: lock onto a task or answer a request -----------------------------------------------
 
     def _free_step(self) -> None:
-        if len(self._heard) + len(self._avoid) > 256:  # forget stale bookkeeping
+        if (
+            len(self._heard) + len(self._avoid) + len(self._unreachable) > 256
+        ):  # forget stale bookkeeping
             horizon = self.now - 2 * self.config.trp_expiration
             self._heard = {r: t for r, t in self._heard.items() if t > horizon}
             self._avoid = {r: t for r, t in self._avoid.items() if t > self.now}
+            self._unreachable = {r: t for r, t in self._unreachable.items() if t > self.now}
         target = self._choose_target()
         if target is not None:
             self._buffer.clear()
@@ -479,7 +501,10 @@ class TaskAllocator:
         net, position = self.terms.net, tuple(self.p.position)
         distance_fitness = self.fitness.distance
         for (_received, _expires, trp), draw in zip(candidates, draws, strict=True):
-            fit = net - distance_fitness(_dist(position, trp.task_position))
+            distance = _dist(position, trp.task_position)
+            if distance > self.reach:  # its communication behavior could not take it there
+                continue
+            fit = net - distance_fitness(distance)
             key = (fit, draw)
             if fit >= trp.requested_fitness and (best_key is None or key > best_key):
                 best, best_key = trp, key
@@ -778,6 +803,20 @@ class TaskAllocator:
         )
         self._last_report, self._reported_ready = self.now, ready
 
+    def _missed_arrival(self) -> None:
+        """The allocated subtask was not reached before the acknowledge expired. A robot that
+        kept moving towards it, only too slowly, failed (§6.5.3.3: a communication failure); one
+        whose way was blocked (stuck, or no progress for a while) was given an unreachable
+        task: no failure, and it keeps away from that task for a while."""
+        root = self._lock.root if self._lock is not None else None
+        if self._blocked:
+            if root is not None:
+                self._unreachable[root] = self.now + self.config.avoid_time
+            self._go_free(avoid_root=root)
+            return
+        self.fitness.communication_failure(self.now)
+        self._go_free()
+
     def _worker_step(self) -> None:
         lock = self._lock
         if lock.done:
@@ -804,9 +843,8 @@ class TaskAllocator:
                 self._report(ReportStatus.DONE, True)
                 self._go_free()
             elif self.now > self._deadline:  # §6.5.3.3: did not reach the allocated task in time
-                self.fitness.communication_failure(self.now)
                 self._report(ReportStatus.ERROR, False)
-                self._go_free()
+                self._missed_arrival()
             elif self.now - self._last_report >= self.config.report_period:
                 self._report(ReportStatus.TRAVELING, lock.ready)
             return

@@ -66,7 +66,7 @@ class AllocatedTarget:
     def __init__(self, task_id: int, position: np.ndarray, arrive: float) -> None:
         self.task_id, self.position, self.arrive = task_id, np.asarray(position, float), arrive
 
-    def step(self, perception: Any, inbox: Sequence, coverage: float) -> Any:
+    def step(self, perception: Any, inbox: Sequence, coverage: float, blocked: bool = False) -> Any:
         from mjswarm.types import PlannerOutput
 
         near = float(np.linalg.norm(perception.position[:2] - self.position[:2])) < self.arrive

@@ -147,7 +147,10 @@ def table1(psr: float, odsr: float, rsdsr: float, cr: float) -> dict[str, FieldP
     """Thesis Table 1 for primary sensor range ``psr``, obstacle detector range ``odsr``,
     robot separation detector range ``rsdsr`` and communication range ``cr`` (all m).
 
-    Environment monitor's printed F2 "2..0" is read as 2.0.
+    Environment monitor's printed F2 "2..0" is read as 2.0. Communication's F3 is 20 (= F2)
+    where the table prints 0: a TRP reaches workers up to CR from the manager, whose subtask
+    lies up to PSR + the subtask spread beyond it, and with F3 = 0 a worker acknowledged more
+    than CR − 2 m from its subtask is never drawn to it (docs/thesis-notes.md).
     """
     return {
         "target_reaching": ordered(50.0, 20.0, 0.0, 2.0, psr - 2.5, psr - 2.0),
@@ -156,7 +159,7 @@ def table1(psr: float, odsr: float, rsdsr: float, cr: float) -> dict[str, FieldP
         "robot_separation": ordered(40.0, 11.0, 10.0, 2.0, rsdsr - 2.5, rsdsr - 2.0),
         "heuristic_wander": FieldParams(40.0),
         "adaptive_wander": FieldParams(40.0),
-        "communication": ordered(50.0, 20.0, 0.0, 2.0, cr - 2.5, cr - 2.0),
+        "communication": ordered(50.0, 20.0, 20.0, 2.0, cr - 2.5, cr - 2.0),
         "environment_monitor": FieldParams(40.0, 2.0, 0.0, 2.0, 3.8, 4.0),
     }
 

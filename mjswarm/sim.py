@@ -18,7 +18,6 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from controllers.brain import field_parameters
 from controllers.lowlevel import DiffDriveParams
 from controllers.planner.auction import TaskAllocator, draw_clock_offsets
 from controllers.swarm import Swarm
@@ -165,7 +164,6 @@ class Simulation:
         sc = self.scenario
         offsets = draw_clock_offsets(sc.allocation, self.n, self.streams.generator("clocks"))
         rngs = self.streams.per_robot("planners", self.n)
-        reach = field_parameters(sc)["communication"].reach  # where a worker can be drawn to
         return [
             TaskAllocator(
                 r.robot_id,
@@ -174,7 +172,6 @@ class Simulation:
                 rngs[i],
                 float(offsets[i]),
                 communication_range=sc.comms.range,
-                reach=reach,
             )
             for i, r in enumerate(self.world.robots)
         ]

@@ -62,7 +62,6 @@ class World:
         speed=2.5,
         lock_ok=None,
         has_unit=None,
-        reach=np.inf,
         seed=0,
     ):
         n = len(robots)
@@ -87,7 +86,6 @@ class World:
                 np.random.default_rng(seed + 10 + i),
                 offsets[i],
                 communication_range=comms.range,
-                reach=reach,
                 lock_ok=lock_ok.get(i),
             )
             for i in range(n)
@@ -192,19 +190,6 @@ def test_trp_expires_and_is_reannounced_with_lower_fitness_until_the_timeout():
     # after the request timeout the manager releases the task and keeps away from it
     assert w.robots[0].state == "free" and not w.roots_done()
     assert w.robots[0].fitness.communication_failures == 0
-
-
-@pytest.mark.parametrize("reach", [48.0, np.inf])
-def test_a_robot_beyond_its_communication_field_does_not_answer(reach):
-    # Robot 1 hears the manager (49 m apart, range 50 m) but its subtask lies 49.3 m away,
-    # where the communication force of Table 1 (zero beyond CR - 2 = 48 m) cannot move it.
-    w = World([sync_at(50, 50)], [(45, 50), (45, 99)], reach=reach)
-    w.run(6.0)
-    answered = bool(w.packets(TaskResponsePacket, sender=1))
-    assert answered == (reach == np.inf)
-    if reach < np.inf:  # nobody answered, nobody failed: the manager just re-announces
-        assert w.robots[0].state == "manager" and w.robots[1].state == "free"
-        assert w.robots[1].fitness.communication_failures == 0
 
 
 @pytest.mark.parametrize("blocked", [True, False])

@@ -66,6 +66,8 @@ def test_table1_values_for_given_sensor_ranges():
     sep = t["robot_separation"]
     assert (sep.f1, sep.f2, sep.f3, sep.x2, sep.x3) == (40.0, 11.0, 10.0, 2.5, 3.0)
     assert t["communication"].x2 == 47.5 and t["communication"].x3 == 48.0
+    # an acknowledged worker up to CR + PSR + spread from its subtask is still drawn to it
+    assert force_magnitude(60.0, t["communication"]) == 20.0
     em = t["environment_monitor"]
     assert (em.f1, em.f2, em.x1, em.x2, em.x3) == (40.0, 2.0, 2.0, 3.8, 4.0)
     # ODSR = 5 makes the tangential R2 empty (x2 = ODSR/2 − 1.5 = 1 = x1): F1 then the R3 ramp

@@ -127,9 +127,7 @@ class TaskAllocator:
 
     ``robot_id`` and ``primary_type`` identify the robot; ``clock_offset`` s is added to the
     simulation time to give its own clock; ``communication_range`` m is what its TRPs
-    advertise. ``reach`` m is how far from a subtask the robot may be and still be drawn to it
-    by its communication behavior (Table 1: the field is zero beyond CR − 2); it answers no TRP
-    for a subtask farther than that. ``lock_ok`` is the target-lock hook (see :data:`LockOk`).
+    advertise. ``lock_ok`` is the target-lock hook (see :data:`LockOk`).
     """
 
     def __init__(
@@ -141,7 +139,6 @@ class TaskAllocator:
         clock_offset: float = 0.0,
         *,
         communication_range: float = math.inf,
-        reach: float = math.inf,
         lock_ok: LockOk | None = None,
     ) -> None:
         self.robot_id = robot_id
@@ -150,7 +147,6 @@ class TaskAllocator:
         self.rng = rng
         self.clock_offset = clock_offset
         self.communication_range = communication_range
-        self.reach = reach
         self.lock_ok: LockOk = lock_ok or (lambda t, task_id, allocated: True)
         self.fitness = FitnessTracker(
             PRESETS[config.fitness], config.terms, config.avoidance_clear_time
@@ -501,10 +497,7 @@ class TaskAllocator:
         net, position = self.terms.net, tuple(self.p.position)
         distance_fitness = self.fitness.distance
         for (_received, _expires, trp), draw in zip(candidates, draws, strict=True):
-            distance = _dist(position, trp.task_position)
-            if distance > self.reach:  # its communication behavior could not take it there
-                continue
-            fit = net - distance_fitness(distance)
+            fit = net - distance_fitness(_dist(position, trp.task_position))
             key = (fit, draw)
             if fit >= trp.requested_fitness and (best_key is None or key > best_key):
                 best, best_key = trp, key

@@ -13,11 +13,11 @@ import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
 from mjswarm.config_schema import ScenarioError, build, rng
+from mjswarm.scenario_files import read_scenario_table
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "default_scenario", "parse_override"]
 
@@ -624,24 +624,9 @@ def scenario_from_dict(
 def load_scenario(
     path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()
 ) -> Scenario:
-    """Load a scenario file (the embedded default when ``path`` is None)."""
-    if path is None:
-        text = resources.files("mjswarm").joinpath("data/default.toml").read_text()
-        source, base = "<default: Table 11>", None
-    else:
-        p = Path(path)
-        source = str(p)
-        if not p.is_file():
-            raise ScenarioError(source, "", "no such scenario file")
-        try:
-            text = p.read_text()
-        except (OSError, UnicodeDecodeError) as err:
-            raise ScenarioError(source, "", f"cannot read: {err}") from None
-        base = p.resolve().parent
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(source, "", f"not valid TOML: {err}") from None
+    """Load a scenario file (the embedded default when ``path`` is None), its ``extends``
+    chain resolved (mjswarm.scenario_files)."""
+    data, source, base = read_scenario_table(path)
     return scenario_from_dict(data, source, base, overrides)
 
 

@@ -4,7 +4,7 @@ robot/sensor networks*."""
 
 import os as _os
 
-# Offscreen rendering goes through Mesa EGL on machines without a display (DESIGN.md). This
+# Offscreen rendering goes through Mesa EGL on machines without a display (README.md). This
 # must be set before mujoco (or dm_control) is first imported; a user's choice wins.
 _os.environ.setdefault("MUJOCO_GL", "egl")
 

@@ -180,12 +180,39 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mjswarm", description="MuJoCo swarm simulator (Akın 2005)")
+    parser.add_argument("--version", action="version", version=version_line())
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_run(sub)
     _add_bench(sub)
     _add_plot(sub)
     _add_experiment(sub)
     return parser
+
+
+def version_line() -> str:
+    """``mjswarm X.Y.Z (mujoco A.B.C, Python D.E)`` from the installed package metadata."""
+    from importlib.metadata import version
+
+    from mjswarm import __version__
+
+    py = ".".join(str(v) for v in sys.version_info[:3])
+    return f"mjswarm {__version__} (mujoco {version('mujoco')}, Python {py})"
+
+
+def final_line(result, out: Path, args: argparse.Namespace) -> str:
+    """The last line of ``mjswarm run``: the outcome and every file the run wrote."""
+    rate = result.sim_time / result.wall_time if result.wall_time > 0 else float("inf")
+    names = ("summary.json", "scenario.json", "trajectory.npz", "timeseries.npz", "timeseries.json")
+    wrote = [n for n in names if (out / n).is_file()]
+    parts = [f"{out}/{{{', '.join(wrote)}}}"]
+    if args.video and Path(args.video).is_file():
+        parts.append(f"video {args.video} ({args.video_speed:g}× speed-up, {args.video_fps:g} fps)")
+    if args.rerun and Path(args.rerun).is_file():
+        parts.append(f"Rerun {args.rerun}")
+    return (
+        f"{result.status}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s "
+        f"({rate:.1f}× real time) → " + "; ".join(parts)
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -216,11 +243,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     for note in (n for r in sim.recorders for n in getattr(r, "notes", ())):
         print(f"note: {note}", file=sys.stderr)
     if not args.quiet:
-        print(
-            f"{result.status}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s "
-            f"→ {out / 'summary.json'}",
-            file=sys.stderr,
-        )
+        print(final_line(result, out, args), file=sys.stderr)
     if result.status != "ok":
         print(f"error: run {result.status}: {result.reason}", file=sys.stderr)
         return EXIT_FAILED

@@ -2,7 +2,7 @@
 
 Thesis §3.1 (primary + auxiliary sensors), §5.5 (noisy range S_R = R + N(0, (0.05 R)²) per
 direction, line of sight). Rays are masked to the obstacle group: rays that may hit the hfield
-cost ~30× more (DESIGN.md), so line of sight over terrain is sampled on the heightfield instead.
+cost ~30× more (docs/thesis-notes.md), so line of sight over terrain is sampled on the heightfield instead.
 
 Faults change sensors through ``SensorHealth`` (range scale, dead ray sector, noise multiplier,
 disabled flags): the same code path as normal operation.

@@ -84,3 +84,32 @@ def test_help_documents_every_option():
     assert proc.returncode == 0
     for opt in ("--set", "--out", "--quiet", "--dump-mjcf"):
         assert opt in proc.stdout
+
+
+def test_version_names_mjswarm_and_mujoco():
+    proc = _mjswarm("--version")
+    assert proc.returncode == 0
+    assert proc.stdout.startswith("mjswarm 0.") and f"mujoco {mujoco.__version__}" in proc.stdout
+
+
+def test_final_line_names_every_file_the_run_wrote(tmp_path):
+    from argparse import Namespace
+
+    from mjswarm.cli import final_line
+    from mjswarm.sim import RunResult
+
+    out = tmp_path / "run"
+    out.mkdir()
+    names = ["summary.json", "scenario.json", "trajectory.npz", "timeseries.npz"]
+    for name in names:
+        (out / name).write_text("x")
+    video, rrd = tmp_path / "v.mp4", tmp_path / "r.rrd"
+    video.write_text("x")
+    rrd.write_text("x")
+    args = Namespace(video=str(video), video_speed=10.0, video_fps=30.0, rerun=str(rrd))
+    line = final_line(RunResult("ok", None, 60.0, 6.0), out, args)
+    assert all(name in line for name in names) and "timeseries.json" not in line
+    assert str(video) in line and "10× speed-up" in line and str(rrd) in line
+    assert "10.0× real time" in line
+    bare = final_line(RunResult("ok", None, 60.0, 6.0), out, Namespace(video=None, rerun=None))
+    assert "video" not in bare and "Rerun" not in bare

@@ -1,6 +1,6 @@
 """Geom groups and collision bits shared by every world builder and sensor.
 
-Sensors mask rays by geom group (DESIGN.md: rays that may hit the hfield cost ~30x more), and
+Sensors mask rays by geom group (rays that may hit the hfield cost ~30x more, docs/thesis-notes.md), and
 contacts are filtered by contype/conaffinity: wheels touch only the ground, chassis touch only
 obstacles, walls and other chassis. MuJoCo collides two geoms when
 ``(contype1 & conaffinity2) or (contype2 & conaffinity1)``.

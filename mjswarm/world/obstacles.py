@@ -1,6 +1,6 @@
 """Obstacles: the thesis's test shapes, seeded random obstacle fields, boundary walls.
 
-MuJoCo collides a mesh as its convex hull (DESIGN.md), so every obstacle is a union of convex
+MuJoCo collides a mesh as its convex hull (docs/thesis-notes.md), so every obstacle is a union of convex
 primitives (boxes and vertical cylinders). Units: metres; ``Primitive.yaw`` in radians,
 ``ObstacleSpec.yaw`` in degrees (scenario files).
 

@@ -1,6 +1,6 @@
 """The terrain: a regular height grid that is exactly the MuJoCo ``hfield`` robots drive on.
 
-MuJoCo collides a mesh geom as its convex hull (DESIGN.md), so a terrain mesh (OBJ, STL, PLY,
+MuJoCo collides a mesh geom as its convex hull (docs/thesis-notes.md), so a terrain mesh (OBJ, STL, PLY,
 GLB) is sampled straight down into a grid and becomes an ``hfield``. The terrain keeps the
 mesh's own coordinates: a point (x, y, z) m on the mesh is at (x, y, z) in the MuJoCo world.
 

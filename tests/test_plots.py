@@ -114,10 +114,12 @@ def test_coverage_map_takes_an_entry_per_robot_every_update_period(tmp_path):
     )
     log = load_run(out).log
     visits = log["coverage_visits"]
-    # 2 robots standing in the centre cell (16 m cells), an entry each at t = 0, 0.5, ..., 2.0 s
+    # 2 robots standing in the centre cell (Fig 60's 9 × 9 grid: 11.1 m cells), an entry each at
+    # t = 0, 0.5, ..., 2.0 s
+    assert visits.shape == (9, 9)
     cells = VisitMap.for_sim(sim).grid.ij(sim.backend.state().position)
-    assert cells.tolist() == [[3, 3], [3, 3]]
-    assert visits[3, 3] == 2 * 5 and visits.sum() == 10
+    assert cells.tolist() == [[4, 4], [4, 4]]
+    assert visits[4, 4] == 2 * 5 and visits.sum() == 10
     assert log["coverage"][-1] == pytest.approx(np.count_nonzero(visits) / visits.size)
 
 
@@ -139,7 +141,7 @@ def test_tasks_figure_shows_totals_and_percentages():
         "state": np.zeros((3, 2), int),
     }
     meta = {"fitness_terms": [], "robot_states": list(ROBOT_STATES)}
-    data = RunData({}, t, np.zeros((3, 2, 4)), log, meta)
+    data = RunData({}, None, t, np.zeros((3, 2, 4)), log, meta)
     fig = plot_tasks(data)
     assert len(fig.axes) == 2  # no fitness: no sum-of-fitness panel
     (total,) = [ln for ln in fig.axes[0].lines if ln.get_label() == "total"]

@@ -11,6 +11,10 @@ writes PNGs into ``RUN_DIR/figures/``:
 - ``tasks.png``: tasks completed per robot and in total, each robot's percentage of them, and
   each robot's sum of fitness excluding distance, over time (Fig 83).
 
+Every figure is titled with the scenario that ran (``scenario.json``: its name and the file it
+came from, or the keys changed from the embedded default). Robot ``i`` has the same colour in
+every figure (:mod:`mjswarm.record.colors`); a robot that was faulty is red.
+
 A figure whose data the run lacks (no fitness, no tasks) is skipped with a one-line note.
 Figures are drawn with matplotlib's object API (no pyplot state, no display needed).
 """
@@ -27,10 +31,26 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon, Rectangle
 
+from mjswarm.config_schema import to_dict
+from mjswarm.record.colors import FAULTY_COLOR, robot_color
 from mjswarm.record.run_log import load_run_log
+from mjswarm.scenario import default_scenario
 
-FAULTY_COLOR = "#d62728"
 _DPI = 120
+# Fitness terms of the run log (controllers/planner): title (the thesis's name) and y label.
+# Fitness values are dimensionless scores (§4.2.2.7).
+FITNESS_LABELS = {
+    "trf": ("target reaching frequency", r"$F_{trf}$"),
+    "oas": ("obstacle avoidance success", r"$F_{oas}$"),
+    "coverage": ("coverage", r"$F_{c}$"),
+    "cff": ("communication failure frequency", r"$F_{cff}$"),
+    "oaf": ("obstacle avoidance failure", r"$F_{oaf}$"),
+    "success": (r"success $F_{trf} + F_{oas} + F_{c}$", r"$F_{success}$"),
+    "failure": (r"failure $F_{cff} + F_{oaf}$", r"$F_{failure}$"),
+    "net": (r"sum excluding distance $F_{success} - F_{failure}$", r"$F_{success} - F_{failure}$"),
+    "distance": ("distance to the locked task (while locked)", r"$F_{d}$"),
+    "total": (r"total $F_{success} - F_{failure} - F_{d}$ (while locked)", r"$F_{total}$"),
+}
 # Fitness terms whose sum excludes distance (§4.2.2.7.4: F_success − F_failure).
 _SUCCESS_TERMS = ("trf", "oas", "coverage")
 _FAILURE_TERMS = ("cff", "oaf")
@@ -49,6 +69,7 @@ class RunData:
     """A finished run's outputs as arrays (see :class:`mjswarm.record.run_log.RunLog`)."""
 
     summary: dict[str, Any]
+    scenario: dict[str, Any] | None  # scenario.json: the resolved scenario that ran
     time: np.ndarray  # (T,) s, trajectory samples
     poses: np.ndarray  # (T, n, 4) x, y, z m, yaw rad
     log: dict[str, np.ndarray] | None
@@ -78,19 +99,58 @@ def load_run(run_dir: Path | str) -> RunData:
         time, poses = tr["time"], tr["poses"]
     loaded = load_run_log(run_dir)
     log, meta = loaded if loaded is not None else (None, None)
+    sc_path = run_dir / "scenario.json"
+    scenario = json.loads(sc_path.read_text()) if sc_path.is_file() else None
     return RunData(
-        summary, np.asarray(time, dtype=float), np.asarray(poses, dtype=float), log, meta
+        summary,
+        scenario,
+        np.asarray(time, dtype=float),
+        np.asarray(poses, dtype=float),
+        log,
+        meta,
     )
 
 
 def _robot_colors(data: RunData) -> list:
-    from matplotlib import colormaps
-
-    cmap = colormaps["tab10"]
     faulty = data.faulty()
+    return [FAULTY_COLOR if faulty[i] else robot_color(i) for i in range(data.n)]
+
+
+def _flat(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def changed_keys(scenario: dict[str, Any]) -> list[str]:
+    """``key=value`` for every key of a resolved scenario that differs from the embedded
+    default (``source`` ignored), in the scenario's key order."""
+    base = _flat(json.loads(json.dumps(to_dict(default_scenario()))))
     return [
-        FAULTY_COLOR if faulty[i] else cmap((i if i < 3 else i + 1) % 10) for i in range(data.n)
+        f"{k}={json.dumps(v)}"
+        for k, v in _flat(scenario).items()
+        if k not in ("source", "description") and base.get(k, object()) != v
     ]
+
+
+def scenario_title(data: RunData) -> str:
+    """What ran: the scenario's name with its file, or with the keys changed from the
+    embedded default (--set on the default scenario)."""
+    sc = data.scenario
+    if sc is None:
+        return str(data.summary.get("scenario", ""))
+    name, source = sc.get("name", ""), str(sc.get("source", ""))
+    if source and not source.startswith("<"):
+        return f"{name} ({Path(source).name})"
+    changed = [c for c in changed_keys(sc) if not c.startswith("name=")]
+    if not changed:
+        return name
+    more = f" +{len(changed) - 3} more" if len(changed) > 3 else ""
+    return f"{name} with " + ", ".join(changed[:3]) + more
 
 
 def _save(fig: Figure, path: Path, report: PlotReport) -> None:
@@ -103,11 +163,19 @@ def _draw_scenery(ax, data: RunData) -> None:
     log = data.log
     x0, y0, x1, y1 = log["region"]
     heights = log["terrain_heights"]
-    if np.ptp(heights) > 1e-9:
+    if np.ptp(heights) > 1e-9:  # every cell coloured (contourf leaves the minimum level blank)
         tx0, ty0, tx1, ty1 = log["terrain_region"]
+        im = ax.imshow(
+            heights,
+            extent=(tx0, tx1, ty0, ty1),
+            origin="lower",
+            cmap="gist_earth",
+            alpha=0.5,
+            interpolation="bilinear",
+        )
         xs, ys = np.linspace(tx0, tx1, heights.shape[1]), np.linspace(ty0, ty1, heights.shape[0])
-        cs = ax.contourf(xs, ys, heights, levels=12, cmap="gist_earth", alpha=0.45)
-        ax.figure.colorbar(cs, ax=ax, shrink=0.8, label="terrain height (m)")
+        ax.contour(xs, ys, heights, levels=10, colors="0.3", linewidths=0.4, alpha=0.6)
+        ax.figure.colorbar(im, ax=ax, shrink=0.8, label="terrain height (m)")
     ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=1.0, ec="k"))
     for kind, cx, cy, hx, hy, yaw, _h in log["obstacles"]:
         if int(kind) == 1:
@@ -167,7 +235,7 @@ def plot_paths(data: RunData) -> Figure:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     t_end = data.time[-1] if len(data.time) else 0.0
-    title = f"{data.summary.get('scenario', '')}: robot paths, 0–{t_end:g} s (o start, ■ end)"
+    title = f"{scenario_title(data)}: robot paths, 0–{t_end:g} s (o start, ■ end)"
     if data.log is not None and len(data.log["coverage"]):
         title += f", coverage {100 * data.log['coverage'][-1]:.0f}%"
     ax.set_title(title, fontsize=9)
@@ -202,9 +270,8 @@ def plot_coverage_map(data: RunData) -> Figure:
                 0.9 * cell,
                 0.9 * cell,
                 dz,
-                color="tab:green",
+                color=np.where(dz[:, None] > 0, (0.17, 0.63, 0.17, 0.9), (0.8, 0.8, 0.8, 0.6)),
                 shade=True,
-                alpha=0.9,
             )
         else:
             ax.plot_surface(gi * cell, gj * cell, counts.astype(float), cmap="viridis")
@@ -215,31 +282,66 @@ def plot_coverage_map(data: RunData) -> Figure:
         )
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.set_zlabel("visits")
+        ax.set_zlabel("visits (entries)")
         ax.set_zlim(0, zmax)
-    fig.suptitle(f"coverage map (cell {cell:g} m)", fontsize=10)
+    m = snaps.shape[1]
+    fig.suptitle(
+        f"{scenario_title(data)}: team coverage map, {m} × {m} cells of {cell:.3g} m "
+        "(height = entries, one per robot per map update)",
+        fontsize=10,
+    )
     return fig
 
 
 # -- fitness (Figs 82, 91) ---------------------------------------------------------------------
+def _draw_series(ax, t: np.ndarray, y: np.ndarray, **style) -> None:
+    """A line where ``y`` is defined throughout; dots where it is only defined at times (NaN
+    elsewhere), so no broken line fragments or lone invisible samples."""
+    ok = np.isfinite(y)
+    if ok.all():
+        ax.plot(t, y, lw=0.9, **style)
+    elif ok.any():
+        ax.plot(t[ok], y[ok], ls="none", marker=".", ms=2.5, **style)
+
+
 def plot_fitness(data: RunData) -> Figure:
     """Each fitness term per robot over time; faulty robots in red (Figs 82, 91)."""
     names = data.meta["fitness_terms"]
     t, fit = data.log["time"], data.log["fitness"]
     cols = 2 if len(names) > 1 else 1
     rows = math.ceil(len(names) / cols)
-    fig = Figure(figsize=(6 * cols, 2.4 * rows + 0.6))
+    fig = Figure(figsize=(6.5 * cols, 2.5 * rows + 0.9), layout="constrained")
+    axes = fig.subplots(rows, cols, sharex=True, squeeze=False).ravel()
     colors = _robot_colors(data)
     for k, name in enumerate(names):
-        ax = fig.add_subplot(rows, cols, k + 1)
+        ax = axes[k]
+        title, symbol = FITNESS_LABELS.get(name, (name, name))
         for i in range(data.n):
-            ax.plot(t, fit[:, i, k], lw=0.9, color=colors[i], label=f"robot {i}")
-        ax.set_title(name, fontsize=9)
-        ax.set_xlabel("time (s)", fontsize=8)
+            _draw_series(ax, t, fit[:, i, k], color=colors[i], label=f"robot {i}")
+        values = fit[:, :, k][np.isfinite(fit[:, :, k])]
+        if not values.size or np.max(np.abs(values)) < 1e-9:
+            ax.set_ylim(-0.05, 1.0)
+            ax.text(0.5, 0.5, "not activated (0)", transform=ax.transAxes, ha="center",
+                    va="center", fontsize=8, color="0.4")  # fmt: skip
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel(symbol, fontsize=9)
         ax.tick_params(labelsize=7)
-    fig.axes[0].legend(fontsize=6, ncol=2)
-    fig.suptitle("fitness terms per robot", fontsize=10)
-    fig.tight_layout()
+        ax.grid(alpha=0.25)
+    for ax in axes[len(names) :]:
+        ax.set_visible(False)
+    for ax in axes[max(0, len(names) - cols) : len(names)]:
+        ax.set_xlabel("time (s)", fontsize=8)
+        ax.xaxis.set_tick_params(labelbottom=True)
+    if t.size:
+        axes[0].set_xlim(min(0.0, float(t[0])), float(t[-1]))
+    handles = [ax.get_legend_handles_labels() for ax in axes[: len(names)]]
+    best = max(handles, key=lambda h: len(h[1]))
+    fig.legend(*best, loc="outside lower center", ncol=min(data.n, 6), fontsize=7)
+    fig.suptitle(
+        f"{scenario_title(data)}: fitness functions per robot (dimensionless)"
+        + (", faulty robot in red" if data.faulty().any() else ""),
+        fontsize=10,
+    )
     return fig
 
 
@@ -257,34 +359,44 @@ def fitness_sum_excluding_distance(data: RunData) -> np.ndarray | None:
 
 # -- tasks (Fig 83) ----------------------------------------------------------------------------
 def plot_tasks(data: RunData) -> Figure:
-    """Tasks per robot and in total, percentage per robot, sum of fitness w/o distance (Fig 83)."""
+    """Tasks per robot and in total, percentage per robot, sum of fitness w/o distance (Fig 83),
+    on one shared time axis."""
     t, done = data.log["time"], data.log["tasks_completed"].astype(float)
     fsum = fitness_sum_excluding_distance(data)
     panels = 3 if fsum is not None else 2
-    fig = Figure(figsize=(7, 2.6 * panels + 0.4))
+    fig = Figure(figsize=(7.5, 2.6 * panels + 0.6), layout="constrained")
+    axes = fig.subplots(panels, 1, sharex=True, squeeze=False)[:, 0]
     colors = _robot_colors(data)
-    ax = fig.add_subplot(panels, 1, 1)
+    ax = axes[0]
     total = done.sum(axis=1)
     for i in range(data.n):
         ax.plot(t, done[:, i], color=colors[i], lw=1.0, label=f"robot {i}")
     ax.plot(t, total, "k--", lw=1.0, label="total")
     ax.set_ylabel("tasks reached")
-    ax.legend(fontsize=6, ncol=3)
-    ax = fig.add_subplot(panels, 1, 2)
+    ax.set_title("tasks reached per robot and in total", fontsize=9)
+    ax = axes[1]
     with np.errstate(invalid="ignore", divide="ignore"):
         pct = np.where(total[:, None] > 0, 100.0 * done / total[:, None], np.nan)
     for i in range(data.n):
         ax.plot(t, pct[:, i], color=colors[i], lw=1.0)
-    ax.axhline(100.0 / data.n, color="0.5", lw=0.8, ls=":")
-    ax.set_ylabel("% of tasks")
+    ax.axhline(100.0 / data.n, color="0.5", lw=0.8, ls=":", label=f"fair share {100 / data.n:.0f}%")
+    ax.set_ylabel("share of tasks (%)")
+    ax.set_ylim(0, 100)
+    ax.set_title("each robot's share of the tasks reached so far", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
     if fsum is not None:
-        ax = fig.add_subplot(panels, 1, 3)
+        ax = axes[2]
         for i in range(data.n):
-            ax.plot(t, fsum[:, i], color=colors[i], lw=1.0)
-        ax.set_ylabel("Σ fitness w/o distance")
-    fig.axes[-1].set_xlabel("time (s)")
-    fig.suptitle("task allocation over time", fontsize=10)
-    fig.tight_layout()
+            _draw_series(ax, t, fsum[:, i], color=colors[i])
+        ax.set_ylabel(r"$F_{success} - F_{failure}$")
+        ax.set_title("sum of fitness functions excluding distance (dimensionless)", fontsize=9)
+    for ax in axes:
+        ax.grid(alpha=0.25)
+    if t.size:
+        axes[0].set_xlim(min(0.0, float(t[0])), float(t[-1]))
+    axes[-1].set_xlabel("time (s)")
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=min(data.n + 1, 6), fontsize=7)  # fmt: skip
+    fig.suptitle(f"{scenario_title(data)}: task allocation over time", fontsize=10)
     return fig
 
 

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from controllers.maps import GridSpec, coverage_grid
+from controllers.maps import GridSpec
 from mjswarm.outputs import write_json_atomic
 
 if TYPE_CHECKING:
@@ -105,8 +105,19 @@ def tasks_completed(sim: Simulation) -> np.ndarray | None:
     return out
 
 
+# Fig 60's sample coverage map has 81 cells (9 × 9) over the thesis's 100 m region at PSR = 10 m,
+# and Table 7's coverages are multiples of 1/81: the figures' map uses that cell, 100/9 m, scaled
+# with the primary-sensor range as §3.2.3.5's 2ρ·PSR is (docs/thesis-notes.md).
+FIG60_CELL_PER_PSR = 10.0 / 9.0
+
+
+def figure_grid(size: float, psr: float) -> GridSpec:
+    """The team coverage map's grid: cells of ``FIG60_CELL_PER_PSR`` · PSR m (9 × 9 at 100 m)."""
+    return GridSpec(size, FIG60_CELL_PER_PSR * psr)
+
+
 class VisitMap:
-    """Team coverage map on the coverage grid (cell 2ρ·PSR, ρ = 0.8, §3.2.3.5).
+    """Team coverage map on Fig 60's grid (:func:`figure_grid`, 9 × 9 cells on 100 m).
 
     Like each robot's own map (controllers/maps.py) it takes one entry per robot every
     ``period`` s (``maps.update_period``), so a cell's count, the height of Figs 22-23, is how
@@ -123,9 +134,7 @@ class VisitMap:
     def for_sim(cls, sim: Simulation) -> VisitMap:
         """The map for a simulation's region, primary-sensor range and map update period."""
         sc = sim.scenario
-        return cls(
-            coverage_grid(sc.world.size, sc.sensors.psr, sc.maps.rho), sc.maps.update_period, sim.dt
-        )
+        return cls(figure_grid(sc.world.size, sc.sensors.psr), sc.maps.update_period, sim.dt)
 
     def update(self, tick: int, positions: np.ndarray) -> None:
         """At a due ``tick``, add an entry for each robot at ``positions`` (n, ≥2) m."""

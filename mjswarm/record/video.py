@@ -8,11 +8,14 @@ which imports it) only when a renderer is made. Nothing is rendered unless a :cl
 loop pays no rendering cost otherwise.
 
 A frame is rendered every ``k = round(speed / (fps · dt))`` control ticks (at least 1), so the
-video plays ``k · dt · fps`` simulated seconds per second. Cameras: ``top`` (straight down over
-the region, +x right, +y up), ``track:ID`` (follows robot ID) and ``orbit`` (circles the region
-once every ``ORBIT_PERIOD`` s of video). Overlays are drawn into the scene: chassis coloured by
-state (free, manager, worker, faulty), primary-sensor range discs coloured by primary type,
-task markers coloured by state, and this tick's communication links.
+video plays ``k · dt · fps`` simulated seconds per second. Cameras: ``top`` (straight down, the
+region filling the frame's height, +x right, +y up), ``track:ID`` (looks at robot ID from a
+fixed direction), ``follow:ID`` (a chase camera behind robot ID, turning with its heading) and
+``orbit`` (circles the region once every ``ORBIT_PERIOD`` s of video). The scene gets the
+overlays of :mod:`mjswarm.record.overlays` (state colours, screen-sized robot markers, sensor
+rings on the terrain, task sources, communication links, light that shows relief) under the
+model's sky, and each frame the HUD of :mod:`mjswarm.record.hud` (clock, tasks, legend, robot
+ids).
 """
 
 from __future__ import annotations
@@ -27,14 +30,15 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
-from mjswarm.record.run_log import STATE_RGBA, TASK_RGBA, robot_states, task_sources
+from mjswarm.record.hud import HudInfo, RobotTag, draw_hud
+from mjswarm.record.run_log import robot_states
 
 if TYPE_CHECKING:
     from mjswarm.sim import RunResult, Simulation, TickRecord
 
 GL_BACKENDS = ("egl", "osmesa")
 ORBIT_PERIOD = 20.0  # s of video per revolution of the orbit camera
-RANGE_ALPHA = 0.18  # opacity of the primary-sensor range discs
+FOLLOW_TURN = 0.15  # fraction of the heading change a follow camera turns per frame (smoothing)
 _PROBE = (
     "import mujoco\n"
     "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"1\"/></worldbody></mujoco>')\n"
@@ -102,25 +106,26 @@ def loaded_gl_backend() -> str:
 
 @dataclass(frozen=True)
 class CameraSpec:
-    """A camera: ``top``, ``track`` (following robot ``robot``) or ``orbit``."""
+    """A camera: ``top``, ``track`` / ``follow`` (robot ``robot``) or ``orbit``."""
 
-    kind: Literal["top", "track", "orbit"] = "top"
+    kind: Literal["top", "track", "follow", "orbit"] = "top"
     robot: int = 0
 
 
 def parse_camera(text: str) -> CameraSpec:
-    """``top``, ``orbit`` or ``track:ID`` → CameraSpec; ValueError otherwise."""
+    """``top``, ``orbit``, ``track:ID`` or ``follow:ID`` → CameraSpec; ValueError otherwise."""
     text = text.strip().lower()
     if text in ("top", "orbit"):
         return CameraSpec(text)  # type: ignore[arg-type]
-    if text.startswith("track:"):
+    kind, _, rest = text.partition(":")
+    if kind in ("track", "follow"):
         try:
-            robot = int(text.split(":", 1)[1])
+            robot = int(rest)
         except ValueError:
             robot = -1
         if robot >= 0:
-            return CameraSpec("track", robot)
-    raise ValueError(f"expected top, orbit or track:ID (a robot id >= 0), got {text!r}")
+            return CameraSpec(kind, robot)  # type: ignore[arg-type]
+    raise ValueError(f"expected top, orbit, track:ID or follow:ID (a robot id >= 0), got {text!r}")
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -151,8 +156,9 @@ class SceneRenderer:
     """Renders a simulation's current state offscreen from one camera, with the overlays.
 
     ``size`` (width, height) px must fit the model's offscreen buffer; ``shadows`` are off by
-    default (they cost ~5x per frame on a CPU, Mesa llvmpipe). Raises VideoError when the model
-    or the GL backend cannot render.
+    default (they cost ~5x per frame on a CPU, Mesa llvmpipe); ``hud`` draws the HUD, showing
+    ``speed`` (simulated s per video s) when given. Raises VideoError when the model or the GL
+    backend cannot render.
     """
 
     def __init__(
@@ -161,12 +167,15 @@ class SceneRenderer:
         size: tuple[int, int],
         camera: CameraSpec = CameraSpec(),
         shadows: bool = False,
+        hud: bool = True,
+        speed: float | None = None,
     ) -> None:
         import mujoco
 
-        from mjswarm.robot import ROLE_RGBA
+        from mjswarm.record.overlays import Overlays
 
         self._mj = mujoco
+        self.hud, self.speed = hud, speed
         self.width, self.height = size
         self.camera = camera
         m = sim.model
@@ -176,9 +185,9 @@ class SceneRenderer:
                 f"video size {self.width}x{self.height} exceeds the model's offscreen buffer "
                 f"{off_w}x{off_h} (<visual><global offwidth offheight>)"
             )
-        if camera.kind == "track" and not 0 <= camera.robot < sim.n:
+        if camera.kind in ("track", "follow") and not 0 <= camera.robot < sim.n:
             raise VideoError(
-                f"camera track:{camera.robot}: expected a robot id in [0, {sim.n - 1}]"
+                f"camera {camera.kind}:{camera.robot}: expected a robot id in [0, {sim.n - 1}]"
             )
         try:
             self._renderer = mujoco.Renderer(m, self.height, self.width)
@@ -191,13 +200,9 @@ class SceneRenderer:
         if not shadows:
             self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         self.cam = self._make_camera(sim)
-        self._chassis = {int(g): i for i, g in enumerate(sim.backend.chassis_geom)}
-        self._psr = sim.scenario.sensors.psr
-        self._range_rgba = [
-            (*ROLE_RGBA[r.primary_type % len(ROLE_RGBA)][:3], RANGE_ALPHA) for r in sim.world.robots
-        ]
-        self._marker = 0.0 if camera.kind == "track" else max(0.4, sim.scenario.world.size / 120.0)
+        self.overlays = Overlays(sim, size)
         self._frame = np.empty((self.height, self.width, 3), dtype=np.uint8)
+        self.tags: tuple[RobotTag, ...] = ()  # the last frame's robots on screen (for the HUD)
 
     def _make_camera(self, sim: Simulation):
         mj = self._mj
@@ -214,98 +219,80 @@ class SceneRenderer:
             cam.elevation, cam.azimuth = -45.0, 90.0
             return cam
         cam.type = mj.mjtCamera.mjCAMERA_FREE
+        if self.camera.kind == "follow":  # behind the robot, looking along its heading
+            cam.distance = max(6.0, 1.3 * sim.scenario.sensors.psr)
+            cam.elevation = -25.0
+            cam.lookat[:] = sim.data.xpos[sim.backend.body[self.camera.robot]]
+            cam.azimuth = math.degrees(float(sim.backend.state().yaw[self.camera.robot]))
+            return cam
         cam.lookat[:] = (size / 2.0, size / 2.0, ground)
         if self.camera.kind == "top":  # azimuth 90°, looking down: +x right, +y up in the image
             cam.elevation, cam.azimuth = -90.0, 90.0
-            cam.distance = 0.54 * size / (math.tan(half_fov) * aspect) + (terrain.zmax - ground)
-        else:
+            cam.distance = 0.515 * size / (math.tan(half_fov) * aspect) + (terrain.zmax - ground)
+        else:  # the region (its diagonal as it turns) filling the frame's width and height
             cam.elevation, cam.azimuth = -35.0, 90.0
-            cam.distance = 0.75 * size / (math.tan(half_fov) * aspect)
+            wide = self.width / self.height
+            fit_w = 0.68 * size / (math.tan(half_fov) * wide)
+            fit_h = 0.68 * size * math.sin(math.radians(35.0)) / math.tan(half_fov)
+            cam.distance = max(fit_w, fit_h) + 0.3 * size
         return cam
 
     def render(self, sim: Simulation, outputs: list) -> np.ndarray:
-        """The current frame (height, width, 3) uint8; ``outputs`` give the robots' roles (the
-        array is reused by the next call)."""
+        """The current frame (height, width, 3) uint8 with the HUD; ``outputs`` give the robots'
+        roles (without the HUD the array is reused by the next call)."""
         r = self._renderer
+        if self.camera.kind == "follow":
+            self._follow(sim)
         r.update_scene(sim.data, self.cam)
-        _tone_lights(r.scene)
-        self._overlay(sim, r.scene, robot_states(sim, outputs))
-        return r.render(out=self._frame)
+        states = robot_states(sim, outputs)
+        self.overlays.add(sim, r.scene, states)
+        frame = r.render(out=self._frame)
+        self.tags = self._tags(r.scene, states)
+        if not self.hud:
+            return frame
+        return draw_hud(frame, self.hud_info(sim))
+
+    def hud_info(self, sim: Simulation) -> HudInfo:
+        """What the HUD shows for the simulation's current state and the last frame's robots."""
+        tasks = sim.tasks.summary()
+        return HudInfo(
+            scenario=sim.scenario.name,
+            t=float(sim.time),
+            speed=self.speed,
+            tasks_done=int(tasks.get("completed_tasks", 0)),
+            tasks_active=int(tasks.get("active", 0)),
+            robots=self.tags,
+        )
+
+    def _tags(self, scn, states: list[str]) -> tuple[RobotTag, ...]:
+        from mjswarm.record.overlays import project, screen_scale
+
+        ov = self.overlays
+        centers = ov.marker_center
+        px, front = project(scn, centers, ov.fovy, (self.width, self.height))
+        per_px = screen_scale(scn, centers, ov.fovy, self.height)
+        return tuple(
+            RobotTag(
+                i,
+                states[i],
+                (float(px[i, 0]), float(px[i, 1])) if front[i] else None,
+                float(ov.marker_radius[i] / per_px[i]) if ov.marker_radius[i] > 0 else 6.0,
+            )  # fmt: skip
+            for i in range(len(states))
+        )
+
+    def _follow(self, sim: Simulation) -> None:
+        """Move the follow camera to its robot and turn it part of the way to its heading."""
+        i = self.camera.robot
+        self.cam.lookat[:] = sim.data.xpos[sim.backend.body[i]]
+        want = math.degrees(float(sim.backend.state().yaw[i]))
+        turn = (want - self.cam.azimuth + 180.0) % 360.0 - 180.0
+        self.cam.azimuth = (self.cam.azimuth + FOLLOW_TURN * turn) % 360.0
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-    def _overlay(self, sim: Simulation, scn, states: list[str]) -> None:
-        mj = self._mj
-        obj_geom = int(mj.mjtObj.mjOBJ_GEOM)
-        for g in range(scn.ngeom):
-            geom = scn.geoms[g]
-            if geom.objtype == obj_geom and geom.objid in self._chassis:
-                geom.rgba[:] = STATE_RGBA[states[self._chassis[geom.objid]]]
-                geom.specular = 0.0
-        pos = sim.data.xpos[sim.backend.body]
-        eye = np.eye(3).ravel()
-        cyl = mj.mjtGeom.mjGEOM_CYLINDER
-        for i in range(sim.n):
-            x, y, z = pos[i]
-            self._add(scn, cyl, (self._psr, 0.01, 0.0), (x, y, z - 0.08), eye, self._range_rgba[i])
-            if self._marker > 0:
-                self._add(
-                    scn, cyl, (self._marker, 0.05, 0.0), (x, y, z + 0.6), eye, STATE_RGBA[states[i]]
-                )
-        task_r = max(0.5, self._marker)
-        for src, state in task_sources(sim):
-            x, y, z = (float(v) for v in src.position)
-            self._add(scn, cyl, (task_r, 0.75, 0.0), (x, y, z + 0.75), eye, TASK_RGBA[state])
-        lift = np.array([0.0, 0.0, 0.5])
-        for a, b in getattr(sim, "comm_links", None) or ():
-            if scn.ngeom >= scn.maxgeom:
-                break
-            g = scn.geoms[scn.ngeom]
-            mj.mjv_initGeom(
-                g,
-                mj.mjtGeom.mjGEOM_LINE,
-                np.zeros(3),
-                np.zeros(3),
-                eye,
-                np.array([0.5, 0.8, 1.0, 0.9], dtype=np.float32),
-            )
-            mj.mjv_connector(g, mj.mjtGeom.mjGEOM_LINE, 2.0, pos[a] + lift, pos[b] + lift)
-            scn.ngeom += 1
-
-    def _add(self, scn, kind, size, pos, mat, rgba) -> None:
-        if scn.ngeom >= scn.maxgeom:
-            return
-        geom = scn.geoms[scn.ngeom]
-        self._mj.mjv_initGeom(
-            geom,
-            kind,
-            np.asarray(size, dtype=float),
-            np.asarray(pos, dtype=float),
-            mat,
-            np.asarray(rgba, dtype=np.float32),
-        )
-        geom.specular = 0.0  # keep the state colour readable under bright light
-        scn.ngeom += 1
-
-
-def _tone_lights(scn, total: float = 0.95) -> None:
-    """Scale the scene's lights so ambient + diffuse sum to at most ``total``: the arena's
-    headlight and sun together saturate colours seen from above, which hides state colours."""
-    lit = sum(
-        float(np.mean(scn.lights[k].ambient) + np.mean(scn.lights[k].diffuse))
-        for k in range(scn.nlight)
-    )
-    if lit <= total:
-        return
-    f = total / lit
-    for k in range(scn.nlight):
-        light = scn.lights[k]
-        light.ambient[:] = np.asarray(light.ambient) * f
-        light.diffuse[:] = np.asarray(light.diffuse) * f
-        light.specular[:] = np.asarray(light.specular) * f
 
 
 class VideoRecorder:
@@ -342,8 +329,9 @@ class VideoRecorder:
     def on_start(self, sim: Simulation) -> None:
         import imageio_ffmpeg
 
-        self._scene = SceneRenderer(sim, self.size, self.camera, self.shadows)
         self._k = frame_stride(sim.dt, self.fps, self.speed)
+        played = self._k * sim.dt * self.fps  # the speed-up whole ticks per frame give
+        self._scene = SceneRenderer(sim, self.size, self.camera, self.shadows, speed=played)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = imageio_ffmpeg.write_frames(
             str(self.path),

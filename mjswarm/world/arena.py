@@ -113,6 +113,11 @@ def _add_scenery(root: mjcf.RootElement, size: float) -> None:
     getattr(root.visual, "global").offwidth = 1920
     getattr(root.visual, "global").offheight = 1080
     root.visual.map.zfar = 50.0
+    # A sky for rendered views (video, viewer): a vertical gradient, small so it costs nothing.
+    root.asset.add(
+        "texture", name="sky", type="skybox", builtin="gradient",
+        rgb1=(0.50, 0.68, 0.88), rgb2=(0.93, 0.95, 0.98), width=32, height=192,
+    )  # fmt: skip
     root.statistic.extent = size
     root.statistic.center = (size / 2, size / 2, 0.0)
     root.worldbody.add(

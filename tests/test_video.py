@@ -59,7 +59,7 @@ def test_top_view_shows_state_colours_with_x_right_and_y_up():
             [*SMALL, "swarm.start=fixed", "swarm.positions=[[5.0, 15.0], [15.0, 5.0]]"]
         )
     )
-    renderer = SceneRenderer(sim, (320, 240), CameraSpec("top"))
+    renderer = SceneRenderer(sim, (320, 240), CameraSpec("top"), hud=False)  # no legend swatches
     outputs = [ControlOutput(WheelCommand(0, 0), role="manager"), ControlOutput(WheelCommand(0, 0))]
     sim.faulty = np.array([False, True])  # the fault schedule's mask (robot 1 faulty)
     img = renderer.render(sim, outputs).astype(int)
@@ -100,10 +100,11 @@ def test_bad_size_camera_and_robot_are_clear_errors():
     assert (
         parse_camera("track:3") == CameraSpec("track", 3) and parse_camera("orbit").kind == "orbit"
     )
+    assert parse_camera("follow:2") == CameraSpec("follow", 2)
     for bad in ("641x480", "big", "8x8"):
         with pytest.raises(ValueError):
             parse_size(bad)
-    for bad in ("side", "track:x", "track:-1"):
+    for bad in ("side", "track:x", "track:-1", "follow", "follow:-2"):
         with pytest.raises(ValueError):
             parse_camera(bad)
     sim = Simulation(default_scenario(SMALL))
@@ -111,6 +112,8 @@ def test_bad_size_camera_and_robot_are_clear_errors():
         SceneRenderer(sim, (3840, 2160))
     with pytest.raises(VideoError, match="track:5"):
         SceneRenderer(sim, (64, 48), CameraSpec("track", 5))
+    with pytest.raises(VideoError, match="follow:2"):
+        SceneRenderer(sim, (64, 48), CameraSpec("follow", 2))
 
 
 def test_frames_are_taken_every_k_ticks_for_the_chosen_speed():
@@ -130,3 +133,79 @@ def test_cli_video_falls_back_from_a_broken_gl_backend(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "MUJOCO_GL=not-a-backend failed; using egl" in proc.stderr
     assert len(_decode(out)) == 11
+
+
+# Five robots spread over the default 100 m region, one in each state and a second manager.
+SPREAD = ["swarm.start=fixed", "swarm.positions=[[20.0, 20.0], [80.0, 25.0], [50.0, 50.0], [25.0, 80.0], [75.0, 78.0]]"]  # fmt: skip
+ROLES = ["manager", "worker", "free", "free", "manager"]
+# Which channel dominates a state's lit colour (STATE_RGBA), as a test on a pixel (r, g, b).
+LOOKS = {
+    "manager": lambda r, g, b: r > g + 40 and g > b + 40,  # orange
+    "worker": lambda r, g, b: g > r + 40 and g > b + 30,  # green
+    "faulty": lambda r, g, b: r > g + 60 and r > b + 60,  # red
+    "free": lambda r, g, b: b > r + 5 and b >= g,  # bluish grey (the ground is yellow-green)
+}
+
+
+def test_hd_frame_of_the_default_scenario_shows_every_robot_its_id_and_the_clock():
+    from mjswarm.record.colors import robot_rgb
+
+    sim = Simulation(default_scenario(SPREAD))
+    sim.faulty = np.array([False, False, False, True, False])  # robot 3 faulty
+    outputs = [ControlOutput(WheelCommand(0, 0), role=r) for r in ROLES]
+    renderer = SceneRenderer(sim, (1280, 720), CameraSpec("top"), speed=10.0)
+    img = renderer.render(sim, outputs).astype(int)
+    plain = SceneRenderer(sim, (1280, 720), CameraSpec("top"), hud=False).render(sim, outputs)
+    states = [t.state for t in renderer.tags]
+    assert states == ["manager", "worker", "free", "faulty", "manager"]
+    for tag in renderer.tags:
+        x, y = (int(round(v)) for v in tag.pixel)
+        assert tag.radius_px >= 8  # a marker, not a 3-pixel robot
+        patch = plain[y - 3 : y + 4, x - 3 : x + 4].reshape(-1, 3).astype(int)
+        looks = LOOKS[tag.state]
+        assert sum(looks(*p) for p in patch) >= 0.6 * len(patch), (tag, patch.mean(axis=0))
+        # its id tag (filled with the robot's colour) lies within ~6 marker radii
+        near = img[max(0, y - 80) : y + 80, max(0, x - 80) : x + 80]
+        ident = np.all(np.abs(near - np.array(robot_rgb(tag.robot))) <= 25, axis=2)
+        assert ident.sum() >= 60, tag
+    # the HUD: a dark panel with bright text at the top left (the clock) that the plain frame lacks
+    panel, bare = img[20:130, 20:250], plain[20:130, 20:250].astype(int)
+    assert np.abs(panel - bare).sum(axis=2).mean() > 30
+    assert (panel.min(axis=2) > 220).sum() > 400  # white clock digits
+    renderer.close()
+
+
+def test_id_tags_of_clustered_robots_do_not_cover_each_other():
+    from PIL import Image, ImageDraw
+
+    from mjswarm.record.hud import RobotTag, _font, _overlaps, _place_tags
+
+    d = ImageDraw.Draw(Image.new("RGB", (1280, 720)))
+    robots = tuple(
+        RobotTag(i, "free", (640 + 9 * (i % 3), 360 + 9 * (i // 3)), 9.0) for i in range(5)
+    )
+    placed = _place_tags(d, robots, _font(17, bold=True), 1.0, (1280, 720))
+    rects = [rect for _, rect, _ in placed]
+    assert len(rects) == 5
+    assert not any(_overlaps(a, b) for i, a in enumerate(rects) for b in rects[i + 1 :])
+    for r, rect, leader in placed:
+        assert leader[0] == r.pixel  # each tag points at its own marker
+        cx, cy = (rect[0] + rect[2]) / 2, (rect[1] + rect[3]) / 2
+        assert np.hypot(cx - r.pixel[0], cy - r.pixel[1]) < 120
+
+
+def test_follow_camera_turns_towards_its_robots_heading():
+    sim = Simulation(default_scenario([*SMALL, "swarm.start=fixed", "swarm.positions=[[5.0, 10.0], [15.0, 10.0]]", "swarm.start_yaw=60.0"]))  # fmt: skip
+    renderer = SceneRenderer(sim, (64, 48), CameraSpec("follow", 1), hud=False)
+    renderer.cam.azimuth = 0.0
+    turns = []
+    for _ in range(30):
+        renderer.render(sim, [])
+        turns.append(renderer.cam.azimuth)
+    np.testing.assert_allclose(
+        renderer.cam.lookat[:2], sim.data.xpos[sim.backend.body[1]][:2], atol=0.05
+    )
+    assert np.all(np.diff(turns) > 0) and turns[-1] == pytest.approx(
+        np.degrees(sim.backend.state().yaw[1]), abs=2.0
+    )
+    renderer.close()

@@ -16,7 +16,6 @@ import numpy as np
 
 from mjswarm.record.colors import robot_rgb
 from mjswarm.record.run_log import STATE_RGBA, TASK_RGBA
-from mjswarm.robot import ROLE_RGBA
 
 PANEL_RGBA = (12, 16, 24, 185)  # translucent dark panels
 TEXT = (240, 240, 240)
@@ -37,7 +36,8 @@ class RobotTag:
 @dataclass(frozen=True)
 class HudInfo:
     """What the HUD shows: scenario name, simulated time ``t`` s, video speed-up (simulated s
-    per video s, None for a still), tasks completed and active, and the robots."""
+    per video s, None for a still), tasks completed and active, the robots, and the colour of
+    the sensor rings (RGBA in [0, 1])."""
 
     scenario: str
     t: float
@@ -45,6 +45,7 @@ class HudInfo:
     tasks_done: int
     tasks_active: int
     robots: tuple[RobotTag, ...]
+    ring_rgba: tuple[float, ...] = (0.2, 0.45, 0.8, 1.0)
 
 
 @functools.cache
@@ -107,7 +108,7 @@ def draw_hud(frame: np.ndarray, info: HudInfo) -> np.ndarray:
     entries: list[tuple[str, tuple[int, int, int], str]] = []
     entries += [(f"robot {s}", _rgb(c), "dot") for s, c in STATE_RGBA.items()]
     entries += [(f"task {s}", _rgb(c), "box") for s, c in TASK_RGBA.items()]
-    entries += [("sensor range (PSR)", _rgb(ROLE_RGBA[0]), "ring")]
+    entries += [("sensor range (PSR)", _rgb(info.ring_rgba), "ring")]
     n_rows = len(entries) + 1 + len(info.robots)
     x0 = w - pad - panel_w
     y = pad

@@ -92,7 +92,7 @@ class Overlays:
         hfield = int(mujoco.mjtGeom.mjGEOM_HFIELD)
         self._ground = {g for g in range(m.ngeom) if int(m.geom_type[g]) == hfield}
         self._psr = float(sim.scenario.sensors.psr)
-        self._ring_rgba = [
+        self.ring_rgba = [
             (*ROLE_RGBA[r.primary_type % len(ROLE_RGBA)][:3], RING_ALPHA) for r in sim.world.robots
         ]
         a = np.linspace(0.0, 2.0 * math.pi, RING_SEGMENTS + 1)
@@ -121,7 +121,7 @@ class Overlays:
         eye = np.eye(3).ravel()
         sphere, cyl = mj.mjtGeom.mjGEOM_SPHERE, mj.mjtGeom.mjGEOM_CYLINDER
         for i in range(sim.n):
-            self._ring(scn, pos[i], max(0.04, RING_PX * scale[i]), self._ring_rgba[i])
+            self._ring(scn, pos[i], max(0.04, RING_PX * scale[i]), self.ring_rgba[i])
         for a, b in getattr(sim, "comm_links", None) or ():
             r = max(0.03, LINK_PX * float(np.mean(scale[[a, b]])))
             self._capsule(scn, pos[a] + (0, 0, 0.5), pos[b] + (0, 0, 0.5), r, LINK_RGBA)

@@ -262,6 +262,7 @@ class SceneRenderer:
             tasks_done=int(tasks.get("completed_tasks", 0)),
             tasks_active=int(tasks.get("active", 0)),
             robots=self.tags,
+            ring_rgba=self.overlays.ring_rgba[0],
         )
 
     def _tags(self, scn, states: list[str]) -> tuple[RobotTag, ...]:

@@ -14,8 +14,10 @@ from mjswarm.record.plots import (
     fitness_sum_excluding_distance,
     load_run,
     make_figures,
+    plot_fitness,
     plot_paths,
     plot_tasks,
+    scenario_title,
 )
 from mjswarm.record.run_log import ROBOT_STATES, RunLog, VisitMap
 from mjswarm.scenario import default_scenario
@@ -149,3 +151,74 @@ def test_tasks_figure_shows_totals_and_percentages():
     pct = np.array([ln.get_ydata() for ln in fig.axes[1].lines[:2]])
     np.testing.assert_allclose(pct.sum(axis=0), 100.0)
     np.testing.assert_allclose(pct[1], [0.0, 50.0, 62.5])
+
+
+def test_figures_name_the_scenario_that_ran(tmp_path):
+    out, _ = _finished_run(tmp_path, ["world.obstacles.density=0.02"])
+    data = load_run(out)
+    title = scenario_title(data)
+    assert title.startswith("table11-default with ") and "world.obstacles.density=0.02" in title
+    data.scenario["source"] = "/some/where/obstacle_dense.toml"
+    data.scenario["name"] = "obstacle-dense"
+    assert scenario_title(data) == "obstacle-dense (obstacle_dense.toml)"
+    fig = plot_paths(data)
+    assert "obstacle-dense (obstacle_dense.toml)" in fig.axes[0].get_title()
+
+
+def test_fitness_figure_titles_terms_in_full_and_draws_gaps_as_points(tmp_path):
+    out, _ = _finished_run(tmp_path, ["tasks.specs=[]"])
+    data = load_run(out)
+    k = data.meta["fitness_terms"].index("distance")
+    data.log["fitness"][::2, 0, k] = np.nan  # defined only at every other sample
+    fig = plot_fitness(data)
+    axes = [ax for ax in fig.axes if ax.get_visible()]
+    titles = [ax.get_title() for ax in axes]
+    assert "target reaching frequency" in titles and "communication failure frequency" in titles
+    assert "obstacle avoidance success" in titles and all(ax.get_ylabel() for ax in axes)
+    dist = axes[data.meta["fitness_terms"].index("distance")]
+    for line in dist.lines:
+        y = np.asarray(line.get_ydata(), dtype=float)
+        assert np.isfinite(y).all()  # no NaN-broken line
+    gappy = [ln for ln in dist.lines if ln.get_label() == "robot 0"][0]
+    assert gappy.get_linestyle() == "None" and gappy.get_marker() == "."
+    # every panel on one time axis
+    assert len({ax.get_xlim() for ax in axes}) == 1
+
+
+def test_tasks_panels_share_one_time_axis():
+    t = np.array([100.0, 200.0, 300.0])
+    log = {"time": t, "tasks_completed": np.array([[0, 0], [0, 2], [3, 5]]),
+           "fitness": np.zeros((3, 2, 0)), "state": np.zeros((3, 2), int)}  # fmt: skip
+    meta = {"fitness_terms": [], "robot_states": list(ROBOT_STATES)}
+    fig = plot_tasks(RunData({}, None, t, np.zeros((3, 2, 4)), log, meta))
+    assert fig.axes[0].get_xlim() == fig.axes[1].get_xlim() == (0.0, 300.0)
+
+
+def test_paths_show_every_terrain_cell_even_at_the_minimum_height(tmp_path):
+    out, _ = _finished_run(
+        tmp_path,
+        ["world.terrain.kind='hills'", "world.terrain.hills=1", "world.terrain.hill_radius=25.0"],
+    )
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = plot_paths(load_run(out))
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    img = np.asarray(canvas.buffer_rgba())[..., :3].astype(int)
+    ax = fig.axes[0]
+    (x0, y0), (x1, y1) = ax.transData.transform([(5, 5), (95, 95)])
+    h = img.shape[0]
+    inside = img[int(h - y1) : int(h - y0), int(x0) : int(x1)]
+    white = (inside.min(axis=2) >= 250).mean()
+    assert white < 0.002  # neither the flat ground nor the hilltop is left white
+
+
+def test_robot_colours_match_across_figures(tmp_path):
+    from mjswarm.record.colors import robot_color
+
+    out, _ = _finished_run(tmp_path, ["tasks.specs=[]"])
+    data = load_run(out)
+    for fig in (plot_paths(data), plot_fitness(data)):
+        for i in range(data.n):
+            lines = [ln for ax in fig.axes for ln in ax.lines if ln.get_label() == f"robot {i}"]
+            assert lines and all(ln.get_color() == robot_color(i) for ln in lines)

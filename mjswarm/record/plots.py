@@ -23,11 +23,14 @@ from __future__ import annotations
 
 import json
 import math
+import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon, Rectangle
 
@@ -37,6 +40,8 @@ from mjswarm.record.run_log import load_run_log
 from mjswarm.scenario import default_scenario
 
 _DPI = 120
+# gist_earth without its black bottom and white top: no terrain height reads as a hole
+_TERRAIN_CMAP = ListedColormap(colormaps["gist_earth"](np.linspace(0.18, 0.82, 256)))
 # Fitness terms of the run log (controllers/planner): title (the thesis's name) and y label.
 # Fitness values are dimensionless scores (§4.2.2.7).
 FITNESS_LABELS = {
@@ -137,6 +142,11 @@ def changed_keys(scenario: dict[str, Any]) -> list[str]:
     ]
 
 
+def _titled(what: str, data: RunData, width: int = 100) -> str:
+    """A figure's title: what it shows, then the scenario that ran (wrapped to ``width``)."""
+    return what + "\n" + "\n".join(textwrap.wrap(scenario_title(data), width))
+
+
 def scenario_title(data: RunData) -> str:
     """What ran: the scenario's name with its file, or with the keys changed from the
     embedded default (--set on the default scenario)."""
@@ -149,7 +159,7 @@ def scenario_title(data: RunData) -> str:
     changed = [c for c in changed_keys(sc) if not c.startswith("name=")]
     if not changed:
         return name
-    more = f" +{len(changed) - 3} more" if len(changed) > 3 else ""
+    more = f" (+{len(changed) - 3} more)" if len(changed) > 3 else ""
     return f"{name} with " + ", ".join(changed[:3]) + more
 
 
@@ -169,7 +179,7 @@ def _draw_scenery(ax, data: RunData) -> None:
             heights,
             extent=(tx0, tx1, ty0, ty1),
             origin="lower",
-            cmap="gist_earth",
+            cmap=_TERRAIN_CMAP,
             alpha=0.5,
             interpolation="bilinear",
         )
@@ -235,10 +245,10 @@ def plot_paths(data: RunData) -> Figure:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     t_end = data.time[-1] if len(data.time) else 0.0
-    title = f"{scenario_title(data)}: robot paths, 0–{t_end:g} s (o start, ■ end)"
+    title = f"robot paths, 0–{t_end:g} s (o start, ■ end)"
     if data.log is not None and len(data.log["coverage"]):
         title += f", coverage {100 * data.log['coverage'][-1]:.0f}%"
-    ax.set_title(title, fontsize=9)
+    ax.set_title(_titled(title, data), fontsize=9)
     if data.n <= 12:
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
@@ -254,7 +264,8 @@ def plot_coverage_map(data: RunData) -> Figure:
         float(log["coverage_cell"]),
     )
     picks = sorted({int(np.searchsorted(snap_t, snap_t[-1] / 2.0)), len(snap_t) - 1})
-    fig = Figure(figsize=(6 * len(picks), 5))
+    fig = Figure(figsize=(6 * len(picks), 5.4))
+    fig.subplots_adjust(left=0.02, right=0.95, bottom=0.04, top=0.84, wspace=0.1)
     zmax = max(1, int(snaps[picks[-1]].max()))
     for k, s in enumerate(picks):
         counts = snaps[s]
@@ -286,8 +297,11 @@ def plot_coverage_map(data: RunData) -> Figure:
         ax.set_zlim(0, zmax)
     m = snaps.shape[1]
     fig.suptitle(
-        f"{scenario_title(data)}: team coverage map, {m} × {m} cells of {cell:.3g} m "
-        "(height = entries, one per robot per map update)",
+        _titled(
+            f"team coverage map, {m} × {m} cells of {cell:.3g} m "
+            "(height = entries, one per robot per map update)",
+            data,
+        ),
         fontsize=10,
     )
     return fig
@@ -338,8 +352,11 @@ def plot_fitness(data: RunData) -> Figure:
     best = max(handles, key=lambda h: len(h[1]))
     fig.legend(*best, loc="outside lower center", ncol=min(data.n, 6), fontsize=7)
     fig.suptitle(
-        f"{scenario_title(data)}: fitness functions per robot (dimensionless)"
-        + (", faulty robot in red" if data.faulty().any() else ""),
+        _titled(
+            "fitness functions per robot (dimensionless)"
+            + (", faulty robot in red" if data.faulty().any() else ""),
+            data,
+        ),
         fontsize=10,
     )
     return fig
@@ -396,7 +413,7 @@ def plot_tasks(data: RunData) -> Figure:
         axes[0].set_xlim(min(0.0, float(t[0])), float(t[-1]))
     axes[-1].set_xlabel("time (s)")
     fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=min(data.n + 1, 6), fontsize=7)  # fmt: skip
-    fig.suptitle(f"{scenario_title(data)}: task allocation over time", fontsize=10)
+    fig.suptitle(_titled("task allocation over time", data), fontsize=10)
     return fig
 
 

@@ -121,8 +121,11 @@ def _add_record_options(p: argparse.ArgumentParser) -> None:
         "--camera",
         type=_arg_type(parse_camera, "camera"),
         default="top",
-        metavar="top|track:ID|orbit",
-        help="video camera: top-down over the region, tracking robot ID, or orbiting (default: top)",
+        metavar="top|orbit|track:ID|follow:ID",
+        help=(
+            "video camera: top-down over the region, orbiting it, looking at robot ID, or "
+            "following behind robot ID (default: top)"
+        ),
     )
 
 

@@ -202,14 +202,18 @@ def version_line() -> str:
     return f"mjswarm {__version__} (mujoco {version('mujoco')}, Python {py})"
 
 
-def final_line(result, out: Path, args: argparse.Namespace) -> str:
-    """The last line of ``mjswarm run``: the outcome and every file the run wrote."""
+def final_line(
+    result, out: Path, args: argparse.Namespace, video_speed: float | None = None
+) -> str:
+    """The last line of ``mjswarm run``: the outcome and every file the run wrote;
+    ``video_speed`` is the speed-up the video actually plays (whole ticks per frame)."""
     rate = result.sim_time / result.wall_time if result.wall_time > 0 else float("inf")
     names = ("summary.json", "scenario.json", "trajectory.npz", "timeseries.npz", "timeseries.json")
     wrote = [n for n in names if (out / n).is_file()]
     parts = [f"{out}/{{{', '.join(wrote)}}}"]
     if args.video and Path(args.video).is_file():
-        parts.append(f"video {args.video} ({args.video_speed:g}× speed-up, {args.video_fps:g} fps)")
+        speed = args.video_speed if video_speed is None else video_speed
+        parts.append(f"video {args.video} ({speed:g}× speed-up, {args.video_fps:g} fps)")
     if args.rerun and Path(args.rerun).is_file():
         parts.append(f"Rerun {args.rerun}")
     return (
@@ -246,7 +250,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     for note in (n for r in sim.recorders for n in getattr(r, "notes", ())):
         print(f"note: {note}", file=sys.stderr)
     if not args.quiet:
-        print(final_line(result, out, args), file=sys.stderr)
+        played = [r.played for r in sim.recorders if hasattr(r, "played")]
+        print(final_line(result, out, args, played[0] if played else None), file=sys.stderr)
     if result.status != "ok":
         print(f"error: run {result.status}: {result.reason}", file=sys.stderr)
         return EXIT_FAILED

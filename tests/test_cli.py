@@ -111,5 +111,6 @@ def test_final_line_names_every_file_the_run_wrote(tmp_path):
     assert all(name in line for name in names) and "timeseries.json" not in line
     assert str(video) in line and "10× speed-up" in line and str(rrd) in line
     assert "10.0× real time" in line
+    assert "9× speed-up" in final_line(RunResult("ok", None, 60.0, 6.0), out, args, 9.0)
     bare = final_line(RunResult("ok", None, 60.0, 6.0), out, Namespace(video=None, rerun=None))
     assert "video" not in bare and "Rerun" not in bare

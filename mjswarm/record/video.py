@@ -324,6 +324,7 @@ class VideoRecorder:
         self.crf = crf
         self.shadows = shadows
         self.frames = 0
+        self.played = speed  # simulated s per video s actually played (set by on_start)
         self._scene: SceneRenderer | None = None
         self._writer = None
 
@@ -331,8 +332,8 @@ class VideoRecorder:
         import imageio_ffmpeg
 
         self._k = frame_stride(sim.dt, self.fps, self.speed)
-        played = self._k * sim.dt * self.fps  # the speed-up whole ticks per frame give
-        self._scene = SceneRenderer(sim, self.size, self.camera, self.shadows, speed=played)
+        self.played = self._k * sim.dt * self.fps  # the speed-up whole ticks per frame give
+        self._scene = SceneRenderer(sim, self.size, self.camera, self.shadows, speed=self.played)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = imageio_ffmpeg.write_frames(
             str(self.path),

@@ -121,8 +121,11 @@ def _add_record_options(p: argparse.ArgumentParser) -> None:
         "--camera",
         type=_arg_type(parse_camera, "camera"),
         default="top",
-        metavar="top|track:ID|orbit",
-        help="video camera: top-down over the region, tracking robot ID, or orbiting (default: top)",
+        metavar="top|orbit|track:ID|follow:ID",
+        help=(
+            "video camera: top-down over the region, orbiting it, looking at robot ID, or "
+            "following behind robot ID (default: top)"
+        ),
     )
 
 
@@ -180,12 +183,43 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mjswarm", description="MuJoCo swarm simulator (Akın 2005)")
+    parser.add_argument("--version", action="version", version=version_line())
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_run(sub)
     _add_bench(sub)
     _add_plot(sub)
     _add_experiment(sub)
     return parser
+
+
+def version_line() -> str:
+    """``mjswarm X.Y.Z (mujoco A.B.C, Python D.E)`` from the installed package metadata."""
+    from importlib.metadata import version
+
+    from mjswarm import __version__
+
+    py = ".".join(str(v) for v in sys.version_info[:3])
+    return f"mjswarm {__version__} (mujoco {version('mujoco')}, Python {py})"
+
+
+def final_line(
+    result, out: Path, args: argparse.Namespace, video_speed: float | None = None
+) -> str:
+    """The last line of ``mjswarm run``: the outcome and every file the run wrote;
+    ``video_speed`` is the speed-up the video actually plays (whole ticks per frame)."""
+    rate = result.sim_time / result.wall_time if result.wall_time > 0 else float("inf")
+    names = ("summary.json", "scenario.json", "trajectory.npz", "timeseries.npz", "timeseries.json")
+    wrote = [n for n in names if (out / n).is_file()]
+    parts = [f"{out}/{{{', '.join(wrote)}}}"]
+    if args.video and Path(args.video).is_file():
+        speed = args.video_speed if video_speed is None else video_speed
+        parts.append(f"video {args.video} ({speed:g}× speed-up, {args.video_fps:g} fps)")
+    if args.rerun and Path(args.rerun).is_file():
+        parts.append(f"Rerun {args.rerun}")
+    return (
+        f"{result.status}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s "
+        f"({rate:.1f}× real time) → " + "; ".join(parts)
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -216,11 +250,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     for note in (n for r in sim.recorders for n in getattr(r, "notes", ())):
         print(f"note: {note}", file=sys.stderr)
     if not args.quiet:
-        print(
-            f"{result.status}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s "
-            f"→ {out / 'summary.json'}",
-            file=sys.stderr,
-        )
+        played = [r.played for r in sim.recorders if hasattr(r, "played")]
+        print(final_line(result, out, args, played[0] if played else None), file=sys.stderr)
     if result.status != "ok":
         print(f"error: run {result.status}: {result.reason}", file=sys.stderr)
         return EXIT_FAILED

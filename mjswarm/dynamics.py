@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from mjswarm.world.arena import World
+from mjswarm.world.groups import GROUP_TERRAIN
 
 _WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -39,7 +40,8 @@ class Unstable(RuntimeError):
 class RobotState:
     """All robots' state, vectorised: ``position`` (n,3) m of the axle midpoint, ``yaw`` (n,)
     rad, ``heading`` (n,3) chassis forward unit vectors, ``velocity`` (n,3) m/s,
-    ``wheel_speeds`` (n,2) rad/s, ``chassis_contact`` (n,) bool."""
+    ``wheel_speeds`` (n,2) rad/s, ``chassis_contact`` (n,) bool (with an obstacle, wall or
+    robot; not the ground), ``quat`` (n,4) chassis orientation w, x, y, z."""
 
     position: np.ndarray
     yaw: np.ndarray
@@ -47,6 +49,14 @@ class RobotState:
     velocity: np.ndarray
     wheel_speeds: np.ndarray
     chassis_contact: np.ndarray
+    quat: np.ndarray
+
+    @property
+    def up_z(self) -> np.ndarray:
+        """(n,) z component of each chassis's up axis: 1 upright on level ground, cos of the
+        tilt in general, negative upside down."""
+        q = self.quat
+        return 1.0 - 2.0 * (q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2])
 
 
 class Backend(Protocol):
@@ -71,7 +81,7 @@ class MujocoBackend:
     """Steps a compiled world in MuJoCo; accounts energy and chassis collisions per robot.
 
     Energy is ∫ Σ|τ·ω| dt over each robot's wheel actuators (J). A collision is a chassis
-    contact with an obstacle, wall or another chassis that begins after at least
+    contact with an obstacle, wall or another chassis (not the ground) that begins after at least
     ``COLLISION_GAP`` s without one (so the bounces of one impact count once).
     """
 
@@ -100,6 +110,7 @@ class MujocoBackend:
         self._geom_robot = np.full(m.ngeom, -1)
         self._geom_robot[self.chassis_geom] = np.arange(n)
         self._is_chassis = self._geom_robot >= 0  # (ngeom,) bool
+        self._is_ground = m.geom_group == GROUP_TERRAIN  # (ngeom,) bool
         # gather indices for state(): chassis heading (xmat column 0) and root linear velocity
         self._heading_idx = (self.body[:, None] * 9 + np.array([0, 3, 6])).ravel()
         self._vel_idx = self.qvel_adr[:, None] + np.arange(3)  # (n, 3)
@@ -160,6 +171,11 @@ class MujocoBackend:
         geoms = d.contact.geom  # (ncon, 2)
         if not np.count_nonzero(self._is_chassis[geoms]):
             return  # no chassis touches anything: nothing to count or remember
+        ground = self._is_ground[geoms].any(axis=1)
+        if ground.any():  # a chassis resting on the ground is no collision
+            geoms = geoms[~ground]
+            if not np.count_nonzero(self._is_chassis[geoms]):
+                return
         now = np.zeros(self.n, dtype=bool)
         hit = self._geom_robot[geoms]  # (ncon, 2)
         now[hit[hit >= 0]] = True
@@ -193,4 +209,5 @@ class MujocoBackend:
         yaw = np.arctan2(heading[:, 1], heading[:, 0])
         vel = d.qvel[self._vel_idx]
         wheels = d.qvel[self.wheel_dof]
-        return RobotState(pos, yaw, heading, vel, wheels, self._tick_contact.copy())
+        quat = d.xquat[self.body]
+        return RobotState(pos, yaw, heading, vel, wheels, self._tick_contact.copy(), quat)

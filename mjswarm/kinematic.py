@@ -313,4 +313,5 @@ class KinematicBackend:
             self._velocity.copy(),
             self._applied.copy(),
             self._tick_contact.copy(),
+            d.xquat[self.body].copy(),
         )

@@ -24,13 +24,16 @@ __all__ = ["Scenario", "ScenarioError", "load_scenario", "default_scenario", "pa
 
 @dataclass(frozen=True)
 class RunConfig:
-    """``duration`` s; ``control_hz`` control ticks per s (thesis: 10 Hz); ``physics_dt`` s."""
+    """``duration`` s; ``control_hz`` control ticks per s (thesis: 10 Hz); ``physics_dt`` s;
+    ``stop_on_tip``: end the run (status "tipped") as soon as a robot tips over
+    (``mjswarm.tipping``) instead of reporting it and going on."""
 
     duration: float = field(default=3600.0, metadata=rng(gt=0))
     seed: int = field(default=0, metadata=rng(ge=0))
     control_hz: float = field(default=10.0, metadata=rng(gt=0, le=1000))
     physics_dt: float = field(default=0.02, metadata=rng(gt=0, le=0.1))
     dynamics: Literal["mujoco", "kinematic"] = "mujoco"
+    stop_on_tip: bool = False
 
     def check(self) -> list[tuple[str, str]]:
         period = 1.0 / self.control_hz

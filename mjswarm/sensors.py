@@ -125,7 +125,8 @@ class SensorHealth:
     ``obstacle_range_scale`` multiplies ODSR; ``dead_sector`` (n, 2) is a (start, width) angle
     pair in rad, relative to the heading, whose obstacle rays return nothing (width 0 = none);
     ``noise_scale`` multiplies every Gaussian σ; ``primary_ok``/``obstacle_ok``/``robot_ok``
-    disable a sensor entirely.
+    disable a sensor entirely. ``tipped`` is the tilt sensor's reading: the robot has tipped
+    over (set by the simulation from ``mjswarm.tipping``).
     """
 
     obstacle_range_scale: np.ndarray
@@ -134,6 +135,7 @@ class SensorHealth:
     primary_ok: np.ndarray
     obstacle_ok: np.ndarray
     robot_ok: np.ndarray
+    tipped: np.ndarray
 
     @classmethod
     def healthy(cls, n: int) -> SensorHealth:
@@ -144,6 +146,7 @@ class SensorHealth:
             np.ones(n, bool),
             np.ones(n, bool),
             np.ones(n, bool),
+            np.zeros(n, bool),
         )
 
 
@@ -472,6 +475,7 @@ class Sensors:
         contact = state.chassis_contact.astype(bool).tolist()
         types = self.primary_types.tolist()
         comm = self.comm_units.astype(bool).tolist()
+        tipped = self.health.tipped.tolist()
         return [
             Perception(
                 robot_id=i,
@@ -489,6 +493,7 @@ class Sensors:
                 steep_points=steep[i],
                 wheel_speeds=state.wheel_speeds[i],
                 chassis_contact=contact[i],
+                tipped=tipped[i],
             )
             for i in range(self.n)
         ]

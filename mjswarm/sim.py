@@ -28,10 +28,12 @@ from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
 from mjswarm.faults import AllocationWatch, FaultInjector
 from mjswarm.outputs import write_json_atomic
 from mjswarm.robot import drive_params
+from mjswarm.robot_limits import robot_slope_limits
 from mjswarm.scenario import Scenario
 from mjswarm.seeding import SeedStreams
 from mjswarm.sensors import SENSOR_HEIGHT, Sensors, TaskSourceView
 from mjswarm.tasks import TaskManager
+from mjswarm.tipping import TipWatch
 from mjswarm.types import ControlOutput, Perception, TargetDetection
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.arena import MARKER_HIDDEN_Z, World, build_world
@@ -69,7 +71,8 @@ class TickRecord:
 
 @dataclass
 class RunResult:
-    """Outcome of a run: status ("ok", "unstable", "interrupted"), ``reason`` when not ok,
+    """Outcome of a run: status ("ok", "unstable", "interrupted", "tipped" with
+    ``run.stop_on_tip``), ``reason`` when not ok,
     simulated and wall time (s), and the summary dict written to summary.json."""
 
     status: str
@@ -154,6 +157,9 @@ class Simulation:
         self.trajectory_stride = max(1, trajectory_stride)
         self.trajectory_t: list[float] = []
         self.trajectory: list[np.ndarray] = []  # (n, 4): x, y, z, yaw per recorded tick
+        self.orientation: list[np.ndarray] = []  # (n, 4): chassis quaternion w, x, y, z
+        self.tipping = TipWatch(n, np.radians(robot_slope_limits().tip))
+        self.newly_tipped = np.zeros(0, dtype=int)  # robots that tipped over this tick
         self.phase_time = dict.fromkeys(("detect", "decide", "deliver", "move", "account"), 0.0)
         self._last_pos = self.backend.state().position
         self._record_pose(self.backend.state())
@@ -297,12 +303,15 @@ class Simulation:
         step = state.position[:, :2] - self._last_pos[:, :2]
         self.distance += np.sqrt((step * step).sum(axis=1))  # np.linalg.norm(step, axis=1)
         self._last_pos = state.position
+        self.newly_tipped = self.tipping.update(self.time, state.up_z)
+        self.sensors.health.tipped[:] = self.tipping.tipped  # the tilt sensor
         if self.tick % self.trajectory_stride == 0:
             self._record_pose(state)
 
     def _record_pose(self, state: RobotState) -> None:
         self.trajectory_t.append(self.time)
         self.trajectory.append(np.column_stack([state.position, state.yaw]))
+        self.orientation.append(np.array(state.quat, dtype=float))
 
     def step(self) -> TickRecord:
         """Advance one control tick; raises Unstable."""
@@ -353,6 +362,11 @@ class Simulation:
                 self.step()
                 if progress is not None:
                     progress(self.time, time.perf_counter() - t0)
+                if self.newly_tipped.size and self.scenario.run.stop_on_tip:
+                    status = "tipped"
+                    ids = ", ".join(map(str, self.newly_tipped.tolist()))
+                    reason = f"robot {ids} tipped over at t={self.time:.1f} s (run.stop_on_tip)"
+                    break
         except Unstable as err:
             status, reason = "unstable", err.reason
         except KeyboardInterrupt:
@@ -398,6 +412,10 @@ class Simulation:
                         i, self.watch.allocations[i], self.time
                     ),
                     "final_pose": [x, y, z, float(state.yaw[i])],
+                    "tipped_s": None
+                    if np.isnan(self.tipping.first_tipped[i])
+                    else float(self.tipping.first_tipped[i]),
+                    "final_up_z": float(state.up_z[i]),
                 }
             )
         return {
@@ -414,6 +432,7 @@ class Simulation:
             "control_hz": self.scenario.run.control_hz,
             "physics_dt": self.scenario.run.physics_dt,
             "robots": robots,
+            "tipped": self.tipping.ever(),
             "tasks": self.tasks.summary(),
             "fairness": self.tasks.summary().get("fairness"),
             "comms": self.medium.summary(),
@@ -422,10 +441,12 @@ class Simulation:
 
     def save_outputs(self, out: Path, result: RunResult) -> None:
         """Write ``summary.json`` and the resolved ``scenario.json`` (atomically) and
-        ``trajectory.npz`` (times, poses) to ``out``."""
+        ``trajectory.npz`` (``time``, ``poses`` x, y, z, yaw and ``quat`` w, x, y, z, the full
+        chassis orientation) to ``out``."""
         out.mkdir(parents=True, exist_ok=True)
         t, poses = self.trajectory_array()
-        np.savez_compressed(out / "trajectory.npz", time=t, poses=poses)
+        quat = np.asarray(self.orientation).reshape(len(t), self.n, 4)
+        np.savez_compressed(out / "trajectory.npz", time=t, poses=poses, quat=quat)
         write_json_atomic(out / "scenario.json", to_dict(self.scenario))  # exactly what ran
         write_json_atomic(out / "summary.json", result.summary)
 

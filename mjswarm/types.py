@@ -93,7 +93,9 @@ class Perception:
     terrain points whose slope exceeds the slope limit (§3.2.3.7); ``robots`` the robot
     detector's readings. ``wheel_speeds`` (2,) are the
     measured left/right wheel angular velocities in rad/s. ``chassis_contact`` is True when the
-    chassis touches an obstacle, wall or robot this tick (a bump sensor).
+    chassis touches an obstacle, wall or robot this tick (a bump sensor). ``tipped`` is True
+    while the robot's tilt sensor reports it tipped over (on its side or upside down: it cannot
+    drive; ``mjswarm.tipping``).
     """
 
     robot_id: int
@@ -111,6 +113,7 @@ class Perception:
     steep_points: np.ndarray = field(default_factory=lambda: _EMPTY3)
     wheel_speeds: np.ndarray = field(default_factory=lambda: np.zeros(2))
     chassis_contact: bool = False
+    tipped: bool = False
 
 
 @dataclass(frozen=True)

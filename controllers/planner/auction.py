@@ -232,8 +232,9 @@ class TaskAllocator:
 
     @property
     def can_allocate(self) -> bool:
-        """May take part in task allocation: has a comm unit and F_success − F_failure ≥ 0."""
-        return self.p.has_comm_unit and self.terms.net >= 0.0
+        """May take part in task allocation: has a comm unit, F_success − F_failure ≥ 0 and has
+        not tipped over (a physical fault, §6.5.3.3)."""
+        return self.p.has_comm_unit and not self.p.tipped and self.terms.net >= 0.0
 
     def _send(self, packet: Packet, to: int | None = None) -> None:
         self._counter += 1

@@ -10,12 +10,14 @@ Entity layout (metres, world frame, z up; timelines ``sim_time`` (duration, s) a
   ``world/trails/<id>``; ``world/obstacle_hits`` (obstacle-sensor hit points);
   ``world/forces/final`` and ``world/forces/<behavior>`` arrows; ``world/tasks`` markers
   coloured by state; ``world/comm_links`` of the tick;
-- time series: ``robots/<id>/speed`` (m/s), ``energy`` (J), ``tasks_completed``,
+- time series: ``robots/<id>/speed`` (m/s), ``energy`` (J), ``up_z`` (the z component of the
+  chassis up axis: 1 upright, < 0 upside down), ``tasks_completed``,
   ``fitness/<term>``, ``activity/<name>``; ``swarm/coverage``; ``maps/coverage`` (Tensor of
   coverage-map visits, rows along +y flipped so north is up) every ``coverage_every`` s;
 - ``events/auction``: TextLog of the allocation packets robots send (§4.2.2, Tables 3-5 and
   §4.2.2.5): TRP sent, response, acknowledge, arrival, execute, release, failure;
-  ``events/tasks``: task spawn, progress, complete, restart and timeout events (§4.1).
+  ``events/tasks``: task spawn, progress, complete, restart and timeout events (§4.1);
+  ``events/tipped``: a robot tipped over (``mjswarm.tipping``).
 
 Reproducibility: the recording id is derived from the scenario name and seed, the recording
 properties (wall-clock start time) and the ``log_time`` timeline are not written, and chunks
@@ -560,11 +562,18 @@ class RerunRecorder:
     def _add_series(self, sim: Simulation, tick: TickRecord) -> None:
         speed = np.linalg.norm(tick.state.velocity[:, :2], axis=1)
         energy = np.asarray(sim.backend.energy, dtype=float)
+        up_z = tick.state.up_z
         done = tasks_completed(sim)
         add, k = self._cols.add, self._tick
+        for i in np.asarray(getattr(sim, "newly_tipped", ()), dtype=int).tolist():
+            self.rec.log(
+                "events/tipped",
+                rr.TextLog(f"robot {i} tipped over (up_z {up_z[i]:.2f})", level="WARN"),
+            )
         for i, o in enumerate(tick.outputs):
             add(f"robots/{i}/speed", rr.Scalars, k, scalars=speed[i])
             add(f"robots/{i}/energy", rr.Scalars, k, scalars=energy[i])
+            add(f"robots/{i}/up_z", rr.Scalars, k, scalars=float(up_z[i]))
             if done is not None:
                 add(f"robots/{i}/tasks_completed", rr.Scalars, k, scalars=float(done[i]))
             for name, v in o.fitness.items():

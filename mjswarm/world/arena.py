@@ -12,6 +12,7 @@ import numpy as np
 from dm_control import mjcf
 
 from mjswarm.robot import CHASSIS_RADIUS, RobotSpec, attach_robot
+from mjswarm.robot_limits import robot_slope_limits
 from mjswarm.scenario import Scenario, ScenarioError
 from mjswarm.seeding import SeedStreams
 from mjswarm.world import obstacles as obstacle_lib
@@ -66,7 +67,29 @@ def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
         raise ScenarioError(scenario.source, "world.terrain.mesh", str(err)) from None
 
 
-def _start_positions(scenario: Scenario, rng: np.random.Generator, prims: list) -> np.ndarray:
+def _check_standable(scenario: Scenario, terrain: Terrain, pts: np.ndarray, key: str) -> None:
+    """Raise a ScenarioError naming ``key`` if a start in ``pts`` (n, 2) m is on a slope steeper
+    than the robot can stand on (``robot_slope_limits().climb``)."""
+    limit = robot_slope_limits().climb
+    slope = np.degrees(np.atleast_1d(terrain.slope(pts[:, 0], pts[:, 1])))
+    bad = np.flatnonzero(slope > limit)
+    if bad.size:
+        i = int(bad[0])
+        where = f"swarm.positions[{i}]" if key == "swarm.positions" else key
+        raise ScenarioError(
+            scenario.source,
+            where,
+            f"robot {i} would start at ({pts[i, 0]:g}, {pts[i, 1]:g}) m on a {slope[i]:.1f}° "
+            f"slope; the robot stands and climbs on at most {limit:.1f}° "
+            "(mjswarm.robot_limits): expected start points on gentler ground",
+        )
+
+
+def _start_positions(
+    scenario: Scenario, rng: np.random.Generator, prims: list, terrain: Terrain
+) -> np.ndarray:
+    """Start points (n, 2) m: fixed, a grid at the centre or uniform at random, never inside an
+    obstacle nor on a slope steeper than the robot can stand on."""
     sw = scenario.swarm
     s = scenario.world.size
     n = sw.count
@@ -79,6 +102,7 @@ def _start_positions(scenario: Scenario, rng: np.random.Generator, prims: list) 
                 f"swarm.positions[{bad[0]}]",
                 f"expected a point inside the region [0, {s:g}]²",
             )
+        _check_standable(scenario, terrain, pts, "swarm.positions")
         return pts
     if sw.start == "center":
         cols = math.ceil(math.sqrt(n))
@@ -90,20 +114,34 @@ def _start_positions(scenario: Scenario, rng: np.random.Generator, prims: list) 
             raise ScenarioError(
                 scenario.source, "swarm.spacing", "the start grid does not fit in the region"
             )
+        _check_standable(scenario, terrain, pts, "swarm.start")
         return pts
-    # random: uniform, obstacle-free, at least 2 robot radii apart
+    # random: uniform, obstacle-free, standable, at least 2 robot radii apart
+    limit = np.radians(robot_slope_limits().climb)
     pts: list[np.ndarray] = []
+    steep = 0
     for _ in range(200 * n):
         p = rng.uniform(1.0, s - 1.0, size=2)
         if prims and obstacle_lib.occupied(prims, p[None], margin=CHASSIS_RADIUS + 0.3)[0]:
+            continue
+        if terrain.zmax > terrain.zmin and terrain.slope(p[0], p[1]) > limit:
+            steep += 1
             continue
         if pts and np.min(np.linalg.norm(np.asarray(pts) - p, axis=1)) < 4 * CHASSIS_RADIUS:
             continue
         pts.append(p)
         if len(pts) == n:
             return np.asarray(pts)
+    why = (
+        f" ({steep} of {200 * n} draws fell on slopes steeper than the "
+        f"{np.degrees(limit):.1f}° the robot can stand on)"
+        if steep
+        else ""
+    )
     raise ScenarioError(
-        scenario.source, "swarm.count", f"cannot place {n} robots at random in the free space"
+        scenario.source,
+        "swarm.count",
+        f"cannot place {n} robots at random in the free space{why}",
     )
 
 
@@ -159,7 +197,7 @@ def build_world(
     for spec in wc.obstacles.items:
         placed.extend(obstacle_lib.shape_primitives(spec))
     deploy = streams.generator("deploy")
-    starts = _start_positions(scenario, deploy, placed)
+    starts = _start_positions(scenario, deploy, placed, terrain)
     if wc.obstacles.density > 0:
         orng = (
             np.random.default_rng(wc.obstacles.seed)

@@ -1,14 +1,15 @@
 """Geom groups and collision bits shared by every world builder and sensor.
 
 Sensors mask rays by geom group (DESIGN.md: rays that may hit the hfield cost ~30x more), and
-contacts are filtered by contype/conaffinity: wheels touch only the ground, chassis touch only
-obstacles, walls and other chassis. MuJoCo collides two geoms when
+contacts are filtered by contype/conaffinity: wheels touch only the ground; chassis touch
+obstacles, walls, other chassis and the ground (a robot on its side or upside down rests on its
+body, whose wheels then turn in the air); the roll bar (the mast) touches only the ground. MuJoCo collides two geoms when
 ``(contype1 & conaffinity2) or (contype2 & conaffinity1)``.
 """
 
 GROUP_TERRAIN = 0
 GROUP_OBSTACLE = 1  # obstacles and boundary walls
-GROUP_ROBOT = 2  # chassis
+GROUP_ROBOT = 2  # chassis and roll bar
 GROUP_MARKER = 3  # task-source markers (never collide)
 GROUP_WHEEL = 4  # wheels and caster
 
@@ -20,7 +21,8 @@ BIT_CHASSIS = 4
 COLLIDE_TERRAIN = (BIT_GROUND, 0)
 COLLIDE_OBSTACLE = (BIT_OBSTACLE, 0)
 COLLIDE_WHEEL = (0, BIT_GROUND)
-COLLIDE_CHASSIS = (BIT_CHASSIS, BIT_OBSTACLE | BIT_CHASSIS)
+COLLIDE_CHASSIS = (BIT_CHASSIS, BIT_OBSTACLE | BIT_CHASSIS | BIT_GROUND)
+COLLIDE_ROLL_BAR = (0, BIT_GROUND)
 COLLIDE_NONE = (0, 0)
 
 

@@ -1,9 +1,10 @@
 <!-- A wheeled differential-drive robot (thesis §3.1 robot; Table 8: max speed 2.5 m/s).
      Body frame origin: the midpoint of the wheel axle; x forward, z up. Two driven sphere
      wheels (r = 0.1 m, track 0.5 m) on hinges with velocity actuators (kv, torque-limited), a
-     passive frictionless rear caster (condim 1), centre of mass behind the axle so the robot
-     rests on three points. Chassis collides only with obstacles/walls/chassis, wheels only
-     with the ground (mjswarm/world/groups.py). Masses: chassis 15 kg, wheels 1 kg, caster 0.2 kg. -->
+     passive frictionless casters (condim 1) front and rear. Chassis collides with
+     obstacles/walls/chassis and the ground (it clears flat ground by 7.5 cm, so only a tilted or
+     fallen robot rests on it); the mast is a roll bar touching only the ground; wheels and
+     casters touch only the ground (mjswarm/world/groups.py). Masses: chassis 15 kg, wheels 1 kg, caster 0.2 kg. -->
 <mujoco model="diffdrive">
   <default>
     <default class="wheel">
@@ -19,9 +20,9 @@
   <worldbody>
     <body name="chassis">
       <geom name="chassis" type="box" size="0.3 0.18 0.075" pos="0 0 0.05" mass="15"
-            group="2" contype="4" conaffinity="6" rgba="0.2 0.45 0.8 1"/>
+            group="2" contype="4" conaffinity="7" rgba="0.2 0.45 0.8 1"/>
       <geom name="mast" type="cylinder" size="0.03 0.08" pos="0.1 0 0.2" mass="0.1"
-            group="2" contype="0" conaffinity="0" rgba="0.9 0.9 0.9 1"/>
+            group="2" contype="0" conaffinity="1" rgba="0.9 0.9 0.9 1"/>
       <site name="center" pos="0 0 0" size="0.02"/>
       <body name="wheel_left" pos="0 0.25 0">
         <joint name="wheel_left" class="wheel"/>

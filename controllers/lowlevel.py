@@ -3,7 +3,11 @@
 The thesis moves robots kinematically along the force direction (§5.3 "movement" phase); here
 a differential-drive robot has to turn towards it. Speed is proportional to the force magnitude
 up to ``max_speed`` (reached at ``full_speed_force``), reduced while the heading error is large;
-the turn rate is proportional to the heading error up to ``max_turn_rate``.
+the turn rate is proportional to the heading error up to ``max_turn_rate``. Downhill, gravity
+can push the robot past the speed its wheels are commanded (the wheel servo yields under load):
+:func:`hold_speed` lowers both wheel commands by ``speed_hold_gain`` × the measured excess over
+``max_speed``, so the robot brakes instead of running away (on slopes steeper than its motors can
+hold, the motors brake at their torque limit and the robot still slides: physics).
 """
 
 from __future__ import annotations
@@ -21,7 +25,8 @@ from mjswarm.types import Perception, WheelCommand
 class DiffDriveParams:
     """Wheel radius and track width in m, speed limit m/s, turn-rate limit rad/s, and the
     controller gains: ``heading_gain`` (rad/s per rad of heading error) and
-    ``full_speed_force`` (field magnitude that commands ``max_speed``)."""
+    ``full_speed_force`` (field magnitude that commands ``max_speed``); ``speed_hold_gain``
+    (m/s of forward-speed command taken off per m/s of measured speed over ``max_speed``)."""
 
     wheel_radius: float = 0.1
     track_width: float = 0.5
@@ -29,6 +34,7 @@ class DiffDriveParams:
     max_turn_rate: float = 3.0
     heading_gain: float = 4.0
     full_speed_force: float = 20.0
+    speed_hold_gain: float = 4.0
 
     @property
     def max_wheel_speed(self) -> float:
@@ -48,6 +54,21 @@ def wheels_from_twist(v: float, omega: float, p: DiffDriveParams) -> WheelComman
         s = limit / peak
         left, right = left * s, right * s
     return WheelCommand(float(left), float(right))
+
+
+def hold_speed(left, right, forward_speed, p: DiffDriveParams):
+    """Downhill speed hold: wheel speeds ``left``, ``right`` (rad/s) lowered together by
+    ``speed_hold_gain`` × (|``forward_speed``| − ``max_speed``) (m/s, measured along the heading)
+    when the robot is faster than ``max_speed``, against its direction of travel; unchanged
+    otherwise. Scalars or arrays (R,); returns (left, right) rad/s."""
+    forward = np.asarray(forward_speed, dtype=float)
+    excess = np.abs(forward) - p.max_speed
+    over = excess > 0.0
+    if not np.any(over):
+        return left, right
+    cut = np.where(over, np.sign(forward) * p.speed_hold_gain * excess / p.wheel_radius, 0.0)
+    limit = p.max_wheel_speed
+    return np.clip(left - cut, -limit, limit), np.clip(right - cut, -limit, limit)
 
 
 def signed_angle(a: tuple[float, ...], b: tuple[float, ...], n: tuple[float, ...]) -> float:
@@ -113,14 +134,21 @@ def command_from_force(
     mag = vector_length(ft)
     speed = p.max_speed * min(mag / p.full_speed_force, 1.0)
     v, omega = twist_towards(ft, speed, perception, p)
-    return wheels_from_twist(v, omega, p)
+    w = wheels_from_twist(v, omega, p)
+    left, right = hold_speed(w.left, w.right, float(perception.velocity.dot(perception.heading)), p)
+    return w if left is w.left else WheelCommand(float(left), float(right))
 
 
 def commands_from_forces(
-    forces: np.ndarray, normals: np.ndarray, headings: np.ndarray, p: DiffDriveParams
+    forces: np.ndarray,
+    normals: np.ndarray,
+    headings: np.ndarray,
+    p: DiffDriveParams,
+    velocities: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`command_from_force` for many robots at once: forces (R, 3), terrain normals
-    (R, 3) and headings (R, 3). Returns the left and right wheel speeds (R,) rad/s each.
+    (R, 3), headings (R, 3) and measured velocities (R, 3) m/s (None: no speed hold). Returns
+    the left and right wheel speeds (R,) rad/s each.
 
     The same steps in numpy over all robots; the dot products add in a different order, so
     the wheel speeds agree with the robot-by-robot ones to rounding.
@@ -145,4 +173,7 @@ def commands_from_forces(
     peak = np.maximum(np.abs(left), np.abs(right))
     limit = p.max_wheel_speed
     s = np.where(peak > limit, limit / np.where(peak > 0.0, peak, 1.0), 1.0)
-    return left * s, right * s
+    if velocities is None:
+        return left * s, right * s
+    forward = np.add.reduce(np.asarray(velocities, dtype=float) * headings, axis=1)
+    return hold_speed(left * s, right * s, forward, p)

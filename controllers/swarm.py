@@ -103,7 +103,8 @@ def _wheels(
         forces = np.array([ticks[i].result.force for i in moving], dtype=float)
         normals = np.array([perceptions[i].terrain_normal for i in moving], dtype=float)
         headings = np.array([perceptions[i].heading for i in moving], dtype=float)
-        left, right = commands_from_forces(forces, normals, headings, drive)
+        velocities = np.array([perceptions[i].velocity for i in moving], dtype=float)
+        left, right = commands_from_forces(forces, normals, headings, drive, velocities)
         for i, lw, rw in zip(moving, left.tolist(), right.tolist(), strict=True):
             wheels[i] = WheelCommand(lw, rw)
     return wheels

@@ -19,15 +19,20 @@ The tip angle θ_tip is also the tilt past which a robot is *tipped* (``mjswarm.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from mjswarm.paths import ROBOT_XML
 from mjswarm.world.terrain import TERRAIN_FRICTION
+
+if TYPE_CHECKING:
+    from mjswarm.scenario import Scenario
 
 GRAVITY = 9.81  # m/s²
 
@@ -129,3 +134,13 @@ def robot_slope_limits() -> SlopeLimits:
         float(com[2]) - ground_z,
         min(half_track, lengthwise),
     )
+
+
+def with_robot_limits(scenario: Scenario) -> Scenario:
+    """``scenario`` with the robot-derived defaults filled in: ``sensors.slope_limit`` None
+    becomes the robot's climb limit (deg); an explicit value is kept."""
+    sensors = scenario.sensors
+    if sensors.slope_limit is not None:
+        return scenario
+    limit = round(robot_slope_limits().climb, 2)
+    return dataclasses.replace(scenario, sensors=dataclasses.replace(sensors, slope_limit=limit))

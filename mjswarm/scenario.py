@@ -188,14 +188,16 @@ class SensorsConfig:
     """Sensor ranges in m: primary ``psr`` (thesis: 10), obstacle detector ``odsr``, robot
     separation detector ``rsdsr``. ``noise`` is the Gaussian range σ as a fraction of the range
     (§5.5: 0.05). ``obstacle_rays`` rays in the obstacle-sensor fan, ``slope_limit`` degrees
-    (α_s_thr, §3.2.3.7)."""
+    (α_s_thr, §3.2.3.7); None (the default): the steepest slope the robot model can climb,
+    ``mjswarm.robot_limits`` (20.5° for models/robots/diffdrive.xml), filled in when the
+    simulation is built."""
 
     psr: float = field(default=10.0, metadata=rng(gt=0))
     odsr: float = field(default=5.0, metadata=rng(gt=0))
     rsdsr: float = field(default=8.0, metadata=rng(gt=0))
     noise: float = field(default=0.05, metadata=rng(ge=0, lt=1))
     obstacle_rays: int = field(default=32, metadata=rng(ge=1, le=1024))
-    slope_limit: float = field(default=30.0, metadata=rng(gt=0, lt=90))
+    slope_limit: float | None = field(default=None, metadata=rng(gt=0, lt=90))
 
 
 @dataclass(frozen=True)

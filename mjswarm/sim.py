@@ -28,7 +28,7 @@ from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
 from mjswarm.faults import AllocationWatch, FaultInjector
 from mjswarm.outputs import write_json_atomic
 from mjswarm.robot import drive_params
-from mjswarm.robot_limits import robot_slope_limits
+from mjswarm.robot_limits import robot_slope_limits, with_robot_limits
 from mjswarm.scenario import Scenario
 from mjswarm.seeding import SeedStreams
 from mjswarm.sensors import SENSOR_HEIGHT, Sensors, TaskSourceView
@@ -101,6 +101,7 @@ class Simulation:
         trajectory_stride: int = 1,
         terrain: Terrain | None = None,
     ) -> None:
+        scenario = with_robot_limits(scenario)  # e.g. the slope limit the robot really has
         self.scenario = scenario
         self.streams = SeedStreams(scenario.run.seed)
         self.world: World = build_world(

@@ -1,8 +1,13 @@
-"""A progress bar over simulated time: sim time, real-time factor and ETA (tqdm, on stderr)."""
+"""Progress on stderr: a bar over simulated time (sim time, real-time factor and ETA, tqdm) and
+notes for slow set-up steps (terrain sampling, world compilation)."""
 
 from __future__ import annotations
 
 import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 from tqdm import tqdm
 
@@ -36,3 +41,27 @@ class ProgressBar:
 
     def close(self) -> None:
         self._bar.close()
+
+
+SLOW_NOTE_AFTER = 1.0  # s: a set-up step that takes longer than this says what it is doing
+
+
+@contextmanager
+def slow_note(what: str, size: int | None = None) -> Iterator[None]:
+    """Print ``what…`` on stderr if the block takes more than ``SLOW_NOTE_AFTER`` s, and how
+    long it took when it ends (nothing for a quick block). ``size``: the number of grid samples
+    or items, shown with the note."""
+    t0 = time.perf_counter()
+    extra = f" ({size:,} samples)" if size else ""
+    timer = threading.Timer(
+        SLOW_NOTE_AFTER, lambda: print(f"{what}{extra}…", file=sys.stderr, flush=True)
+    )
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+        elapsed = time.perf_counter() - t0
+        if elapsed > SLOW_NOTE_AFTER:
+            print(f"{what}: done in {elapsed:.1f} s", file=sys.stderr, flush=True)

@@ -62,26 +62,50 @@ class RunConfig:
 
 @dataclass(frozen=True)
 class TerrainConfig:
-    """Terrain: ``flat``, seeded smooth ``hills``, or a user ``mesh`` (OBJ/STL/PLY/GLB).
+    """Terrain: ``flat``, seeded smooth ``hills``, or a user ``mesh`` (OBJ/STL/PLY/GLB/DAE).
 
-    ``resolution`` is the hfield cell size in m. ``mesh`` is resolved relative to the scenario
-    file. ``height`` is the hills' peak height in m, ``hills`` their count, ``seed`` their seed
-    (None: derived from ``run.seed``).
+    ``kind`` defaults to ``mesh`` when a ``mesh`` path is given, else ``flat``. ``resolution`` is
+    the hfield cell size in m. ``mesh`` is resolved relative to the scenario file. ``height`` is
+    the hills' peak height in m, ``hills`` their count, ``seed`` their seed (None: derived from
+    ``run.seed``).
+
+    Mesh placement (``mjswarm.world.mesh_placement``), in this order: ``crop`` (x0, y0, x1, y1)
+    keeps the part of the mesh over that rectangle (mesh units); ``scale`` multiplies x, y and z;
+    ``fit = "region"`` instead scales x, y and z by one factor and translates x, y so the mesh's
+    (cropped) x/y extent covers the region, centred; ``z_scale`` multiplies heights (vertical
+    exaggeration); ``offset`` (dx, dy, dz) m is added last.
     """
 
-    kind: Literal["flat", "hills", "mesh"] = "flat"
+    kind: Literal["flat", "hills", "mesh"] | None = None
     mesh: str | None = None
     resolution: float = field(default=1.0, metadata=rng(gt=0))
     height: float = field(default=4.0, metadata=rng(ge=0))
     hills: int = field(default=6, metadata=rng(ge=0))
     hill_radius: float = field(default=15.0, metadata=rng(gt=0))
     seed: int | None = None
+    fit: Literal["none", "region"] = "none"
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: float = field(default=1.0, metadata=rng(gt=0))
+    z_scale: float = field(default=1.0, metadata=rng(gt=0))
+    crop: tuple[float, float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind is None:  # implied by whether a mesh is given
+            object.__setattr__(self, "kind", "mesh" if self.mesh else "flat")
 
     def check(self) -> list[tuple[str, str]]:
         if self.kind == "mesh" and not self.mesh:
             return [("mesh", "expected a mesh file path when kind = 'mesh'")]
         if self.mesh and self.kind != "mesh":
-            return [("kind", "expected 'mesh' when a mesh file is given")]
+            return [("kind", "expected 'mesh' (or no kind) when a mesh file is given")]
+        if self.fit == "region" and self.scale != 1.0:
+            return [("scale", "expected no scale with fit = 'region' (the fit sets the scale)")]
+        if self.crop is not None and not (
+            self.crop[2] > self.crop[0] and self.crop[3] > self.crop[1]
+        ):
+            return [
+                ("crop", f"expected (x0, y0, x1, y1) with x1 > x0 and y1 > y0, got {self.crop}")
+            ]
         return []
 
 

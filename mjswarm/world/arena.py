@@ -11,12 +11,14 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
+from mjswarm.progress import slow_note
 from mjswarm.robot import CHASSIS_RADIUS, RobotSpec, attach_robot
 from mjswarm.robot_limits import robot_slope_limits
 from mjswarm.scenario import Scenario, ScenarioError
 from mjswarm.seeding import SeedStreams
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.groups import COLLIDE_NONE, GROUP_MARKER
+from mjswarm.world.mesh_placement import MeshPlacement
 from mjswarm.world.terrain import Terrain, TerrainError
 
 MARKER_HIDDEN_Z = -50.0  # parked markers sit out of sight under the world
@@ -43,8 +45,10 @@ class World:
         return (0.0, 0.0, s, s)
 
     def compile(self) -> mujoco.MjModel:
-        """Compile the MJCF to a MuJoCo model."""
-        return mujoco.MjModel.from_xml_string(self.xml, self.assets)
+        """Compile the MJCF to a MuJoCo model (saying so on stderr when it takes over 1 s)."""
+        nrow, ncol = self.terrain.heights.shape
+        with slow_note(f"compiling the world ({len(self.robots)} robots, {nrow}×{ncol} hfield)"):
+            return mujoco.MjModel.from_xml_string(self.xml, self.assets)
 
 
 def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
@@ -61,8 +65,9 @@ def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
             else streams.generator("terrain")
         )
         return Terrain.hills(region, cfg.resolution, cfg.height, cfg.hills, cfg.hill_radius, rng)
+    placement = MeshPlacement(cfg.fit, cfg.offset, cfg.scale, cfg.z_scale, cfg.crop)
     try:
-        return Terrain.from_mesh(cfg.mesh, region, cfg.resolution)
+        return Terrain.from_mesh(cfg.mesh, region, cfg.resolution, placement)
     except TerrainError as err:
         raise ScenarioError(scenario.source, "world.terrain.mesh", str(err)) from None
 

@@ -1,8 +1,9 @@
 """The terrain: a regular height grid that is exactly the MuJoCo ``hfield`` robots drive on.
 
-MuJoCo collides a mesh geom as its convex hull (DESIGN.md), so a terrain mesh (OBJ, STL, PLY,
-GLB) is sampled straight down into a grid and becomes an ``hfield``. The terrain keeps the
-mesh's own coordinates: a point (x, y, z) m on the mesh is at (x, y, z) in the MuJoCo world.
+MuJoCo collides a mesh geom as its convex hull, so a terrain mesh (OBJ, STL, PLY, GLB, DAE) is
+sampled straight down into a grid and becomes an ``hfield``. By default the terrain keeps the
+mesh's own coordinates: a point (x, y, z) m on the mesh is at (x, y, z) in the MuJoCo world;
+``mjswarm.world.mesh_placement`` moves, scales and crops it first when asked.
 
 MuJoCo hfield facts this module relies on (measured with mujoco 4.0.1, see
 tests/test_terrain.py): ``size = (rx, ry, z_top, base_z)``; x spans ``geom_x ± rx``, y spans
@@ -20,7 +21,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mjswarm.progress import slow_note
 from mjswarm.world.groups import COLLIDE_TERRAIN, GROUP_TERRAIN
+from mjswarm.world.mesh_placement import MeshPlacement
+from mjswarm.world.mesh_placement import place as place_mesh
 
 if TYPE_CHECKING:
     from dm_control import mjcf
@@ -62,6 +66,7 @@ class Terrain:
 
     region: tuple[float, float, float, float]
     heights: np.ndarray
+    mesh_error: tuple[float, float] | None = None  # (RMS, max) m against a source mesh
 
     def __post_init__(self) -> None:
         region = tuple(float(v) for v in self.region)
@@ -137,37 +142,78 @@ class Terrain:
 
     @classmethod
     def from_mesh(
-        cls, path: str | Path, region: tuple[float, float, float, float], resolution: float
+        cls,
+        path: str | Path,
+        region: tuple[float, float, float, float],
+        resolution: float,
+        placement: MeshPlacement | None = None,
     ) -> Terrain:
-        """Sample a mesh file (OBJ, STL, PLY, GLB; read with trimesh, in the file's own
-        coordinates, z up) straight down onto a grid over ``region``, keeping the highest
-        surface at each sample. Raises :class:`TerrainError` if the file cannot be read, holds
-        no triangles, has no extent in x or y, or leaves any grid sample uncovered."""
+        """Sample a mesh file (OBJ, STL, PLY, GLB, DAE; read with trimesh, z up) straight down
+        onto a grid over ``region``, keeping the highest surface at each sample. The mesh is
+        first moved by ``placement`` (``mjswarm.world.mesh_placement``; None: its own
+        coordinates). Grid samples the mesh misses by at most one cell (a mesh edge a little
+        short of the region's, a jagged border) take the mean of their covered neighbours.
+        ``mesh_error`` is then the hfield's (RMS, max) height error (m) against the mesh at the
+        cell centres. Raises :class:`TerrainError` if the file cannot be read, holds no
+        triangles, has no extent in x or y, or leaves samples uncovered further in."""
         path = Path(path)
+        placement = placement or MeshPlacement()
         vertices, faces = _load_triangles(path)
         lo, hi = vertices.min(axis=0), vertices.max(axis=0)
         if np.any(hi[:2] - lo[:2] <= _EPS * np.maximum(1.0, np.abs(lo[:2]))):
             raise TerrainError(
                 f"terrain mesh {str(path)!r} has no extent in x or y (bounds {lo} to {hi} m)"
             )
+        vertices, faces = place_mesh(vertices, faces, placement, region)
+        if len(faces) == 0:
+            raise TerrainError(
+                f"terrain mesh {str(path)!r}: no triangle is left after placement "
+                f"({placement.describe()}); the mesh's own bounds are {_bounds(lo, hi)}"
+            )
         nrow, ncol = _grid_shape(region, resolution)
         xs = np.linspace(region[0], region[2], ncol)
         ys = np.linspace(region[1], region[3], nrow)
-        heights = _rasterise_highest(vertices[faces], xs, ys)
-        missing = ~np.isfinite(heights)
-        if missing.any():
-            i, j = np.argwhere(missing)[0]
-            hint = (
-                " (glTF files are y-up by convention: export the terrain with z up)"
-                if path.suffix.lower() in (".glb", ".gltf")
-                else ""
-            )
-            raise TerrainError(
-                f"terrain mesh {str(path)!r} does not cover the region {tuple(region)}: {int(missing.sum())} of "
-                f"{missing.size} grid samples have no surface above or below them, e.g. (x, y) = "
-                f"({xs[j]:g}, {ys[i]:g}) m; mesh bounds are {lo[:2]} to {hi[:2]} m{hint}"
-            )
-        return cls(region, heights)
+        tris = vertices[faces]
+        with slow_note(f"terrain: sampling {path.name} ({len(faces):,} triangles)", nrow * ncol):
+            heights = _fill_one_cell(_rasterise_highest(tris, xs, ys))
+            missing = ~np.isfinite(heights)
+            if missing.any():
+                i, j = np.argwhere(missing)[0]
+                hint = (
+                    " (glTF files are y-up by convention: export the terrain with z up)"
+                    if path.suffix.lower() in (".glb", ".gltf")
+                    else ""
+                )
+                plo, phi = (
+                    vertices[faces].reshape(-1, 3).min(0),
+                    vertices[faces].reshape(-1, 3).max(0),
+                )
+                raise TerrainError(
+                    f"terrain mesh {str(path)!r} does not cover the region {tuple(region)}: "
+                    f"{int(missing.sum())} of {missing.size} grid samples are more than one cell "
+                    f"({resolution:g} m) from the surface, e.g. (x, y) = ({xs[j]:g}, {ys[i]:g}) m; "
+                    f"after placement ({placement.describe()}) the mesh spans "
+                    f"{_bounds(plo, phi)}{hint}; try world.terrain.fit = 'region', offset or crop"
+                )
+            terrain = cls(region, heights)
+            error = terrain._error_against(tris, xs, ys)
+        object.__setattr__(terrain, "mesh_error", error)
+        return terrain
+
+    def _error_against(
+        self, tris: np.ndarray, xs: np.ndarray, ys: np.ndarray
+    ) -> tuple[float, float]:
+        """(RMS, max) |hfield − mesh| height (m) at the grid's cell centres the mesh covers."""
+        cx, cy = 0.5 * (xs[1:] + xs[:-1]), 0.5 * (ys[1:] + ys[:-1])
+        if cx.size < 2 or cy.size < 2:
+            return 0.0, 0.0
+        truth = _rasterise_highest(tris, cx, cy)
+        gx, gy = np.meshgrid(cx, cy)
+        ok = np.isfinite(truth)
+        diff = np.asarray(self.height(gx[ok], gy[ok])) - truth[ok]
+        if diff.size == 0:
+            return 0.0, 0.0
+        return float(np.sqrt(np.mean(diff * diff))), float(np.abs(diff).max())
 
     # ----------------------------------------------------------------- queries
     def _cell(self, x, y):
@@ -299,11 +345,45 @@ class Terrain:
         )
 
 
+def _bounds(lo: np.ndarray, hi: np.ndarray) -> str:
+    """``x a..b, y c..d, z e..f m`` for messages."""
+    return ", ".join(f"{k} {a:.6g}..{b:.6g}" for k, a, b in zip("xyz", lo, hi, strict=False)) + " m"
+
+
+def _fill_one_cell(heights: np.ndarray) -> np.ndarray:
+    """``heights`` with each uncovered (−inf) sample that has a covered one among its eight
+    neighbours set to the mean of those; the rest stay −inf."""
+    covered = np.isfinite(heights)
+    if covered.all():
+        return heights
+    pad_h = np.pad(np.where(covered, heights, 0.0), 1)
+    pad_c = np.pad(covered.astype(float), 1)
+    nrow, ncol = heights.shape
+    total = np.zeros_like(heights)
+    count = np.zeros_like(heights)
+    for di in (0, 1, 2):
+        for dj in (0, 1, 2):
+            total += pad_h[di : di + nrow, dj : dj + ncol]
+            count += pad_c[di : di + nrow, dj : dj + ncol]
+    fill = ~covered & (count > 0)
+    out = heights.copy()
+    out[fill] = total[fill] / count[fill]
+    return out
+
+
 def _load_triangles(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (nv, 3) m, faces (nf, 3)) of a mesh file; a scene (GLB) is flattened with its
-    node transforms applied."""
+    """(vertices (nv, 3) m, faces (nf, 3)) of a mesh file; a scene (GLB, DAE) is flattened
+    with its node transforms applied."""
     import trimesh
 
+    if path.suffix.lower() == ".dae":
+        try:
+            import collada  # noqa: F401  (trimesh reads COLLADA through pycollada)
+        except ImportError:
+            raise TerrainError(
+                f"terrain mesh {str(path)!r}: reading COLLADA (.dae) needs the pycollada "
+                "package (pip install pycollada), or export the mesh as OBJ, STL, PLY or GLB"
+            ) from None
     try:
         loaded = trimesh.load(str(path))
     except Exception as exc:  # trimesh raises many kinds for unreadable files

@@ -204,6 +204,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)  # fail on a bad --out before, not after, the run
     sim = Simulation(scenario, recorders=_recorders(args, out))
+    terrain = sim.terrain_summary()
+    if terrain["hfield_rms_error_m"] is not None:
+        print(
+            f"note: terrain hfield {terrain['hfield_shape'][0]}×{terrain['hfield_shape'][1]} vs "
+            f"mesh: RMS error {terrain['hfield_rms_error_m']:.3f} m, max "
+            f"{terrain['hfield_max_error_m']:.3f} m (at cell centres)",
+            file=sys.stderr,
+        )
     if args.dump_mjcf:
         Path(args.dump_mjcf).write_text(sim.world.xml)
     bar = None if args.quiet else ProgressBar(scenario.run.duration, "run")

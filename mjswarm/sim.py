@@ -434,10 +434,23 @@ class Simulation:
             "physics_dt": self.scenario.run.physics_dt,
             "robots": robots,
             "tipped": self.tipping.ever(),
+            "terrain": self.terrain_summary(),
             "tasks": self.tasks.summary(),
             "fairness": self.tasks.summary().get("fairness"),
             "comms": self.medium.summary(),
             "faults": self.faults.windows(),
+        }
+
+    def terrain_summary(self) -> dict[str, Any]:
+        """The terrain's kind, hfield shape and, for a mesh, how far the hfield is from it
+        (RMS and max height error at the cell centres, m)."""
+        terrain = self.world.terrain
+        error = terrain.mesh_error
+        return {
+            "kind": self.scenario.world.terrain.kind,
+            "hfield_shape": list(terrain.heights.shape),
+            "hfield_rms_error_m": None if error is None else error[0],
+            "hfield_max_error_m": None if error is None else error[1],
         }
 
     def save_outputs(self, out: Path, result: RunResult) -> None:

@@ -158,7 +158,7 @@ class Terrain:
         triangles, has no extent in x or y, or leaves samples uncovered further in."""
         path = Path(path)
         placement = placement or MeshPlacement()
-        vertices, faces = _load_triangles(path)
+        vertices, faces = load_triangles(path)
         lo, hi = vertices.min(axis=0), vertices.max(axis=0)
         if np.any(hi[:2] - lo[:2] <= _EPS * np.maximum(1.0, np.abs(lo[:2]))):
             raise TerrainError(
@@ -175,7 +175,7 @@ class Terrain:
         ys = np.linspace(region[1], region[3], nrow)
         tris = vertices[faces]
         with slow_note(f"terrain: sampling {path.name} ({len(faces):,} triangles)", nrow * ncol):
-            heights = _fill_one_cell(_rasterise_highest(tris, xs, ys))
+            heights = _fill_one_cell(rasterise_highest(tris, xs, ys))
             missing = ~np.isfinite(heights)
             if missing.any():
                 i, j = np.argwhere(missing)[0]
@@ -207,7 +207,7 @@ class Terrain:
         cx, cy = 0.5 * (xs[1:] + xs[:-1]), 0.5 * (ys[1:] + ys[:-1])
         if cx.size < 2 or cy.size < 2:
             return 0.0, 0.0
-        truth = _rasterise_highest(tris, cx, cy)
+        truth = rasterise_highest(tris, cx, cy)
         gx, gy = np.meshgrid(cx, cy)
         ok = np.isfinite(truth)
         diff = np.asarray(self.height(gx[ok], gy[ok])) - truth[ok]
@@ -371,7 +371,7 @@ def _fill_one_cell(heights: np.ndarray) -> np.ndarray:
     return out
 
 
-def _load_triangles(path: Path) -> tuple[np.ndarray, np.ndarray]:
+def load_triangles(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """(vertices (nv, 3) m, faces (nf, 3)) of a mesh file; a scene (GLB, DAE) is flattened
     with its node transforms applied."""
     import trimesh
@@ -396,7 +396,7 @@ def _load_triangles(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(loaded.vertices, dtype=float), np.asarray(loaded.faces, dtype=np.int64)
 
 
-def _rasterise_highest(tris: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+def rasterise_highest(tris: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     """Highest z of the triangles ``tris`` (nf, 3, 3) straight above/below each grid sample
     (xs[j], ys[i]); −inf where no triangle covers a sample. Vectorised barycentric
     interpolation over (triangle, sample-in-its-bounding-box) pairs, in bounded chunks."""

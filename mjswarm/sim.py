@@ -27,7 +27,7 @@ from mjswarm.config_schema import to_dict
 from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
 from mjswarm.faults import AllocationWatch, FaultInjector
 from mjswarm.outputs import write_json_atomic
-from mjswarm.robot import drive_params
+from mjswarm.robot import CHASSIS_RADIUS, drive_params
 from mjswarm.robot_limits import robot_slope_limits, with_robot_limits
 from mjswarm.scenario import Scenario
 from mjswarm.seeding import SeedStreams
@@ -37,6 +37,7 @@ from mjswarm.tipping import TipWatch
 from mjswarm.types import ControlOutput, Perception, TargetDetection
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.arena import MARKER_HIDDEN_Z, World, build_world
+from mjswarm.world.reachability import reachable_grid, reachable_points
 from mjswarm.world.terrain import Terrain
 
 TASK_HEIGHT = 0.3  # m: task sources sit this high above the terrain (what the primary sensor sees)
@@ -435,11 +436,34 @@ class Simulation:
             "robots": robots,
             "tipped": self.tipping.ever(),
             "terrain": self.terrain_summary(),
-            "tasks": self.tasks.summary(),
+            "tasks": {**self.tasks.summary(), "unreachable": self.unreachable_tasks(state)},
             "fairness": self.tasks.summary().get("fairness"),
             "comms": self.medium.summary(),
             "faults": self.faults.windows(),
         }
+
+    def unreachable_tasks(self, state: RobotState) -> list[dict[str, Any]]:
+        """The open task sources no upright robot can reach now: no ground within the task's
+        arrival radius that is passable (no steeper than the robot climbs, off obstacles) and
+        connected to a robot (``mjswarm.world.reachability``); their ids and positions (m)."""
+        sources = self.tasks.sources()
+        if not sources:
+            return []
+        upright = ~self.tipping.tipped & np.isfinite(state.position).all(axis=1)
+        grid = reachable_grid(
+            self.world.terrain,
+            robot_slope_limits().climb,
+            list(self.world.obstacles),
+            state.position[upright, :2],
+            CHASSIS_RADIUS,
+        )
+        where = np.array([s.position[:2] for s in sources], dtype=float)
+        ok = reachable_points(self.world.terrain, grid, where, self.scenario.tasks.arrival_radius)
+        return [
+            {"task_id": int(s.task_id), "position": [float(v) for v in s.position]}
+            for s, reach in zip(sources, ok.tolist(), strict=True)
+            if not reach
+        ]
 
     def terrain_summary(self) -> dict[str, Any]:
         """The terrain's kind, hfield shape and, for a mesh, how far the hfield is from it

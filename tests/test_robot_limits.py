@@ -122,3 +122,33 @@ def test_low_level_controller_holds_max_speed_downhill():
         assert p[-1, 0] > 20.0  # drove on down the ramp
     assert mean[0] > 2.55  # the wheel servo yields under gravity: 2.57 m/s
     assert mean[1] < mean[0] - 0.02 and mean[1] < 2.55  # the hold brakes it: 2.54 m/s
+
+
+def test_a_task_on_a_mesa_too_steep_to_climb_is_reported_unreachable():
+    """A task on a 5 m mesa with 45° sides: no passable ground within its arrival radius
+    connects to the robot; a task on the plain is reachable."""
+    scenario = default_scenario(
+        [
+            "swarm.count=1",
+            "swarm.start='fixed'",
+            "swarm.positions=[[20.0, 50.0]]",
+            "tasks.deployment='fixed'",
+            "tasks.specs=[{kind='uncorrelated', count=2, execution_time=30.0, "
+            "positions=[[70.0, 50.0], [30.0, 20.0]]}]",
+        ]
+    )
+    xs = np.linspace(0, 100, 201)
+    gx, gy = np.meshgrid(xs, xs)
+    r = np.hypot(gx - 70.0, gy - 50.0)
+    mesa = Terrain((0.0, 0.0, 100.0, 100.0), np.clip(13.0 - r, 0.0, 5.0))  # top radius 8 m
+    sim = Simulation(
+        scenario, controller_factory=lambda i, s, d, r: ConstantWheels(0.0, 0.0), terrain=mesa
+    )
+    result = sim.run(0.5)
+    unreachable = result.summary["tasks"]["unreachable"]
+    assert [u["position"][:2] for u in unreachable] == [[70.0, 50.0]]
+    gentle = Terrain((0.0, 0.0, 100.0, 100.0), np.clip(0.2 * (25.0 - r), 0.0, 5.0))  # 11° sides
+    sim = Simulation(
+        scenario, controller_factory=lambda i, s, d, r: ConstantWheels(0.0, 0.0), terrain=gentle
+    )
+    assert sim.run(0.5).summary["tasks"]["unreachable"] == []

@@ -152,3 +152,20 @@ def test_a_task_on_a_mesa_too_steep_to_climb_is_reported_unreachable():
         scenario, controller_factory=lambda i, s, d, r: ConstantWheels(0.0, 0.0), terrain=gentle
     )
     assert sim.run(0.5).summary["tasks"]["unreachable"] == []
+
+
+def test_a_task_inside_a_closed_ring_of_obstacles_is_unreachable():
+    from mjswarm.world import obstacles as obstacle_lib
+    from mjswarm.world.reachability import reachable_grid, reachable_points
+
+    flat = Terrain.flat((0.0, 0.0, 40.0, 40.0), 0.5)
+    angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    ring = [
+        obstacle_lib.Primitive(
+            "cylinder", (30 + 5 * np.cos(a), 20 + 5 * np.sin(a)), (1.0, 1.0), 1.0
+        )
+        for a in angles
+    ]
+    grid = reachable_grid(flat, 20.0, ring, np.array([[5.0, 5.0]]), 0.45)
+    inside, outside = reachable_points(flat, grid, np.array([[30.0, 20.0], [10.0, 30.0]]), 1.0)
+    assert not inside and outside

@@ -32,10 +32,7 @@ def reachable_grid(
     x0, y0, x1, y1 = terrain.region
     gx, gy = np.meshgrid(np.linspace(x0, x1, ncol), np.linspace(y0, y1, nrow))
     passable = np.degrees(np.asarray(terrain.slope(gx, gy))) <= limit_deg
-    if prims:
-        pts = np.column_stack([gx.ravel(), gy.ravel()])
-        blocked = obstacle_lib.occupied(prims, pts, margin=robot_radius).reshape(nrow, ncol)
-        passable &= ~blocked
+    passable &= ~_blocked(terrain, prims, robot_radius)
     labels, _ = ndimage.label(passable, structure=np.ones((3, 3), dtype=int))
     xy = np.asarray(robots_xy, dtype=float).reshape(-1, 2)
     j = np.clip(np.rint((xy[:, 0] - x0) / terrain.dx).astype(int), 0, ncol - 1)
@@ -43,6 +40,28 @@ def reachable_grid(
     seeds = np.unique(labels[i, j])
     seeds = seeds[seeds > 0]
     return np.isin(labels, seeds)
+
+
+def _blocked(terrain: Terrain, prims: Sequence, margin: float) -> np.ndarray:
+    """(nrow, ncol) bool: grid samples inside an obstacle grown by ``margin`` m, each
+    primitive tested only on the samples of its bounding box."""
+    nrow, ncol = terrain.heights.shape
+    x0, y0 = terrain.region[0], terrain.region[1]
+    out = np.zeros((nrow, ncol), dtype=bool)
+    for p in prims:
+        ex, ey = p.extent
+        j0 = max(0, int(np.floor((p.center[0] - ex - margin - x0) / terrain.dx)))
+        j1 = min(ncol - 1, int(np.ceil((p.center[0] + ex + margin - x0) / terrain.dx)))
+        i0 = max(0, int(np.floor((p.center[1] - ey - margin - y0) / terrain.dy)))
+        i1 = min(nrow - 1, int(np.ceil((p.center[1] + ey + margin - y0) / terrain.dy)))
+        if j1 < j0 or i1 < i0:
+            continue
+        gx, gy = np.meshgrid(
+            x0 + terrain.dx * np.arange(j0, j1 + 1), y0 + terrain.dy * np.arange(i0, i1 + 1)
+        )
+        inside = obstacle_lib.occupied([p], np.column_stack([gx.ravel(), gy.ravel()]), margin)
+        out[i0 : i1 + 1, j0 : j1 + 1] |= inside.reshape(gx.shape)
+    return out
 
 
 def reachable_points(

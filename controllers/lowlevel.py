@@ -5,8 +5,9 @@ a differential-drive robot has to turn towards it. Speed is proportional to the 
 up to ``max_speed`` (reached at ``full_speed_force``), reduced while the heading error is large;
 the turn rate is proportional to the heading error up to ``max_turn_rate``. Downhill, gravity
 can push the robot past the speed its wheels are commanded (the wheel servo yields under load):
-:func:`hold_speed` lowers both wheel commands by ``speed_hold_gain`` × the measured excess over
-``max_speed``, so the robot brakes instead of running away (on slopes steeper than its motors can
+while the ground falls ahead, :func:`hold_speed` lowers both wheel commands by
+``speed_hold_gain`` × the measured excess over ``max_speed``, so the robot brakes instead of
+running away (on slopes steeper than its motors can
 hold, the motors brake at their torque limit and the robot still slides: physics).
 """
 
@@ -56,14 +57,16 @@ def wheels_from_twist(v: float, omega: float, p: DiffDriveParams) -> WheelComman
     return WheelCommand(float(left), float(right))
 
 
-def hold_speed(left, right, forward_speed, p: DiffDriveParams):
+def hold_speed(left, right, forward_speed, descent, p: DiffDriveParams):
     """Downhill speed hold: wheel speeds ``left``, ``right`` (rad/s) lowered together by
-    ``speed_hold_gain`` × (|``forward_speed``| − ``max_speed``) (m/s, measured along the heading)
-    when the robot is faster than ``max_speed``, against its direction of travel; unchanged
-    otherwise. Scalars or arrays (R,); returns (left, right) rad/s."""
+    ``speed_hold_gain`` × (|``forward_speed``| − ``max_speed``) (m/s, measured along the heading),
+    against the direction of travel, while the robot is faster than ``max_speed`` going
+    downhill: ``descent`` (n_x·h_x + n_y·h_y of the terrain normal n and the heading h, > 0 when
+    the ground falls ahead) has the sign of the travel. Unchanged otherwise (on level ground
+    always). Scalars or arrays (R,); returns (left, right) rad/s."""
     forward = np.asarray(forward_speed, dtype=float)
     excess = np.abs(forward) - p.max_speed
-    over = excess > 0.0
+    over = (excess > 0.0) & (np.sign(forward) * np.asarray(descent, dtype=float) > 0.0)
     if not np.any(over):
         return left, right
     cut = np.where(over, np.sign(forward) * p.speed_hold_gain * excess / p.wheel_radius, 0.0)
@@ -135,7 +138,9 @@ def command_from_force(
     speed = p.max_speed * min(mag / p.full_speed_force, 1.0)
     v, omega = twist_towards(ft, speed, perception, p)
     w = wheels_from_twist(v, omega, p)
-    left, right = hold_speed(w.left, w.right, float(perception.velocity.dot(perception.heading)), p)
+    h = perception.heading
+    descent = float(n[0] * h[0] + n[1] * h[1])
+    left, right = hold_speed(w.left, w.right, float(perception.velocity.dot(h)), descent, p)
     return w if left is w.left else WheelCommand(float(left), float(right))
 
 
@@ -176,4 +181,5 @@ def commands_from_forces(
     if velocities is None:
         return left * s, right * s
     forward = np.add.reduce(np.asarray(velocities, dtype=float) * headings, axis=1)
-    return hold_speed(left * s, right * s, forward, p)
+    descent = normals[:, 0] * headings[:, 0] + normals[:, 1] * headings[:, 1]
+    return hold_speed(left * s, right * s, forward, descent, p)

@@ -306,7 +306,8 @@ class Simulation:
         self.distance += np.sqrt((step * step).sum(axis=1))  # np.linalg.norm(step, axis=1)
         self._last_pos = state.position
         self.newly_tipped = self.tipping.update(self.time, state.up_z)
-        self.sensors.health.tipped[:] = self.tipping.tipped  # the tilt sensor
+        if self.tipping.tipped.any() or self.sensors.health.tipped.any():
+            self.sensors.health.tipped[:] = self.tipping.tipped  # the tilt sensor
         if self.tick % self.trajectory_stride == 0:
             self._record_pose(state)
 

@@ -16,6 +16,8 @@ import math
 import numpy as np
 
 TIP_HOLD = 1.0  # s: how long a tilt past the tip angle lasts before the robot counts as tipped
+_NONE = np.zeros(0, dtype=int)
+_NONE.flags.writeable = False
 
 
 class TipWatch:
@@ -33,11 +35,14 @@ class TipWatch:
         self.first_tipped = np.full(n, np.nan)
         self.up_z = np.ones(n)
         self._since = np.full(n, np.nan)  # when the tilt state last changed to differ from tipped
+        self._watching = False  # a robot is tipped or its tilt state is changing
 
     def update(self, t: float, up_z: np.ndarray) -> np.ndarray:
         """Advance to time ``t`` s; returns the robots (ids) that became tipped now."""
         self.up_z = np.asarray(up_z, dtype=float)
         tilted = self.up_z < self.cos_tip
+        if not self._watching and not tilted.any():
+            return _NONE  # all upright, nothing pending: the common case, kept cheap
         changing = tilted != self.tipped
         self._since[~changing] = np.nan
         start = changing & np.isnan(self._since)
@@ -49,6 +54,7 @@ class TipWatch:
         )
         self.tipped[flip] = tilted[flip]
         self._since[flip] = np.nan
+        self._watching = bool(self.tipped.any() or (~np.isnan(self._since)).any())
         return new
 
     def ever(self) -> list[int]:

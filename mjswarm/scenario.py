@@ -24,13 +24,16 @@ __all__ = ["Scenario", "ScenarioError", "load_scenario", "default_scenario", "pa
 
 @dataclass(frozen=True)
 class RunConfig:
-    """``duration`` s; ``control_hz`` control ticks per s (thesis: 10 Hz); ``physics_dt`` s."""
+    """``duration`` s; ``control_hz`` control ticks per s (thesis: 10 Hz); ``physics_dt`` s;
+    ``stop_on_tip``: end the run (status "tipped") as soon as a robot tips over
+    (``mjswarm.tipping``) instead of reporting it and going on."""
 
     duration: float = field(default=3600.0, metadata=rng(gt=0))
     seed: int = field(default=0, metadata=rng(ge=0))
     control_hz: float = field(default=10.0, metadata=rng(gt=0, le=1000))
     physics_dt: float = field(default=0.02, metadata=rng(gt=0, le=0.1))
     dynamics: Literal["mujoco", "kinematic"] = "mujoco"
+    stop_on_tip: bool = False
 
     def check(self) -> list[tuple[str, str]]:
         period = 1.0 / self.control_hz
@@ -59,26 +62,50 @@ class RunConfig:
 
 @dataclass(frozen=True)
 class TerrainConfig:
-    """Terrain: ``flat``, seeded smooth ``hills``, or a user ``mesh`` (OBJ/STL/PLY/GLB).
+    """Terrain: ``flat``, seeded smooth ``hills``, or a user ``mesh`` (OBJ/STL/PLY/GLB/DAE).
 
-    ``resolution`` is the hfield cell size in m. ``mesh`` is resolved relative to the scenario
-    file. ``height`` is the hills' peak height in m, ``hills`` their count, ``seed`` their seed
-    (None: derived from ``run.seed``).
+    ``kind`` defaults to ``mesh`` when a ``mesh`` path is given, else ``flat``. ``resolution`` is
+    the hfield cell size in m. ``mesh`` is resolved relative to the scenario file. ``height`` is
+    the hills' peak height in m, ``hills`` their count, ``seed`` their seed (None: derived from
+    ``run.seed``).
+
+    Mesh placement (``mjswarm.world.mesh_placement``), in this order: ``crop`` (x0, y0, x1, y1)
+    keeps the part of the mesh over that rectangle (mesh units); ``scale`` multiplies x, y and z;
+    ``fit = "region"`` instead scales x, y and z by one factor and translates x, y so the mesh's
+    (cropped) x/y extent covers the region, centred; ``z_scale`` multiplies heights (vertical
+    exaggeration); ``offset`` (dx, dy, dz) m is added last.
     """
 
-    kind: Literal["flat", "hills", "mesh"] = "flat"
+    kind: Literal["flat", "hills", "mesh"] | None = None
     mesh: str | None = None
     resolution: float = field(default=1.0, metadata=rng(gt=0))
     height: float = field(default=4.0, metadata=rng(ge=0))
     hills: int = field(default=6, metadata=rng(ge=0))
     hill_radius: float = field(default=15.0, metadata=rng(gt=0))
     seed: int | None = None
+    fit: Literal["none", "region"] = "none"
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: float = field(default=1.0, metadata=rng(gt=0))
+    z_scale: float = field(default=1.0, metadata=rng(gt=0))
+    crop: tuple[float, float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind is None:  # implied by whether a mesh is given
+            object.__setattr__(self, "kind", "mesh" if self.mesh else "flat")
 
     def check(self) -> list[tuple[str, str]]:
         if self.kind == "mesh" and not self.mesh:
             return [("mesh", "expected a mesh file path when kind = 'mesh'")]
         if self.mesh and self.kind != "mesh":
-            return [("kind", "expected 'mesh' when a mesh file is given")]
+            return [("kind", "expected 'mesh' (or no kind) when a mesh file is given")]
+        if self.fit == "region" and self.scale != 1.0:
+            return [("scale", "expected no scale with fit = 'region' (the fit sets the scale)")]
+        if self.crop is not None and not (
+            self.crop[2] > self.crop[0] and self.crop[3] > self.crop[1]
+        ):
+            return [
+                ("crop", f"expected (x0, y0, x1, y1) with x1 > x0 and y1 > y0, got {self.crop}")
+            ]
         return []
 
 
@@ -185,7 +212,9 @@ class SensorsConfig:
     """Sensor ranges in m: primary ``psr`` (thesis: 10), obstacle detector ``odsr``, robot
     separation detector ``rsdsr``. ``noise`` is the Gaussian range σ as a fraction of the range
     (§5.5: 0.05). ``obstacle_rays`` rays in the obstacle-sensor fan, ``slope_limit`` degrees
-    (α_s_thr, §3.2.3.7). ``primary_los``: what blocks the primary sensor's line of sight to a
+    (α_s_thr, §3.2.3.7); None (the default): the steepest slope the robot model can climb,
+    ``mjswarm.robot_limits`` (20.5° for models/robots/diffdrive.xml), filled in when the
+    simulation is built. ``primary_los``: what blocks the primary sensor's line of sight to a
     task source — ``terrain`` only (§5.5, "searching intersection of LOS line and terrain": the
     thesis's model, used to validate against it) or ``terrain_and_obstacles`` (a camera or a
     short-range radio tag that obstacles also hide)."""
@@ -195,7 +224,7 @@ class SensorsConfig:
     rsdsr: float = field(default=8.0, metadata=rng(gt=0))
     noise: float = field(default=0.05, metadata=rng(ge=0, lt=1))
     obstacle_rays: int = field(default=32, metadata=rng(ge=1, le=1024))
-    slope_limit: float = field(default=30.0, metadata=rng(gt=0, lt=90))
+    slope_limit: float | None = field(default=None, metadata=rng(gt=0, lt=90))
     primary_los: Literal["terrain", "terrain_and_obstacles"] = "terrain"
 
 

@@ -1,4 +1,4 @@
-"""Command line: ``mjswarm run``, ``mjswarm bench``, ``mjswarm experiment``, ``mjswarm plot``.
+"""Command line: ``mjswarm run``, ``mjswarm view``, ``mjswarm bench``, ``mjswarm experiment``, ``mjswarm plot``.
 
 Exit status: 0 success, 1 the run itself failed (unstable, interrupted), 2 bad input (one line
 ``error: ...`` on stderr, no traceback).
@@ -178,10 +178,19 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=command)
 
 
+def _add_view(sub: argparse._SubParsersAction) -> None:
+    from mjswarm.view.command import DESCRIPTION, add_arguments, command
+
+    p = sub.add_parser("view", help="watch a scenario run live", description=DESCRIPTION)
+    add_arguments(p)
+    p.set_defaults(func=command)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mjswarm", description="MuJoCo swarm simulator (Akın 2005)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_run(sub)
+    _add_view(sub)
     _add_bench(sub)
     _add_plot(sub)
     _add_experiment(sub)

@@ -80,6 +80,7 @@ def _arg_type(parse, name: str):
 
 def _add_record_options(p: argparse.ArgumentParser) -> None:
     """Rerun recording and video options of ``mjswarm run`` (mjswarm.record)."""
+    from mjswarm.record.rerun_viewer import parse_address, parse_stride
     from mjswarm.record.video import parse_camera, parse_positive, parse_size
 
     g = p.add_argument_group("recording")
@@ -89,7 +90,25 @@ def _add_record_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--rerun-spawn",
         action="store_true",
-        help="also stream to a Rerun viewer when one is available",
+        help="also stream to a Rerun viewer it starts on 127.0.0.1 (or finds there); "
+        "waits at most 15 s for it, then records to the file only",
+    )
+    g.add_argument(
+        "--rerun-connect",
+        nargs="?",
+        const="127.0.0.1",
+        type=_arg_type(parse_address, "address"),
+        metavar="ADDR",
+        help="stream live to a running Rerun viewer (start one with `rerun`) at HOST[:PORT] "
+        "(default 127.0.0.1:9876); waits at most 5 s for it, then records to the file only",
+    )
+    g.add_argument(
+        "--rerun-every",
+        type=_arg_type(parse_stride, "stride"),
+        default=1,
+        metavar="N",
+        help="log poses, forces, sensing and series every N control ticks (default: 1); "
+        "events every tick",
     )
     g.add_argument(
         "--video",
@@ -131,10 +150,17 @@ def _recorders(args: argparse.Namespace, out: Path) -> list:
     from mjswarm.record.run_log import RunLog
 
     recorders: list = [RunLog(out)]
-    if args.rerun or args.rerun_spawn:
+    if args.rerun or args.rerun_spawn or args.rerun_connect:
         from mjswarm.record.rerun import RerunRecorder
 
-        recorders.append(RerunRecorder(args.rerun, spawn=args.rerun_spawn))
+        recorders.append(
+            RerunRecorder(
+                args.rerun,
+                spawn=args.rerun_spawn,
+                connect=args.rerun_connect,
+                every=args.rerun_every,
+            )
+        )
     if args.video:
         from mjswarm.record.video import VideoRecorder
 

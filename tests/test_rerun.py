@@ -101,8 +101,9 @@ def test_recording_verifies_and_holds_every_expected_entity(tmp_path):
     expected = {
         "/world/terrain", "/world/obstacles/boxes", "/world/region", "/world/robots/0",
         "/world/robots/0/chassis", "/world/robots/1/primary_range", "/world/trails/1",
-        "/world/obstacle_hits", "/world/forces/final", "/world/forces/obstacle_avoidance",
-        "/world/forces/wander", "/robots/0/speed", "/robots/1/energy", "/robots/0/fitness/trf",
+        "/world/obstacle_hits", "/world/robots/0/forces/final",
+        "/world/robots/1/forces/obstacle_avoidance", "/world/robots/1/forces/wander",
+        "/robots/0/auction/sent", "/robots/1/auction/received", "/robots/0/speed", "/robots/1/energy", "/robots/0/fitness/trf",
         "/robots/0/activity/evaluator1", "/maps/coverage", "/swarm/coverage", "/events/auction",
         "/events/run",
     }  # fmt: skip

@@ -210,3 +210,13 @@ def test_view_opens_steps_and_closes_cleanly_under_xvfb():
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "ok: 1.5 s simulated" in proc.stderr
     assert "15 ticks" in proc.stderr
+
+
+def test_view_with_a_display_that_is_not_there_exits_2(monkeypatch, capsys):
+    if sys.platform in ("darwin", "win32"):
+        pytest.skip("X11 displays only")
+    monkeypatch.setenv("DISPLAY", ":1917")  # no X server there
+    assert main(["view", "--set", "run.duration=1"]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1 and err[0].startswith("error: cannot open a window on DISPLAY=':1917'")
+    assert "--video" in err[0]

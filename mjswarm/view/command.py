@@ -1,7 +1,7 @@
 """The ``mjswarm view`` command: arguments and what it runs (:mod:`mjswarm.view.live`).
 
 Exit status: 0 when the run reached its duration or the window was closed, 1 when the run
-became unstable, 2 when no window can open here (one ``error:`` line naming the alternatives)
+became unstable or was interrupted (Ctrl-C), 2 when no window can open here (one ``error:`` line naming the alternatives)
 or the scenario is bad.
 
 mujoco 4.0.1's passive viewer can crash at interpreter exit after ``close()`` (seen under
@@ -62,9 +62,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    from mjswarm.view.live import ViewError, display_problem, run_live
+    from mjswarm.view.live import ViewError, run_live, window_problem
 
-    problem = display_problem()  # before the scenario is built: the answer comes at once
+    problem = window_problem()  # before the scenario is built: the answer comes at once
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -90,8 +90,8 @@ def command(args: argparse.Namespace) -> int:
         f"(x{rtf:.2f}), {result.ticks} ticks",
         file=sys.stderr,
     )
-    if result.status == "unstable":
-        print(f"error: run unstable: {result.reason}", file=sys.stderr)
+    if result.status in ("unstable", "interrupted"):
+        print(f"error: run {result.status}: {result.reason}", file=sys.stderr)
         return _end(EXIT_FAILED)
     return _end(EXIT_OK)
 

@@ -24,6 +24,7 @@ import queue
 import sys
 import threading
 import time
+import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -67,6 +68,26 @@ def display_problem() -> str | None:
             f"or {alternatives}"
         )
     return None
+
+
+def window_problem() -> str | None:
+    """:func:`display_problem`, then whether GLFW can talk to that display; None when a window
+    can open."""
+    problem = display_problem()
+    if problem:
+        return problem
+    import glfw
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ok = glfw.init()
+    if ok:
+        return None
+    detail = str(caught[-1].message) if caught else "GLFW init failed"
+    return (
+        f"cannot open a window on DISPLAY={os.environ.get('DISPLAY', '')!r} ({detail}); record "
+        "the run instead: mjswarm run --video FILE.mp4 or --rerun FILE.rrd"
+    )
 
 
 @dataclass
@@ -133,7 +154,7 @@ def _top_camera(cam, sim: Simulation) -> None:
 @dataclass
 class ViewResult:
     """How the live view ended: ``status`` "ok" (duration reached), "closed" (window closed
-    first) or "unstable"; ``ticks`` stepped; simulated and wall time (s)."""
+    first), "unstable" or "interrupted" (Ctrl-C); ``ticks`` stepped; simulated and wall time (s)."""
 
     status: str
     reason: str | None
@@ -183,16 +204,9 @@ def run_live(
     """Open the viewer, step ``sim`` for ``duration`` s at ``speed`` (see the module doc) until
     the duration is reached or the window is closed, then close the viewer. Raises ViewError
     when no window can open."""
-    problem = display_problem()
+    problem = window_problem()
     if problem:
         raise ViewError(problem)
-    import glfw
-
-    if not glfw.init():
-        raise ViewError(
-            f"cannot open a window on DISPLAY={os.environ.get('DISPLAY', '')!r} (GLFW init "
-            "failed); record the run instead: mjswarm run --video FILE.mp4 or --rerun FILE.rrd"
-        )
     style = style or OverlayStyle.for_world(sim.scenario.world.size)
     controls = Controls(sim.n, speed=speed, selected=min(max(selected, 0), max(sim.n - 1, 0)))
     keys: queue.SimpleQueue = queue.SimpleQueue()
@@ -223,6 +237,8 @@ def run_live(
             loop.show(outputs)
     except Unstable as err:
         status, reason = "unstable", err.reason
+    except KeyboardInterrupt:
+        status, reason = "interrupted", f"interrupted at t={sim.time:.1f} s"
     finally:
         hud.stop()
         handle.close()

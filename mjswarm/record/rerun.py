@@ -67,6 +67,8 @@ _NAMESPACE = uuid.UUID("6f1c5a52-1d1e-4c57-9d0b-6d6a7377726d")
 _CHASSIS_Z = 0.05  # m, chassis box centre above the body origin (models/robots/diffdrive.xml)
 FORCE_LIFT = 0.3  # m: force arrows start this high above the body origin
 ROBOT_MAPS = ("coverage", "obstacle", "target", "fitness_coverage")  # controllers/maps.py
+LIVE_FLUSH = 2.0  # s of sim time between sends when a viewer watches
+FILE_FLUSH = 60.0  # s of sim time between sends to the file only
 
 
 def recording_id(scenario_name: str, seed: int) -> str:
@@ -90,7 +92,9 @@ class RerunRecorder:
     ``every`` control ticks between logged poses, forces, sensing and series (events are
     logged every tick); ``trail_length`` s of path shown per robot, refreshed every
     ``trail_every`` s; ``coverage_every`` s between map tensors; ``force_scale`` m of arrow per
-    unit of potential-field force; buffered rows are sent every ``flush_every`` s.
+    unit of potential-field force; buffered rows are sent every ``flush_every`` s (default:
+    ``LIVE_FLUSH`` s when streaming to a viewer, else ``FILE_FLUSH`` s: every send is one chunk
+    per entity, and each chunk's schema and metadata cost about a kilobyte in the file).
     """
 
     def __init__(
@@ -104,7 +108,7 @@ class RerunRecorder:
         trail_every: float = 1.0,
         coverage_every: float = 10.0,
         force_scale: float = 1.0,
-        flush_every: float = 5.0,
+        flush_every: float | None = None,
     ) -> None:
         if path is None and not spawn and connect is None:
             raise ValueError("expected a file path, a viewer (spawn or connect), or both")
@@ -166,7 +170,8 @@ class RerunRecorder:
         self._tick = sim.tick
         self._trail_k = max(1, round(self.trail_every / sim.dt))
         self._coverage_k = max(1, round(self.coverage_every / sim.dt))
-        self._flush_k = max(1, round(self.flush_every / sim.dt))
+        flush = self.flush_every or (LIVE_FLUSH if self.viewer is not None else FILE_FLUSH)
+        self._flush_k = max(1, round(flush / sim.dt))
         self._trail: deque[np.ndarray] = deque(
             maxlen=max(2, round(self.trail_length / self.trail_every) + 1)
         )

@@ -7,7 +7,8 @@ communication, faults, tasks) and the viewer draws the world plus the overlay of
 factor achieved, tasks done and open, the selected robot, the keys).
 
 Pacing: ``speed`` simulated seconds per wall second (1 = real time; 0 = as fast as the machine
-steps). The viewer is synchronised at most ``SYNC_HZ`` times per wall second. The HUD is
+steps; a simulation that falls more than ``MAX_LAG`` s of wall time behind its pace, on a slow
+machine, goes on from where it is rather than sprinting to catch up). The viewer is synchronised at most ``SYNC_HZ`` times per wall second. The HUD is
 rewritten every ``HUD_EVERY`` s by a helper thread (:class:`_Hud`): mujoco 4.0.1's
 ``set_texts`` waits for the next rendered frame (over a second with a software renderer), so
 calling it from the stepping loop would tie the simulation to the frame rate.
@@ -39,6 +40,7 @@ SYNC_HZ = 60.0  # at most this many viewer updates per wall second
 HUD_EVERY = 0.5  # s of wall time between HUD rewrites
 OPEN_TIMEOUT = 60.0  # s to wait for the viewer's window before giving up
 MAX_SPEED = 1024.0
+MAX_LAG = 0.5  # s of wall time the simulation may fall behind its pace before the pace resets
 KEYS_HELP = "Space pause   Enter step   +/- speed   Up/Down robot"
 
 # GLFW key codes (the viewer's key_callback receives them)
@@ -274,8 +276,12 @@ class _Loop:
             return c.steps > 0
         if c.speed <= 0:
             return True
+        now = time.perf_counter()
         wall0, sim0 = self._anchor
-        return self.sim.time + self.sim.dt <= sim0 + c.speed * (time.perf_counter() - wall0) + 1e-9
+        target = sim0 + c.speed * (now - wall0)
+        if target - self.sim.time > c.speed * MAX_LAG:  # fell behind: no sprint to catch up
+            self._anchor = (now, self.sim.time)
+        return self.sim.time + self.sim.dt <= target + 1e-9
 
     def show(self, outputs: list, force_hud: bool = False) -> None:
         self.outputs = outputs

@@ -209,7 +209,7 @@ def run_live(
     problem = window_problem()
     if problem:
         raise ViewError(problem)
-    style = style or OverlayStyle.for_world(sim.scenario.world.size)
+    style = style or OverlayStyle.for_world(sim.scenario.world.size, sim.n)
     controls = Controls(sim.n, speed=speed, selected=min(max(selected, 0), max(sim.n - 1, 0)))
     keys: queue.SimpleQueue = queue.SimpleQueue()
     handle = _open(sim, keys)

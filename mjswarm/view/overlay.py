@@ -56,8 +56,10 @@ class OverlayStyle:
     arrow_width: float = 0.06  # m
 
     @classmethod
-    def for_world(cls, world_size: float, **kw: float) -> OverlayStyle:
-        """The default style for a square world of side ``world_size`` m."""
+    def for_world(cls, world_size: float, robots: int = 5, **kw: float) -> OverlayStyle:
+        """The default style for a square world of side ``world_size`` m and ``robots``
+        robots (coarser rings from 50 robots on: the overlay is rebuilt every frame)."""
+        kw.setdefault("ring_segments", 32 if robots <= 50 else 12)
         return cls(marker_radius=max(0.4, world_size / 120.0), **kw)
 
 

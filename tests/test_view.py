@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import os
 import shutil
+import struct
 import subprocess
 import sys
+import time
 from collections import Counter
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -16,6 +19,7 @@ import pytest
 from mjswarm.cli import main
 from mjswarm.record.force_colors import behavior_rgb
 from mjswarm.record.run_log import STATE_RGBA, TASK_RGBA, task_sources
+from mjswarm.robot import ROLE_RGBA
 from mjswarm.scenario import default_scenario
 from mjswarm.sim import Simulation
 from mjswarm.types import ControlOutput, WheelCommand
@@ -193,23 +197,59 @@ def test_view_without_display_exits_2_pointing_to_video_and_rerun(monkeypatch, c
     assert "display" in err[0] and "--video" in err[0] and "--rerun" in err[0]
 
 
+def _screen(fbdir: Path) -> np.ndarray | None:
+    """The virtual screen (height, width, 3) uint8 from Xvfb's XWD frame-buffer file."""
+    try:
+        raw = (fbdir / "Xvfb_screen0").read_bytes()
+    except OSError:
+        return None
+    head = struct.unpack(">25I", raw[:100])
+    header, width, height, line, colours = head[0], head[4], head[5], head[12], head[19]
+    start = header + 12 * colours
+    px = np.frombuffer(raw[start : start + line * height], np.uint8)
+    if px.size < line * height:
+        return None
+    return px.reshape(height, line)[:, : 4 * width].reshape(height, width, 4)[..., 2::-1]
+
+
+def _blue(img: np.ndarray) -> int:
+    """How many pixels are blue or light blue, as the lit rings of primary type 0 are: nothing
+    else in a short run is (terrain green, tasks yellow, states grey, orange and green)."""
+    r, g, b = (img[..., k].astype(int) for k in range(3))
+    return int(((b > r + 80) & (b >= g)).sum())
+
+
 @pytest.mark.skipif(
     shutil.which("xvfb-run") is None,
     reason="xvfb-run is missing (Debian: apt-get install xvfb); the real viewer is not tested",
 )
-def test_view_opens_steps_and_closes_cleanly_under_xvfb():
+def test_view_opens_draws_steps_and_closes_cleanly_under_xvfb(tmp_path):
+    """The real viewer in a virtual X server: while it runs, the screen shows the sensor
+    rings (the overlay in the viewer's user scene) and the HUD; it ends with exit 0."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    proc = subprocess.run(
-        ["xvfb-run", "-a", sys.executable, "-m", "mjswarm", "view"]
-        + ["--set", "run.duration=1.5", "--set", "swarm.count=2", "--speed", "0"],
-        capture_output=True,
+    proc = subprocess.Popen(
+        ["xvfb-run", "-a", "-s", f"-screen 0 1280x720x24 -fbdir {tmp_path}"]
+        + [sys.executable, "-m", "mjswarm", "view", "--set", "run.duration=5"]
+        + ["--set", "swarm.count=2", "--speed", "0.5"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
         text=True,
-        timeout=240,
         env=env,
     )
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "ok: 1.5 s simulated" in proc.stderr
-    assert "15 ticks" in proc.stderr
+    assert ROLE_RGBA[0][2] > ROLE_RGBA[0][1] + 0.2  # primary type 0 (both robots): blue rings
+    seen_ring = seen_hud = 0
+    while proc.poll() is None:
+        img = _screen(tmp_path)
+        if img is not None:
+            seen_ring = max(seen_ring, _blue(img))
+            hud = img[: img.shape[0] // 5, : img.shape[1] // 8]  # the top-left corner
+            seen_hud = max(seen_hud, int((hud.min(axis=2) > 200).sum()))  # white text
+        time.sleep(0.5)
+    _, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, err[-2000:]
+    assert "ok: 5.0 s simulated" in err and "50 ticks" in err
+    assert seen_ring > 100, "no sensor ring was drawn"
+    assert seen_hud > 50, "no HUD text was drawn"
 
 
 def test_view_with_a_display_that_is_not_there_exits_2(monkeypatch, capsys):

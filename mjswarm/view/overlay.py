@@ -119,7 +119,7 @@ def build_overlay(
             )
         )
     for i, spec in enumerate(sim.world.robots):
-        rgba = (*ROLE_RGBA[spec.primary_type % len(ROLE_RGBA)][:3], 0.7)
+        rgba = ROLE_RGBA[spec.primary_type % len(ROLE_RGBA)]  # opaque: thin lines stay legible
         for a, b in zip(*_ring(sim, pos[i], psr, style.ring_segments), strict=True):
             geoms.append(
                 OverlayGeom("range", _LINE, rgba, robot=i, start=a, end=b, width=style.ring_width)

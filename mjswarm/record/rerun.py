@@ -92,9 +92,10 @@ class RerunRecorder:
     ``every`` control ticks between logged poses, forces, sensing and series (events are
     logged every tick); ``trail_length`` s of path shown per robot, refreshed every
     ``trail_every`` s; ``coverage_every`` s between map tensors; ``force_scale`` m of arrow per
-    unit of potential-field force; buffered rows are sent every ``flush_every`` s (default:
-    ``LIVE_FLUSH`` s when streaming to a viewer, else ``FILE_FLUSH`` s: every send is one chunk
-    per entity, and each chunk's schema and metadata cost about a kilobyte in the file).
+    unit of potential-field force (the brain's are ~20-130 units: arrows of 2-13 m); buffered
+    rows are sent every ``flush_every`` s (default: ``LIVE_FLUSH`` s when streaming to a
+    viewer, else ``FILE_FLUSH`` s: every send is one chunk per entity, and each chunk's schema
+    and metadata cost about a kilobyte in the file).
     """
 
     def __init__(
@@ -107,7 +108,7 @@ class RerunRecorder:
         trail_length: float = 60.0,
         trail_every: float = 1.0,
         coverage_every: float = 10.0,
-        force_scale: float = 1.0,
+        force_scale: float = 0.1,
         flush_every: float | None = None,
     ) -> None:
         if path is None and not spawn and connect is None:

@@ -49,7 +49,7 @@ class OverlayStyle:
     pixels."""
 
     marker_radius: float = 0.4
-    force_scale: float = 2.0
+    force_scale: float = 0.1  # the brain's forces are ~20-130 units: arrows of 2-13 m
     ring_segments: int = 32
     ring_width: float = 2.0
     link_width: float = 2.0

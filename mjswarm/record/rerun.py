@@ -20,7 +20,7 @@ Entity layout (metres, world frame, z up; timelines ``sim_time`` (duration, s) a
 - every tick, whatever the stride (:mod:`mjswarm.record.rerun_events`): ``events/auction``
   and ``robots/<id>/auction/sent`` / ``received`` (every allocation packet with its Table 3-5
   fields), ``events/tasks`` (§4.1), ``events/run`` at the end; ``events/tipped`` (a robot tipped
-  over, ``mjswarm.tipping``; logged on a strided tick).
+  over, ``mjswarm.tipping``).
 
 Reproducibility: the recording id is derived from the scenario name and seed, the recording
 properties (wall-clock start time) and the ``log_time`` timeline are not written, and chunks
@@ -205,6 +205,11 @@ class RerunRecorder:
         self._visits.update(k, pos)
         add_auction(self._cols, k, [o.outbox for o in tick.outputs], sim.inboxes)
         add_task_events(self._cols, k, getattr(sim, "task_events", None) or ())
+        for i in np.asarray(getattr(sim, "newly_tipped", ()), dtype=int).tolist():
+            self.rec.log(
+                "events/tipped",
+                rr.TextLog(f"robot {i} tipped over (up_z {tick.state.up_z[i]:.2f})", level="WARN"),
+            )
         if k % self.every == 0:
             self._add_poses(sim)
             self._log_states(sim, tick.outputs)
@@ -342,11 +347,6 @@ class RerunRecorder:
         up_z = tick.state.up_z
         done = tasks_completed(sim)
         add, k = self._cols.add, self._tick
-        for i in np.asarray(getattr(sim, "newly_tipped", ()), dtype=int).tolist():
-            self.rec.log(
-                "events/tipped",
-                rr.TextLog(f"robot {i} tipped over (up_z {up_z[i]:.2f})", level="WARN"),
-            )
         for i, o in enumerate(tick.outputs):
             add(f"robots/{i}/speed", rr.Scalars, k, scalars=speed[i])
             add(f"robots/{i}/energy", rr.Scalars, k, scalars=energy[i])

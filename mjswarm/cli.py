@@ -13,6 +13,7 @@ from pathlib import Path
 
 from mjswarm.config_schema import ScenarioError
 from mjswarm.record.video import VideoError
+from mjswarm.scenario import DEFAULT_SOURCE, blame_overrides
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -42,6 +43,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--out",
         metavar="DIR",
+        type=_arg_type(parse_out_dir, "DIR"),
         default="runs/latest",
         help="output folder for summary.json and trajectory.npz (default: runs/latest)",
     )
@@ -65,6 +67,15 @@ def add_set_option(p: argparse.ArgumentParser, what: str) -> None:
         metavar="KEY=VALUE",
         help=f"{what} (repeatable; VALUE is TOML)",
     )
+
+
+def parse_out_dir(text: str) -> str:
+    """An output folder name: not empty (that would write into the current folder)."""
+    if not text.strip():
+        raise ValueError("expected a folder name, got an empty string")
+    if "\0" in text:
+        raise ValueError("expected a folder name without a NUL character")
+    return text
 
 
 def _arg_type(parse, name: str):
@@ -264,6 +275,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.func(args)
     except ScenarioError as err:
+        if args.func is cmd_run:  # an error found building the world may be an override's
+            err = blame_overrides(err, args.scenario or DEFAULT_SOURCE, args.overrides)
         print(f"error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except VideoError as err:

@@ -3,7 +3,9 @@
 A dataclass field's type drives the parsing: ``bool``, ``int``, ``float`` (ints accepted),
 ``str``, ``Literal[...]``, ``X | None``, ``tuple[T, ...]``, fixed ``tuple[T1, T2]``, nested
 dataclasses and tuples of them. Field metadata adds range checks: ``ge``, ``gt``, ``le``,
-``lt``. Unknown keys are errors. Every error names the source and the dotted key.
+``lt``; every number must be finite unless the field allows ``inf`` (``rng(inf=True)``: +inf,
+meaning "never"). Strings hold no control characters but tab and newline. Unknown keys are
+errors. Every error names the source and the dotted key.
 """
 
 from __future__ import annotations
@@ -13,6 +15,11 @@ import math
 import types
 import typing
 from typing import Any, Literal, get_args, get_origin
+
+from mjswarm.scenario_limits import MAX_ITEMS
+
+MAX_STRING = 10_000  # characters of a string value
+_CONTROL = {chr(c) for c in range(32)} - {"\t", "\n", "\r"} | {"\x7f"}
 
 
 class ScenarioError(ValueError):
@@ -29,9 +36,16 @@ def rng(
     gt: float | None = None,
     le: float | None = None,
     lt: float | None = None,
+    inf: bool = False,
 ) -> dict[str, float]:
-    """Metadata for a range-checked field: ``field(default=1.0, metadata=rng(gt=0))``."""
-    return {k: v for k, v in (("ge", ge), ("gt", gt), ("le", le), ("lt", lt)) if v is not None}
+    """Metadata for a range-checked field: ``field(default=1.0, metadata=rng(gt=0, le=10))``;
+    ``inf``: +inf is also accepted (beyond ``le``/``lt``), e.g. a stop time meaning "never"."""
+    meta: dict[str, Any] = {
+        k: v for k, v in (("ge", ge), ("gt", gt), ("le", le), ("lt", lt)) if v is not None
+    }
+    if inf:
+        meta["inf"] = True
+    return meta
 
 
 def _type_name(tp: Any) -> str:
@@ -55,7 +69,10 @@ def _type_name(tp: Any) -> str:
 
 
 def _describe(value: Any) -> str:
-    text = repr(value)
+    try:
+        text = repr(value)
+    except (ValueError, RecursionError):  # an integer past Python's digit limit, deep nesting
+        return f"a {type(value).__name__} too large to show"
     return text if len(text) <= 60 else text[:57] + "..."
 
 
@@ -88,6 +105,10 @@ def parse_value(tp: Any, value: Any, key: str, source: str) -> Any:
     if origin is tuple:
         if not isinstance(value, list | tuple):
             fail()
+        if len(value) > MAX_ITEMS:
+            raise ScenarioError(
+                source, key, f"expected at most {MAX_ITEMS} items, got {len(value)}"
+            )
         args = get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(
@@ -113,33 +134,65 @@ def parse_value(tp: Any, value: Any, key: str, source: str) -> Any:
         fail()
     if tp is float:
         if isinstance(value, int | float) and not isinstance(value, bool):
-            v = float(value)
+            try:
+                v = float(value)
+            except OverflowError:  # an integer beyond any float
+                raise ScenarioError(
+                    source, key, "expected a finite number, got a huge integer"
+                ) from None
             if math.isnan(v):
                 raise ScenarioError(source, key, "expected a number, got NaN")
             return v
         fail()
     if tp is str:
-        if isinstance(value, str):
-            return value
-        fail()
+        if not isinstance(value, str):
+            fail()
+        if len(value) > MAX_STRING:
+            raise ScenarioError(
+                source, key, f"expected at most {MAX_STRING} characters, got {len(value)}"
+            )
+        bad = next((c for c in value if c in _CONTROL), None)
+        if bad is not None:
+            raise ScenarioError(
+                source, key, f"expected text without control characters, got {bad!r} in it"
+            )
+        return value
     raise TypeError(f"unsupported schema type {tp!r} at {key}")  # a bug in the schema itself
 
 
+def _numbers(value: Any, key: str):
+    """(key, number) of every number in ``value`` (nested tuples indexed ``key[i]``)."""
+    if isinstance(value, tuple):
+        for i, v in enumerate(value):
+            yield from _numbers(v, f"{key}[{i}]")
+    elif isinstance(value, int | float) and not isinstance(value, bool):
+        yield key, value
+
+
+_OPS = (
+    ("ge", lambda a, b: a >= b, ">="),
+    ("gt", lambda a, b: a > b, ">"),
+    ("le", lambda a, b: a <= b, "<="),
+    ("lt", lambda a, b: a < b, "<"),
+)
+
+
 def _check_range(value: Any, meta: typing.Mapping[str, Any], key: str, source: str) -> None:
-    if value is None or not meta:
-        return
-    values = value if isinstance(value, tuple) else (value,)
-    for v in values:
-        if not isinstance(v, int | float):
-            continue
-        for name, op, word in (
-            ("ge", lambda a, b: a >= b, ">="),
-            ("gt", lambda a, b: a > b, ">"),
-            ("le", lambda a, b: a <= b, "<="),
-            ("lt", lambda a, b: a < b, "<"),
-        ):
+    """Every number in ``value`` finite (or +inf where ``meta`` allows it) and in range."""
+    for k, v in _numbers(value, key):
+        if isinstance(v, float) and not math.isfinite(v):
+            if v > 0 and meta.get("inf"):
+                continue
+            raise ScenarioError(source, k, f"expected a finite number{_span(meta)}, got {v!r}")
+        for name, op, word in _OPS:
             if name in meta and not op(v, meta[name]):
-                raise ScenarioError(source, key, f"expected a value {word} {meta[name]}, got {v!r}")
+                got = _describe(v)
+                raise ScenarioError(source, k, f"expected a value {word} {meta[name]:g}, got {got}")
+
+
+def _span(meta: typing.Mapping[str, Any]) -> str:
+    parts = [f"{word} {meta[name]:g}" for name, _, word in _OPS if name in meta]
+    return f" ({', '.join(parts)}{', or inf' if meta.get('inf') else ''})" if parts else ""
 
 
 def build(cls: type, data: dict[str, Any], prefix: str = "", source: str = "") -> Any:

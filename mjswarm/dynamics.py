@@ -8,6 +8,7 @@ backend needs no change to controllers or sensors.
 
 from __future__ import annotations
 
+import typing
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -16,10 +17,14 @@ import numpy as np
 
 from mjswarm.world.arena import World
 
-_WARNINGS = (
+#: warnings after which MuJoCo resets the data to the model's initial state (automatic reset)
+_RESETTING = (
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADQPOS,
+)
+_WARNINGS = (
+    *_RESETTING,
     mujoco.mjtWarning.mjWARN_BADCTRL,
     mujoco.mjtWarning.mjWARN_CONTACTFULL,
     mujoco.mjtWarning.mjWARN_CNSTRFULL,
@@ -28,11 +33,13 @@ _WARNINGS = (
 
 
 class Unstable(RuntimeError):
-    """The simulation went unstable (NaN state or a MuJoCo warning); ``reason`` says which."""
+    """The simulation went unstable (NaN state or a MuJoCo warning); ``reason`` says which,
+    ``time`` (s) when the first bad state arose and ``robot`` whose state it was (None: not
+    known)."""
 
-    def __init__(self, reason: str) -> None:
+    def __init__(self, reason: str, time: float | None = None, robot: int | None = None) -> None:
         super().__init__(reason)
-        self.reason = reason
+        self.reason, self.time, self.robot = reason, time, robot
 
 
 @dataclass
@@ -110,6 +117,22 @@ class MujocoBackend:
         self._tick_contact = np.zeros(n, dtype=bool)
         self._warn_seen = {w: 0 for w in _WARNINGS}
         self._warn_counts: list[int] | None = None  # _WARNINGS' counters at the last clean check
+        # which robot each dof / qpos entry belongs to (-1: none), to name the one gone bad
+        root_robot = np.full(m.nbody, -1)
+        root_robot[[m.body(f"{s}/").id for s in names]] = np.arange(n)
+        body_robot = root_robot[m.body_rootid]
+        self._dof_robot = body_robot[m.dof_bodyid]
+        width = {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4}
+        self._qpos_robot = np.full(m.nq, -1)
+        for j in range(m.njnt):
+            adr = m.jnt_qposadr[j]
+            self._qpos_robot[adr : adr + width.get(int(m.jnt_type[j]), 1)] = body_robot[
+                m.jnt_bodyid[j]
+            ]
+        # the state at the start of the tick: replayed to find the first bad substep
+        self._state_spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        self._tick_state = np.empty(mujoco.mj_stateSize(m, self._state_spec))
+        self._substeps = 1
         self._nominal_gain = m.actuator_gainprm[self.act, 0].copy()  # (n, 2)
         self._nominal_forcerange = m.actuator_forcerange[self.act].copy()  # (n, 2, 2)
         mujoco.mj_forward(m, self.data)
@@ -138,6 +161,8 @@ class MujocoBackend:
         self._tick_contact[:] = False
         force = np.empty((substeps, self.n, 2))  # wheel actuator torque τ per substep, N·m
         omega = np.empty((substeps, self.n, 2))  # wheel joint speed ω per substep, rad/s
+        mujoco.mj_getState(m, d, self._tick_state, self._state_spec)
+        self._substeps = substeps
         for k in range(substeps):
             mujoco.mj_step(m, d)
             force[k] = d.actuator_force[self.act]
@@ -176,13 +201,46 @@ class MujocoBackend:
             for w in _WARNINGS:
                 count = d.warning[w].number
                 if count > self._warn_seen[w]:
+                    name = mujoco.mjtWarning(w).name
+                    if w in _RESETTING:
+                        self._raise_reset(w, name)
                     self._warn_seen[w] = count
-                    raise Unstable(
-                        f"MuJoCo warning {mujoco.mjtWarning(w).name} at t={d.time:.3f} s"
-                    )
+                    raise Unstable(f"MuJoCo warning {name} at t={d.time:.3f} s", d.time)
             self._warn_counts = counts
         if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
-            raise Unstable(f"non-finite state at t={d.time:.3f} s")
+            raise Unstable(f"non-finite state at t={d.time:.3f} s", d.time)
+
+    def _raise_reset(self, w: int, name: str) -> typing.NoReturn:
+        """A bad qpos/qvel/qacc made MuJoCo reset the data in this tick: replay the tick from
+        its first substep to the one that went bad, leave the data at the last good state
+        before it, and raise Unstable with that step's time and the robot whose state was bad."""
+        m, d = self.model, self.data
+        info = int(d.warning[w].lastinfo)  # a qpos index (BADQPOS) or a dof index
+        owner = self._qpos_robot if w == mujoco.mjtWarning.mjWARN_BADQPOS else self._dof_robot
+        robot = int(owner[info]) if 0 <= info < len(owner) else -1
+        mujoco.mj_setState(m, d, self._tick_state, self._state_spec)
+        good = np.empty_like(self._tick_state)
+        flags = m.opt.disableflags
+        m.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_AUTORESET  # count, not reset
+        try:
+            for _ in range(self._substeps):  # the replay repeats the tick: it goes bad again
+                mujoco.mj_getState(m, d, good, self._state_spec)
+                before = [d.warning[v].number for v in _RESETTING]
+                mujoco.mj_step(m, d)
+                if [d.warning[v].number for v in _RESETTING] != before:
+                    break
+        finally:
+            m.opt.disableflags = flags
+        mujoco.mj_setState(m, d, good, self._state_spec)
+        mujoco.mj_forward(m, d)
+        self._warn_seen = {v: d.warning[v].number for v in _WARNINGS}
+        self._warn_counts = d.warning.number[self._warn_idx].tolist()
+        who = f" in robot {robot}'s state" if robot >= 0 else ""
+        raise Unstable(
+            f"MuJoCo warning {name} at t={d.time:.3f} s{who} (the last good state is kept)",
+            d.time,
+            robot if robot >= 0 else None,
+        )
 
     # -- state -----------------------------------------------------------------------------
     def state(self) -> RobotState:

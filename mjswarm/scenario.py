@@ -18,6 +18,25 @@ from pathlib import Path
 from typing import Any, Literal
 
 from mjswarm.config_schema import ScenarioError, build, rng
+from mjswarm.scenario_limits import (
+    MAX_ANGLE,
+    MAX_DEPTH,
+    MAX_DURATION,
+    MAX_ELEVATION,
+    MAX_FILE_BYTES,
+    MAX_MAGNITUDE,
+    MAX_OBSTACLE_HEIGHT,
+    MAX_RANGE,
+    MAX_SEED,
+    MAX_SENSOR_TYPE,
+    MAX_SPEED,
+    MAX_TASKS,
+    MAX_WORLD_SIZE,
+    MIN_RANGE,
+    MIN_RESOLUTION,
+    MIN_WORLD_SIZE,
+    check_limits,
+)
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "default_scenario", "parse_override"]
 
@@ -26,10 +45,10 @@ __all__ = ["Scenario", "ScenarioError", "load_scenario", "default_scenario", "pa
 class RunConfig:
     """``duration`` s; ``control_hz`` control ticks per s (thesis: 10 Hz); ``physics_dt`` s."""
 
-    duration: float = field(default=3600.0, metadata=rng(gt=0))
-    seed: int = field(default=0, metadata=rng(ge=0))
-    control_hz: float = field(default=10.0, metadata=rng(gt=0, le=1000))
-    physics_dt: float = field(default=0.02, metadata=rng(gt=0, le=0.1))
+    duration: float = field(default=3600.0, metadata=rng(gt=0, le=MAX_DURATION))
+    seed: int = field(default=0, metadata=rng(ge=0, le=MAX_SEED))
+    control_hz: float = field(default=10.0, metadata=rng(ge=0.1, le=1000))
+    physics_dt: float = field(default=0.02, metadata=rng(ge=1e-4, le=0.1))
     dynamics: Literal["mujoco", "kinematic"] = "mujoco"
 
     def check(self) -> list[tuple[str, str]]:
@@ -42,6 +61,14 @@ class RunConfig:
                 )
             ]
         ratio = period / self.physics_dt
+        if ratio > 1000.5:
+            return [
+                (
+                    "physics_dt",
+                    f"expected at most 1000 physics steps per control period {period:g} s, "
+                    f"got {self.physics_dt:g} s steps",
+                )
+            ]
         if abs(ratio - round(ratio)) > 1e-6:
             return [
                 (
@@ -68,11 +95,11 @@ class TerrainConfig:
 
     kind: Literal["flat", "hills", "mesh"] = "flat"
     mesh: str | None = None
-    resolution: float = field(default=1.0, metadata=rng(gt=0))
-    height: float = field(default=4.0, metadata=rng(ge=0))
-    hills: int = field(default=6, metadata=rng(ge=0))
-    hill_radius: float = field(default=15.0, metadata=rng(gt=0))
-    seed: int | None = None
+    resolution: float = field(default=1.0, metadata=rng(ge=MIN_RESOLUTION, le=MAX_WORLD_SIZE))
+    height: float = field(default=4.0, metadata=rng(ge=0, le=MAX_ELEVATION))
+    hills: int = field(default=6, metadata=rng(ge=0, le=1000))
+    hill_radius: float = field(default=15.0, metadata=rng(gt=0, le=MAX_WORLD_SIZE))
+    seed: int | None = field(default=None, metadata=rng(ge=0, le=MAX_SEED))
 
     def check(self) -> list[tuple[str, str]]:
         if self.kind == "mesh" and not self.mesh:
@@ -91,10 +118,10 @@ class ObstacleSpec:
     shape: Literal[
         "box", "cylinder", "rectangular", "partially_concave", "concave", "strongly_concave"
     ] = "box"
-    position: tuple[float, float] = (0.0, 0.0)
-    size: tuple[float, float] = field(default=(2.0, 2.0), metadata=rng(gt=0))
-    height: float = field(default=1.0, metadata=rng(gt=0))
-    yaw: float = 0.0
+    position: tuple[float, float] = field(default=(0.0, 0.0), metadata=rng(ge=0, le=MAX_WORLD_SIZE))
+    size: tuple[float, float] = field(default=(2.0, 2.0), metadata=rng(gt=0, le=MAX_WORLD_SIZE))
+    height: float = field(default=1.0, metadata=rng(gt=0, le=MAX_OBSTACLE_HEIGHT))
+    yaw: float = field(default=0.0, metadata=rng(ge=-MAX_ANGLE, le=MAX_ANGLE))
 
 
 @dataclass(frozen=True)
@@ -105,13 +132,13 @@ class ObstaclesConfig:
     ``walls`` adds boundary walls of ``wall_height`` m."""
 
     density: float = field(default=0.0, metadata=rng(ge=0, lt=0.6))
-    seed: int | None = None
-    min_size: float = field(default=1.0, metadata=rng(gt=0))
-    max_size: float = field(default=5.0, metadata=rng(gt=0))
-    height: float = field(default=1.5, metadata=rng(gt=0))
-    clearance: float = field(default=4.0, metadata=rng(ge=0))
+    seed: int | None = field(default=None, metadata=rng(ge=0, le=MAX_SEED))
+    min_size: float = field(default=1.0, metadata=rng(ge=0.05, le=MAX_WORLD_SIZE))
+    max_size: float = field(default=5.0, metadata=rng(ge=0.05, le=MAX_WORLD_SIZE))
+    height: float = field(default=1.5, metadata=rng(gt=0, le=MAX_OBSTACLE_HEIGHT))
+    clearance: float = field(default=4.0, metadata=rng(ge=0, le=MAX_WORLD_SIZE))
     walls: bool = True
-    wall_height: float = field(default=1.5, metadata=rng(gt=0))
+    wall_height: float = field(default=1.5, metadata=rng(gt=0, le=MAX_OBSTACLE_HEIGHT))
     items: tuple[ObstacleSpec, ...] = ()
 
     def check(self) -> list[tuple[str, str]]:
@@ -125,9 +152,11 @@ class BannedRegion:
     """An axis-aligned region (x0, y0, x1, y1) in m, banned from ``start`` to ``stop`` s
     (thesis §3.2.2.7: banned only during configured time windows)."""
 
-    rect: tuple[float, float, float, float] = (0.0, 0.0, 1.0, 1.0)
-    start: float = field(default=0.0, metadata=rng(ge=0))
-    stop: float = math.inf
+    rect: tuple[float, float, float, float] = field(
+        default=(0.0, 0.0, 1.0, 1.0), metadata=rng(ge=-MAX_RANGE, le=MAX_RANGE)
+    )
+    start: float = field(default=0.0, metadata=rng(ge=0, le=MAX_DURATION))
+    stop: float = field(default=math.inf, metadata=rng(gt=0, le=MAX_DURATION, inf=True))
 
     def check(self) -> list[tuple[str, str]]:
         x0, y0, x1, y1 = self.rect
@@ -142,7 +171,7 @@ class BannedRegion:
 class WorldConfig:
     """The region is the square [0, ``size``] × [0, ``size``] m (thesis: 100 × 100 m)."""
 
-    size: float = field(default=100.0, metadata=rng(gt=0))
+    size: float = field(default=100.0, metadata=rng(ge=MIN_WORLD_SIZE, le=MAX_WORLD_SIZE))
     terrain: TerrainConfig = TerrainConfig()
     obstacles: ObstaclesConfig = ObstaclesConfig()
     banned: tuple[BannedRegion, ...] = ()
@@ -157,13 +186,15 @@ class SwarmConfig:
 
     count: int = field(default=5, metadata=rng(ge=1, le=5000))
     start: Literal["center", "random", "fixed"] = "center"
-    positions: tuple[tuple[float, float], ...] = ()
-    spacing: float = field(default=2.0, metadata=rng(gt=0))
-    start_yaw: float | None = None
-    primary_types: tuple[int, ...] = (0,)
+    positions: tuple[tuple[float, float], ...] = field(
+        default=(), metadata=rng(ge=0, le=MAX_WORLD_SIZE)
+    )
+    spacing: float = field(default=2.0, metadata=rng(gt=0, le=MAX_WORLD_SIZE))
+    start_yaw: float | None = field(default=None, metadata=rng(ge=-MAX_ANGLE, le=MAX_ANGLE))
+    primary_types: tuple[int, ...] = field(default=(0,), metadata=rng(ge=0, le=MAX_SENSOR_TYPE))
     comm_units: tuple[bool, ...] = (True,)
     max_speed: float = field(default=2.5, metadata=rng(gt=0, le=10))
-    max_turn_rate: float = field(default=3.0, metadata=rng(gt=0))
+    max_turn_rate: float = field(default=3.0, metadata=rng(gt=0, le=100))
 
     def check(self) -> list[tuple[str, str]]:
         if self.start == "fixed" and len(self.positions) != self.count:
@@ -187,9 +218,9 @@ class SensorsConfig:
     (§5.5: 0.05). ``obstacle_rays`` rays in the obstacle-sensor fan, ``slope_limit`` degrees
     (α_s_thr, §3.2.3.7)."""
 
-    psr: float = field(default=10.0, metadata=rng(gt=0))
-    odsr: float = field(default=5.0, metadata=rng(gt=0))
-    rsdsr: float = field(default=8.0, metadata=rng(gt=0))
+    psr: float = field(default=10.0, metadata=rng(ge=MIN_RANGE, le=MAX_RANGE))
+    odsr: float = field(default=5.0, metadata=rng(ge=MIN_RANGE, le=MAX_RANGE))
+    rsdsr: float = field(default=8.0, metadata=rng(ge=MIN_RANGE, le=MAX_RANGE))
     noise: float = field(default=0.05, metadata=rng(ge=0, lt=1))
     obstacle_rays: int = field(default=32, metadata=rng(ge=1, le=1024))
     slope_limit: float = field(default=30.0, metadata=rng(gt=0, lt=90))
@@ -204,8 +235,10 @@ class ControllerConfig:
 
     name: Literal["behavior", "waypoint"] = "behavior"
     strategy: Literal["hybrid", "subsumption", "motor_schema"] = "hybrid"
-    waypoints: tuple[tuple[float, float], ...] = ()
-    waypoint_tolerance: float = field(default=0.5, metadata=rng(gt=0))
+    waypoints: tuple[tuple[float, float], ...] = field(
+        default=(), metadata=rng(ge=0, le=MAX_WORLD_SIZE)
+    )
+    waypoint_tolerance: float = field(default=0.5, metadata=rng(gt=0, le=MAX_WORLD_SIZE))
 
 
 @dataclass(frozen=True)
@@ -215,10 +248,10 @@ class CommsConfig:
     (0 = unbounded); ``corruption`` probability a message is corrupted (fails its checksum);
     ``blocking``: obstacles/terrain block messages."""
 
-    range: float = field(default=50.0, metadata=rng(ge=0))
+    range: float = field(default=50.0, metadata=rng(ge=0, le=MAX_RANGE))
     loss: float = field(default=0.0, metadata=rng(ge=0, le=1))
-    latency: float = field(default=0.0, metadata=rng(ge=0))
-    bandwidth: int = field(default=0, metadata=rng(ge=0))
+    latency: float = field(default=0.0, metadata=rng(ge=0, le=MAX_DURATION))
+    bandwidth: int = field(default=0, metadata=rng(ge=0, le=1_000_000))
     corruption: float = field(default=0.0, metadata=rng(ge=0, le=1))
     blocking: bool = False
 
@@ -241,12 +274,14 @@ class TaskSpec:
     """
 
     kind: TaskKindName = "uncorrelated"
-    count: int = field(default=1, metadata=rng(ge=0))
-    sensor_type: int = field(default=0, metadata=rng(ge=0))
-    kappa: int = field(default=1, metadata=rng(ge=1))
-    execution_time: float = field(default=30.0, metadata=rng(gt=0))
+    count: int = field(default=1, metadata=rng(ge=0, le=MAX_TASKS))
+    sensor_type: int = field(default=0, metadata=rng(ge=0, le=MAX_SENSOR_TYPE))
+    kappa: int = field(default=1, metadata=rng(ge=1, le=5000))
+    execution_time: float = field(default=30.0, metadata=rng(gt=0, le=MAX_DURATION))
     subtasks: tuple[TaskSpec, ...] = ()
-    positions: tuple[tuple[float, float], ...] = ()
+    positions: tuple[tuple[float, float], ...] = field(
+        default=(), metadata=rng(ge=0, le=MAX_WORLD_SIZE)
+    )
 
     def check(self) -> list[tuple[str, str]]:
         if self.kind == "uncorrelated" and self.subtasks:
@@ -275,11 +310,13 @@ class TasksConfig:
     specs: tuple[TaskSpec, ...] = ()
     deployment: Literal["fixed", "random", "regional", "constant_density"] = "constant_density"
     respawn: bool = False
-    min_separation: float = field(default=10.0, metadata=rng(ge=0))
-    region: tuple[float, float, float, float] | None = None
-    arrival_radius: float = field(default=2.5, metadata=rng(gt=0))
-    spread: float = field(default=2.5, metadata=rng(ge=0))
-    timeout: float = field(default=math.inf, metadata=rng(gt=0))
+    min_separation: float = field(default=10.0, metadata=rng(ge=0, le=MAX_WORLD_SIZE))
+    region: tuple[float, float, float, float] | None = field(
+        default=None, metadata=rng(ge=0, le=MAX_WORLD_SIZE)
+    )
+    arrival_radius: float = field(default=2.5, metadata=rng(gt=0, le=MAX_WORLD_SIZE))
+    spread: float = field(default=2.5, metadata=rng(ge=0, le=MAX_WORLD_SIZE))
+    timeout: float = field(default=math.inf, metadata=rng(gt=0, le=MAX_DURATION, inf=True))
 
     def check(self) -> list[tuple[str, str]]:
         for i, spec in enumerate(self.specs):
@@ -328,19 +365,19 @@ class AllocationConfig:
 
     fitness: Literal["table12", "table6"] = "table12"
     terms: Literal["all", "target_reaching", "coverage", "distance"] = "all"
-    trp_expiration: float = field(default=2.0, metadata=rng(gt=0))
-    fitness_decrement: float = field(default=2.0, metadata=rng(ge=0))
-    request_fitness: float = 0.0
-    request_timeout: float = field(default=30.0, metadata=rng(gt=0))
-    avoid_time: float = field(default=60.0, metadata=rng(ge=0))
-    response_delay: float = field(default=0.2, metadata=rng(ge=0))
-    ack_wait: float = field(default=1.0, metadata=rng(ge=0))
-    arrival_timeout: float = field(default=60.0, metadata=rng(gt=0))
-    execution_timeout: float = field(default=300.0, metadata=rng(gt=0))
-    report_period: float = field(default=1.0, metadata=rng(gt=0))
-    arrive_distance: float = field(default=1.5, metadata=rng(gt=0))
-    avoidance_clear_time: float = field(default=1.0, metadata=rng(gt=0))
-    clock_offset_spread: float = field(default=5.0, metadata=rng(ge=0))
+    trp_expiration: float = field(default=2.0, metadata=rng(gt=0, le=MAX_DURATION))
+    fitness_decrement: float = field(default=2.0, metadata=rng(ge=0, le=MAX_MAGNITUDE))
+    request_fitness: float = field(default=0.0, metadata=rng(ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE))
+    request_timeout: float = field(default=30.0, metadata=rng(gt=0, le=MAX_DURATION))
+    avoid_time: float = field(default=60.0, metadata=rng(ge=0, le=MAX_DURATION))
+    response_delay: float = field(default=0.2, metadata=rng(ge=0, le=MAX_DURATION))
+    ack_wait: float = field(default=1.0, metadata=rng(ge=0, le=MAX_DURATION))
+    arrival_timeout: float = field(default=60.0, metadata=rng(gt=0, le=MAX_DURATION))
+    execution_timeout: float = field(default=300.0, metadata=rng(gt=0, le=MAX_DURATION))
+    report_period: float = field(default=1.0, metadata=rng(gt=0, le=MAX_DURATION))
+    arrive_distance: float = field(default=1.5, metadata=rng(gt=0, le=MAX_WORLD_SIZE))
+    avoidance_clear_time: float = field(default=1.0, metadata=rng(gt=0, le=MAX_DURATION))
+    clock_offset_spread: float = field(default=5.0, metadata=rng(ge=0, le=MAX_DURATION))
 
     def check(self) -> list[tuple[str, str]]:
         if self.response_delay >= self.trp_expiration:
@@ -387,12 +424,12 @@ class FieldOverride:
     Forces are unitless field magnitudes, distances in m."""
 
     behavior: FieldName = "target_reaching"
-    f1: float | None = field(default=None, metadata=rng(ge=0))
-    f2: float | None = field(default=None, metadata=rng(ge=0))
-    f3: float | None = field(default=None, metadata=rng(ge=0))
-    x1: float | None = field(default=None, metadata=rng(gt=0))
-    x2: float | None = field(default=None, metadata=rng(gt=0))
-    x3: float | None = field(default=None, metadata=rng(gt=0))
+    f1: float | None = field(default=None, metadata=rng(ge=0, le=MAX_MAGNITUDE))
+    f2: float | None = field(default=None, metadata=rng(ge=0, le=MAX_MAGNITUDE))
+    f3: float | None = field(default=None, metadata=rng(ge=0, le=MAX_MAGNITUDE))
+    x1: float | None = field(default=None, metadata=rng(gt=0, le=MAX_RANGE))
+    x2: float | None = field(default=None, metadata=rng(gt=0, le=MAX_RANGE))
+    x3: float | None = field(default=None, metadata=rng(gt=0, le=MAX_RANGE))
 
 
 @dataclass(frozen=True)
@@ -429,27 +466,29 @@ class BehaviorsConfig:
     fields: tuple[FieldOverride, ...] = ()
     wander_theta_max: float = field(default=60.0, metadata=rng(ge=0, le=180))
     wander_theta_res: float = field(default=5.0, metadata=rng(gt=0, le=180))
-    wander_dwell_time: float = field(default=4.0, metadata=rng(gt=0))
-    adaptive_min_depth: int = field(default=1, metadata=rng(ge=1))
-    adaptive_max_depth: int = field(default=8, metadata=rng(ge=1))
-    adaptive_enough_cells: int = field(default=3, metadata=rng(ge=1))
+    wander_dwell_time: float = field(default=4.0, metadata=rng(gt=0, le=MAX_DURATION))
+    adaptive_min_depth: int = field(default=1, metadata=rng(ge=1, le=1000))
+    adaptive_max_depth: int = field(default=8, metadata=rng(ge=1, le=1000))
+    adaptive_enough_cells: int = field(default=3, metadata=rng(ge=1, le=1_000_000))
     adaptive_angle_threshold: float = field(default=90.0, metadata=rng(gt=0, le=180))
     adaptive_row_density: float = field(default=0.5, metadata=rng(ge=0, le=1))
-    adaptive_arrive_distance: float = field(default=3.0, metadata=rng(gt=0))
+    adaptive_arrive_distance: float = field(default=3.0, metadata=rng(gt=0, le=MAX_WORLD_SIZE))
     adaptive_use_target_map: bool = False
-    tangent_boundary_points: int = field(default=7, metadata=rng(ge=2))
-    tangent_boundary_gap: float = field(default=1.0, metadata=rng(gt=0))
-    stuck_window: float = field(default=5.0, metadata=rng(gt=0))
-    stuck_distance: float = field(default=0.5, metadata=rng(ge=0))
-    stuck_slip_speed: float = field(default=0.5, metadata=rng(ge=0))
-    stuck_escape_time: float = field(default=3.0, metadata=rng(ge=0))
-    stuck_noise: tuple[float, float, float] = field(default=(10.0, 10.0, 10.0), metadata=rng(ge=0))
+    tangent_boundary_points: int = field(default=7, metadata=rng(ge=2, le=1024))
+    tangent_boundary_gap: float = field(default=1.0, metadata=rng(gt=0, le=MAX_WORLD_SIZE))
+    stuck_window: float = field(default=5.0, metadata=rng(gt=0, le=MAX_DURATION))
+    stuck_distance: float = field(default=0.5, metadata=rng(ge=0, le=MAX_WORLD_SIZE))
+    stuck_slip_speed: float = field(default=0.5, metadata=rng(ge=0, le=MAX_SPEED))
+    stuck_escape_time: float = field(default=3.0, metadata=rng(ge=0, le=MAX_DURATION))
+    stuck_noise: tuple[float, float, float] = field(
+        default=(10.0, 10.0, 10.0), metadata=rng(ge=0, le=MAX_MAGNITUDE)
+    )
     noise_always: bool = False
-    stuck_progress_window: float = field(default=10.0, metadata=rng(ge=0))
-    stuck_progress_distance: float = field(default=1.0, metadata=rng(gt=0))
-    stuck_progress_escape_time: float = field(default=20.0, metadata=rng(ge=0))
+    stuck_progress_window: float = field(default=10.0, metadata=rng(ge=0, le=MAX_DURATION))
+    stuck_progress_distance: float = field(default=1.0, metadata=rng(gt=0, le=MAX_WORLD_SIZE))
+    stuck_progress_escape_time: float = field(default=20.0, metadata=rng(ge=0, le=MAX_DURATION))
     evaluator1_goal_exception: bool = True
-    evaluator1_goal_clearance: float = field(default=1.0, metadata=rng(ge=0))
+    evaluator1_goal_clearance: float = field(default=1.0, metadata=rng(ge=0, le=MAX_WORLD_SIZE))
     evaluator3_goal_inhibits: bool = True
 
     def check(self) -> list[tuple[str, str]]:
@@ -472,12 +511,12 @@ class MapsConfig:
     ``fitness_coverage_timeout`` s is the window of the coverage the planner's fitness uses
     (Table 12: 80)."""
 
-    coverage_timeout: float = field(default=400.0, metadata=rng(gt=0))
-    obstacle_timeout: float | None = field(default=None, metadata=rng(gt=0))
-    target_timeout: float | None = field(default=None, metadata=rng(gt=0))
+    coverage_timeout: float = field(default=400.0, metadata=rng(gt=0, le=MAX_DURATION))
+    obstacle_timeout: float | None = field(default=None, metadata=rng(gt=0, le=MAX_DURATION))
+    target_timeout: float | None = field(default=None, metadata=rng(gt=0, le=MAX_DURATION))
     rho: float = field(default=0.8, metadata=rng(gt=0, le=1))
-    update_period: float = field(default=0.5, metadata=rng(gt=0))
-    fitness_coverage_timeout: float = field(default=80.0, metadata=rng(gt=0))
+    update_period: float = field(default=0.5, metadata=rng(gt=0, le=MAX_DURATION))
+    fitness_coverage_timeout: float = field(default=80.0, metadata=rng(gt=0, le=MAX_DURATION))
 
     @property
     def to_obs(self) -> float:
@@ -506,15 +545,17 @@ class FaultSpec:
     - ``sensor_noise``: every Gaussian σ of its sensors is multiplied by ``magnitude``.
     """
 
-    robot: int = field(default=0, metadata=rng(ge=0))
+    robot: int = field(default=0, metadata=rng(ge=0, le=4999))
     kind: Literal[
         "motor_degradation", "obstacle_avoidance", "target_lock", "comm_unit", "sensor_noise"
     ] = "motor_degradation"
-    start: float = field(default=0.0, metadata=rng(ge=0))
-    stop: float = math.inf
-    magnitude: float = field(default=0.1, metadata=rng(ge=0))
+    start: float = field(default=0.0, metadata=rng(ge=0, le=MAX_DURATION))
+    stop: float = field(default=math.inf, metadata=rng(gt=0, le=MAX_DURATION, inf=True))
+    magnitude: float = field(default=0.1, metadata=rng(ge=0, le=1000))
     wheel: Literal["both", "left", "right"] = "both"
-    sector: tuple[float, float] = (0.0, 0.0)
+    sector: tuple[float, float] = field(
+        default=(0.0, 0.0), metadata=rng(ge=-MAX_ANGLE, le=MAX_ANGLE)
+    )
 
     def check(self) -> list[tuple[str, str]]:
         if self.stop <= self.start:
@@ -549,6 +590,9 @@ class Scenario:
     source: str = "<default>"
 
     def check(self) -> list[tuple[str, str]]:
+        limits = check_limits(self)
+        if limits:
+            return limits
         for i, f in enumerate(self.faults):
             if f.robot >= self.swarm.count:
                 return [
@@ -573,7 +617,66 @@ def parse_override(text: str) -> tuple[str, Any]:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()
+    except (ValueError, RecursionError, MemoryError) as err:  # too many digits, too deep
+        raise ScenarioError("--set", key, f"cannot read the value: {_toml_problem(err)}") from None
     return key, value
+
+
+def _toml_problem(err: BaseException) -> str:
+    """What the TOML reader's ``err`` means, in a user's words."""
+    if isinstance(err, tomllib.TOMLDecodeError):
+        return f"not valid TOML: {err}"
+    if isinstance(err, RecursionError):
+        return f"tables or lists nested too deeply (at most {MAX_DEPTH} levels)"
+    if isinstance(err, MemoryError):
+        return "too large to read"
+    if "digits" in str(err):
+        return "an integer with more than 4300 digits"
+    return f"cannot be read as TOML: {err}"
+
+
+def _check_depth(data: Any, source: str) -> None:
+    """Tables and lists nested at most MAX_DEPTH levels (deeper input is no scenario, and
+    would exhaust Python's recursion in copying and checking it)."""
+    stack = [(data, "", 0)]
+    while stack:
+        node, key, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            shown = key if len(key) <= 60 else key[:57] + "..."
+            raise ScenarioError(
+                source, shown, f"expected tables and lists nested at most {MAX_DEPTH} levels"
+            )
+        if isinstance(node, dict):
+            stack.extend((v, f"{key}.{k}" if key else str(k), depth + 1) for k, v in node.items())
+        elif isinstance(node, list):
+            stack.extend((v, f"{key}[{i}]", depth + 1) for i, v in enumerate(node))
+
+
+def blame_overrides(
+    err: ScenarioError, source: str, overrides: list[str] | tuple[str, ...]
+) -> ScenarioError:
+    """``err`` (about the scenario from ``source``) as an error of ``--set`` when an override
+    caused it: its key is, lies under or above an overridden key, or the scenario is the
+    embedded default (valid by itself, so only an override can make it fail)."""
+    if err.source != source or not overrides:
+        return err
+    keys = []
+    for text in overrides:
+        try:
+            keys.append(parse_override(text)[0])
+        except ScenarioError:
+            continue
+    if source.startswith(DEFAULT_SOURCE) or any(_related(err.key, k) for k in keys):
+        return ScenarioError("--set", err.key, err.message)
+    return err
+
+
+def _related(a: str, b: str) -> bool:
+    """Whether dotted keys ``a`` and ``b`` are the same or one lies under the other."""
+    if a == b:
+        return True
+    short, long = sorted((a, b), key=len)
+    return bool(short) and long.startswith(short) and long[len(short)] in ".["
 
 
 def _apply_override(data: dict[str, Any], key: str, value: Any) -> None:
@@ -594,31 +697,41 @@ def scenario_from_dict(
     overrides: list[str] | tuple[str, ...] = (),
 ) -> Scenario:
     """Validate a raw table (plus ``KEY=VALUE`` overrides) into a Scenario."""
+    _check_depth(data, source)
     data = copy.deepcopy(data)
     data.pop("source", None)
     for text in overrides:
         key, value = parse_override(text)
+        _check_depth(value, "--set")
         _apply_override(data, key, value)
     try:
         scenario = build(Scenario, data, "", source)
-    except ScenarioError as err:
-        if err.source == source and any(err.key == parse_override(o)[0] for o in overrides):
-            raise ScenarioError("--set", err.key, err.message) from None
-        raise
-    terrain = scenario.world.terrain
-    if terrain.mesh:
-        path = Path(terrain.mesh).expanduser()
-        if not path.is_absolute():
-            path = (base_dir or Path.cwd()) / path
-        if not path.is_file():
-            raise ScenarioError(
-                source, "world.terrain.mesh", f"expected an existing mesh file, got {str(path)!r}"
+        terrain = scenario.world.terrain
+        if terrain.mesh:
+            try:
+                path = Path(terrain.mesh).expanduser()
+                if not path.is_absolute():
+                    path = (base_dir or Path.cwd()) / path
+                found = path.is_file()
+            except (OSError, RuntimeError) as err:  # a name too long, an unknown ~user
+                raise ScenarioError(source, "world.terrain.mesh", f"bad path: {err}") from None
+            if not found:
+                raise ScenarioError(
+                    source,
+                    "world.terrain.mesh",
+                    f"expected an existing mesh file, got {str(path)!r}",
+                )
+            terrain = dataclasses.replace(terrain, mesh=str(path.resolve()))
+            scenario = dataclasses.replace(
+                scenario, world=dataclasses.replace(scenario.world, terrain=terrain)
             )
-        terrain = dataclasses.replace(terrain, mesh=str(path.resolve()))
-        scenario = dataclasses.replace(
-            scenario, world=dataclasses.replace(scenario.world, terrain=terrain)
-        )
+    except ScenarioError as err:
+        raise blame_overrides(err, source, overrides) from None
     return dataclasses.replace(scenario, source=source)
+
+
+DEFAULT_SOURCE = "<default: Table 11>"
+_BOM = b"\xef\xbb\xbf"
 
 
 def load_scenario(
@@ -627,21 +740,33 @@ def load_scenario(
     """Load a scenario file (the embedded default when ``path`` is None)."""
     if path is None:
         text = resources.files("mjswarm").joinpath("data/default.toml").read_text()
-        source, base = "<default: Table 11>", None
+        source, base = DEFAULT_SOURCE, None
     else:
         p = Path(path)
         source = str(p)
         if not p.is_file():
             raise ScenarioError(source, "", "no such scenario file")
+        if p.stat().st_size > MAX_FILE_BYTES:
+            raise ScenarioError(source, "", f"expected a file of at most {MAX_FILE_BYTES} bytes")
         try:
-            text = p.read_text()
-        except (OSError, UnicodeDecodeError) as err:
+            raw = p.read_bytes()
+        except OSError as err:
+            raise ScenarioError(source, "", f"cannot read: {err}") from None
+        if raw.startswith(_BOM):
+            raise ScenarioError(
+                source,
+                "",
+                "starts with a UTF-8 byte-order mark (BOM): save it as UTF-8 without BOM",
+            )
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as err:
             raise ScenarioError(source, "", f"cannot read: {err}") from None
         base = p.resolve().parent
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(source, "", f"not valid TOML: {err}") from None
+    except (ValueError, RecursionError, MemoryError) as err:
+        raise ScenarioError(source, "", _toml_problem(err)) from None
     return scenario_from_dict(data, source, base, overrides)
 
 

@@ -28,7 +28,7 @@ from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
 from mjswarm.faults import AllocationWatch, FaultInjector
 from mjswarm.outputs import write_json_atomic
 from mjswarm.robot import drive_params
-from mjswarm.scenario import Scenario
+from mjswarm.scenario import Scenario, ScenarioError
 from mjswarm.seeding import SeedStreams
 from mjswarm.sensors import SENSOR_HEIGHT, Sensors, TaskSourceView
 from mjswarm.tasks import TaskManager
@@ -201,13 +201,18 @@ class Simulation:
 
     def _make_tasks(self) -> TaskManager:
         terrain = self.world.terrain
-        return TaskManager(
-            self.scenario.tasks,
-            self.world.region,
-            self.streams.generator("tasks"),
-            self._free_point,
-            height_at=lambda x, y: float(terrain.height(x, y)) + TASK_HEIGHT,
-        )
+        cfg = self.scenario.tasks
+        try:
+            return TaskManager(
+                cfg,
+                self.world.region,
+                self.streams.generator("tasks"),
+                self._free_point,
+                height_at=lambda x, y: float(terrain.height(x, y)) + TASK_HEIGHT,
+            )
+        except RuntimeError as err:  # no free point to deploy a task at
+            key = "tasks.region" if cfg.deployment == "regional" else "tasks.specs"
+            raise ScenarioError(self.scenario.source, key, str(err)) from None
 
     def _comm_blocked(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
         """Communication blocking by obstacles and terrain (comms.blocking)."""

@@ -13,6 +13,7 @@ from dm_control import mjcf
 
 from mjswarm.robot import CHASSIS_RADIUS, RobotSpec, attach_robot
 from mjswarm.scenario import Scenario, ScenarioError
+from mjswarm.scenario_limits import MAX_ELEVATION
 from mjswarm.seeding import SeedStreams
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.groups import COLLIDE_NONE, GROUP_MARKER
@@ -42,8 +43,14 @@ class World:
         return (0.0, 0.0, s, s)
 
     def compile(self) -> mujoco.MjModel:
-        """Compile the MJCF to a MuJoCo model."""
-        return mujoco.MjModel.from_xml_string(self.xml, self.assets)
+        """Compile the MJCF to a MuJoCo model; a world MuJoCo rejects is a ScenarioError."""
+        try:
+            return mujoco.MjModel.from_xml_string(self.xml, self.assets)
+        except ValueError as err:
+            detail = " ".join(str(err).split())
+            raise ScenarioError(
+                self.scenario.source, "world", f"MuJoCo cannot compile this world: {detail}"
+            ) from None
 
 
 def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
@@ -61,9 +68,17 @@ def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
         )
         return Terrain.hills(region, cfg.resolution, cfg.height, cfg.hills, cfg.hill_radius, rng)
     try:
-        return Terrain.from_mesh(cfg.mesh, region, cfg.resolution)
+        terrain = Terrain.from_mesh(cfg.mesh, region, cfg.resolution)
     except TerrainError as err:
         raise ScenarioError(scenario.source, "world.terrain.mesh", str(err)) from None
+    if max(terrain.zmax, -terrain.zmin) > MAX_ELEVATION:
+        raise ScenarioError(
+            scenario.source,
+            "world.terrain.mesh",
+            f"expected a surface within ±{MAX_ELEVATION:g} m of z = 0 over the region, got z "
+            f"from {terrain.zmin:g} to {terrain.zmax:g} m",
+        )
+    return terrain
 
 
 def _start_positions(scenario: Scenario, rng: np.random.Generator, prims: list) -> np.ndarray:
@@ -168,8 +183,8 @@ def build_world(
         )
         keepout = [(float(x), float(y), wc.obstacles.clearance) for x, y in starts]
         keepout += [(p.center[0], p.center[1], max(p.half_size) + 1.5) for p in placed]
-        placed.extend(
-            obstacle_lib.generate_obstacles(
+        try:
+            generated = obstacle_lib.generate_obstacles(
                 region,
                 wc.obstacles.density,
                 orng,
@@ -178,7 +193,9 @@ def build_world(
                 wc.obstacles.height,
                 keepout,
             )
-        )
+        except ValueError as err:  # the density cannot be placed
+            raise ScenarioError(scenario.source, "world.obstacles.density", str(err)) from None
+        placed.extend(generated)
     walls = (
         obstacle_lib.boundary_walls(region, wc.obstacles.wall_height) if wc.obstacles.walls else []
     )

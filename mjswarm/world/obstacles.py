@@ -275,6 +275,7 @@ def generate_obstacles(
     keepout: Sequence[tuple[float, float, float]] = (),
     gap: float = PASSAGE_GAP,
     max_attempts: int = 50_000,
+    max_stall: int = 2_000,
 ) -> list[Primitive]:
     """Random boxes and cylinders covering ``density`` of the region's area (thesis §6.5.1.2:
     0.105).
@@ -285,7 +286,8 @@ def generate_obstacles(
     (x, y, radius) m, and stays at least ``gap`` m from every other obstacle (so the union's
     area is the sum of the areas, and passages remain). The last obstacle is shrunk to hit the
     target area; the shortfall is below ``min_size``² m². Raises ValueError when the target
-    cannot be placed within ``max_attempts`` candidates.
+    cannot be placed within ``max_attempts`` candidates, or ``max_stall`` candidates in a row
+    were rejected (the region is full: a denser request would only run out the attempts).
     """
     x0, y0, x1, y1 = _bounds(region)
     target = density * (x1 - x0) * (y1 - y0)
@@ -294,7 +296,11 @@ def generate_obstacles(
     centres = np.zeros((0, 2))
     radii = np.zeros(0)  # circumradii, for a coarse neighbour filter
     total = 0.0
+    stall = 0  # candidates rejected since the last one placed
     for _ in range(max_attempts):
+        if stall >= max_stall:
+            break
+        stall += 1
         deficit = target - total
         if deficit < min_size * min_size:
             return placed
@@ -325,12 +331,19 @@ def generate_obstacles(
         if any(_separation(cand, placed[i]) < gap for i in near):
             continue
         placed.append(cand)
+        stall = 0
         centres = np.vstack([centres, centre])
         radii = np.append(radii, r)
         total += cand.area
+    reached = total / ((x1 - x0) * (y1 - y0))
+    why = (
+        f"{max_stall} candidates in a row did not fit"
+        if stall >= max_stall
+        else f"in {max_attempts} attempts"
+    )
     raise ValueError(
-        f"could not place obstacle density {density:g} in {max_attempts} attempts "
-        f"(reached {total / ((x1 - x0) * (y1 - y0)):.4f}); lower the density, gap or sizes"
+        f"could not place obstacle density {density:g} ({why}; reached {reached:.4f}); "
+        "lower the density, gap or sizes"
     )
 
 

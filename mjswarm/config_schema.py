@@ -27,8 +27,14 @@ class ScenarioError(ValueError):
 
     def __init__(self, source: str, key: str, message: str) -> None:
         self.source, self.key, self.message = source, key, message
-        where = f"{source}: " if source else ""
-        super().__init__(f"{where}{key or '<root>'}: {message}")
+        where = f"{_shown(source, 4096)}: " if source else ""
+        super().__init__(f"{where}{_shown(key) or '<root>'}: {_shown(message, 400)}")
+
+
+def _shown(text: str, limit: int = 120) -> str:
+    """``text`` for a one-line message: control characters escaped, cut to ``limit``."""
+    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def rng(

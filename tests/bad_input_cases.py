@@ -72,7 +72,9 @@ CASES: tuple[Case, ...] = (
     Case("world_size_inf", "--set", "world.size", ("world.size=inf",)),
     Case("world_size_1e5", "--set", "world.size", ("world.size=1e5",)),
     Case("world_size_1e12", "--set", "world.size", ("world.size=1e12",)),
-    Case("resolution_1e-6", "--set", "world.terrain.resolution", ("world.terrain.resolution=1e-6",)),
+    Case(
+        "resolution_1e-6", "--set", "world.terrain.resolution", ("world.terrain.resolution=1e-6",)
+    ),
     Case(
         "hills_1e8",
         "--set",
@@ -110,8 +112,9 @@ CASES: tuple[Case, ...] = (
         ('faults=[{kind="sensor_noise", magnitude=inf}]',),
     ),
     Case("seed_5000_digits", "--set", "run.seed", ("run.seed=" + "7" * 5000,)),
-    Case("seed_5000_digits_file", "FILE", "run.seed", toml="[run]\nseed = " + "7" * 5000 + "\n"),
-    Case("nested_500_tables", "FILE", "x", toml=_nested(500)),
+    Case("seed_5000_digits_file", "FILE", "digits", toml="[run]\nseed = " + "7" * 5000 + "\n"),
+    Case("nested_500_inline_tables", "FILE", "nested", toml=_nested(500)),
+    Case("nested_500_tables", "FILE", "a.a.a", toml="[" + ".".join(["a"] * 500) + "]\nb = 1\n"),
     Case("nul_in_name", "FILE", "name", toml='name = "a\\u0000b"\n'),
     Case(
         "mesh_z_1e9",
@@ -138,7 +141,12 @@ CASES: tuple[Case, ...] = (
         "world.obstacles.items[0].position",
         ("world.obstacles.items=[{position=[1e30, 1e30]}]",),
     ),
-    Case("request_fitness_inf", "--set", "allocation.request_fitness", ("allocation.request_fitness=inf",)),
+    Case(
+        "request_fitness_inf",
+        "--set",
+        "allocation.request_fitness",
+        ("allocation.request_fitness=inf",),
+    ),
     Case(
         "waypoint_at_infinity",
         "--set",

@@ -29,7 +29,7 @@ def _write(tmp_path, text):
     [
         ("[run]\nduratoin = 5\n", "run.duratoin", "unknown key"),
         ("[run]\nduration = 'long'\n", "run.duration", "expected a number"),
-        ("[sensors]\npsr = -1.0\n", "sensors.psr", "> 0"),
+        ("[sensors]\npsr = -1.0\n", "sensors.psr", ">= 0.01"),
         ("[swarm]\ncount = 0\n", "swarm.count", ">= 1"),
         ("[run]\ncontrol_hz = 10.0\nphysics_dt = 0.2\n", "run.physics_dt", "<= 0.1"),
         ("[run]\ncontrol_hz = 50.0\nphysics_dt = 0.05\n", "run.physics_dt", "control period"),

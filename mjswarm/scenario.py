@@ -3,7 +3,8 @@
 Defaults are the thesis's values (Table 11 for the embedded default scenario). Every error
 names the file and the dotted key (see ``config_schema``). Dotted overrides
 (``run.duration=60``) are applied to the raw table before validation, so they are checked
-exactly like file content.
+exactly like file content; an error an override caused names ``--set``. Every number has a
+finite physical range (``scenario_limits``).
 """
 
 from __future__ import annotations

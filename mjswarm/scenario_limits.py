@@ -108,7 +108,40 @@ def check_limits(sc: Any) -> list[tuple[str, str]]:
     leaves = leaf_tasks(tasks.specs)
     if leaves > MAX_TASKS:
         return [("tasks.specs", f"expected at most {MAX_TASKS} (sub)tasks in all, got {leaves}")]
-    return _check_maps(sc)
+    return _check_placement(sc) or _check_maps(sc)
+
+
+#: the fraction of a plane that discs placed at random without overlap may cover: random
+#: placement jams at 0.547 and slows sharply before it (81 tasks 10 m apart in the default
+#: region take 25× longer to place than 60: 27.6 s against 1.1 s); 0.4 keeps it quick
+PLACEMENT_COVERAGE = 0.4
+
+
+def _check_placement(sc: Any) -> list[tuple[str, str]]:
+    """Tasks are placed at random at least ``tasks.min_separation`` m apart, each after up to
+    500 candidates (mjswarm.tasks): more tasks than fit at that spacing would each run out the
+    candidates. What fits: discs of diameter min_separation covering PLACEMENT_COVERAGE of the
+    deployment area grown by that diameter (centres may lie on its edge)."""
+    tasks = sc.tasks
+    d = tasks.min_separation
+    roots = sum(spec.count for spec in tasks.specs)
+    if d <= 0 or roots <= 1 or tasks.deployment == "fixed":
+        return []
+    if tasks.deployment == "regional" and tasks.region is not None:
+        x0, y0, x1, y1 = tasks.region
+        w, h = x1 - x0, y1 - y0
+    else:  # free points are drawn in [1, size - 1]² m
+        w = h = max(sc.world.size - 2.0, 0.0)
+    fit = max(1, math.floor(PLACEMENT_COVERAGE * (w + d) * (h + d) / (math.pi * d * d / 4)))
+    if roots > fit:
+        return [
+            (
+                "tasks.min_separation",
+                f"expected at most {fit} tasks {d:g} m apart in the deployment area, got {roots} "
+                "tasks: lower their count or tasks.min_separation",
+            )
+        ]
+    return []
 
 
 def _check_maps(sc: Any) -> list[tuple[str, str]]:

@@ -130,6 +130,12 @@ CASES: tuple[Case, ...] = (
         ('tasks.specs=[{kind="uncorrelated", count=200000}]',),
     ),
     Case(
+        "tasks_count_500",
+        "--set",
+        "tasks.min_separation",
+        ('tasks.specs=[{kind="uncorrelated", count=500}]',),
+    ),
+    Case(
         "obstacle_position_inf",
         "--set",
         "world.obstacles.items[0].position",

@@ -8,7 +8,6 @@ backend needs no change to controllers or sensors.
 
 from __future__ import annotations
 
-import typing
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -136,6 +135,7 @@ class MujocoBackend:
         self._nominal_gain = m.actuator_gainprm[self.act, 0].copy()  # (n, 2)
         self._nominal_forcerange = m.actuator_forcerange[self.act].copy()  # (n, 2, 2)
         mujoco.mj_forward(m, self.data)
+        mujoco.mj_getState(m, self.data, self._tick_state, self._state_spec)
 
     # -- control ---------------------------------------------------------------------------
     def set_wheels(self, wheels: np.ndarray) -> None:
@@ -201,40 +201,48 @@ class MujocoBackend:
             for w in _WARNINGS:
                 count = d.warning[w].number
                 if count > self._warn_seen[w]:
+                    self._warn_seen[w] = count
                     name = mujoco.mjtWarning(w).name
                     if w in _RESETTING:
-                        self._raise_reset(w, name)
-                    self._warn_seen[w] = count
+                        self._raise_reset(w, name)  # returns only if the replay stays good
                     raise Unstable(f"MuJoCo warning {name} at t={d.time:.3f} s", d.time)
             self._warn_counts = counts
         if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             raise Unstable(f"non-finite state at t={d.time:.3f} s", d.time)
 
-    def _raise_reset(self, w: int, name: str) -> typing.NoReturn:
+    def _raise_reset(self, w: int, name: str) -> None:
         """A bad qpos/qvel/qacc made MuJoCo reset the data in this tick: replay the tick from
         its first substep to the one that went bad, leave the data at the last good state
-        before it, and raise Unstable with that step's time and the robot whose state was bad."""
+        before it, and raise Unstable with that step's time and the robot whose state was bad.
+        Returns, the data as it was, if the replay stays good (the counter was moved by hand)."""
         m, d = self.model, self.data
         info = int(d.warning[w].lastinfo)  # a qpos index (BADQPOS) or a dof index
         owner = self._qpos_robot if w == mujoco.mjtWarning.mjWARN_BADQPOS else self._dof_robot
         robot = int(owner[info]) if 0 <= info < len(owner) else -1
-        mujoco.mj_setState(m, d, self._tick_state, self._state_spec)
-        good = np.empty_like(self._tick_state)
+        spec = self._state_spec
+        now, good = np.empty_like(self._tick_state), np.empty_like(self._tick_state)
+        mujoco.mj_getState(m, d, now, spec)
+        counts = [d.warning[v].number for v in _WARNINGS]
+        mujoco.mj_setState(m, d, self._tick_state, spec)
         flags = m.opt.disableflags
         m.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_AUTORESET  # count, not reset
+        bad = False
         try:
             for _ in range(self._substeps):  # the replay repeats the tick: it goes bad again
-                mujoco.mj_getState(m, d, good, self._state_spec)
+                mujoco.mj_getState(m, d, good, spec)
                 before = [d.warning[v].number for v in _RESETTING]
                 mujoco.mj_step(m, d)
                 if [d.warning[v].number for v in _RESETTING] != before:
+                    bad = True
                     break
         finally:
             m.opt.disableflags = flags
-        mujoco.mj_setState(m, d, good, self._state_spec)
+            for v, c in zip(_WARNINGS, counts, strict=True):
+                d.warning[v].number = c  # the replay's own warnings are no news
+        mujoco.mj_setState(m, d, good if bad else now, spec)
         mujoco.mj_forward(m, d)
-        self._warn_seen = {v: d.warning[v].number for v in _WARNINGS}
-        self._warn_counts = d.warning.number[self._warn_idx].tolist()
+        if not bad:
+            return
         who = f" in robot {robot}'s state" if robot >= 0 else ""
         raise Unstable(
             f"MuJoCo warning {name} at t={d.time:.3f} s{who} (the last good state is kept)",

@@ -173,8 +173,10 @@ def _run_all() -> None:  # pragma: no cover - a measuring script, not a test
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (6 << 30, 6 << 30))
 
+    only = set(sys.argv[1:])  # case names (default: all)
+    cases = [c for c in CASES if not only or c.name in only]
     bad = 0
-    for case in CASES:
+    for case in cases:
         with tempfile.TemporaryDirectory() as d:
             argv = case.argv(Path(d))
             try:
@@ -197,7 +199,7 @@ def _run_all() -> None:  # pragma: no cover - a measuring script, not a test
             last = (proc.stderr.strip().splitlines() or [""])[-1][:110]
             verdict = "ok " if ok else ("TRACEBACK" if tb else f"EXIT {proc.returncode}")
             print(f"{case.name:30s} {verdict:9s} {last}")
-    print(f"{bad} of {len(CASES)} cases: traceback, hang or wrong exit code")
+    print(f"{bad} of {len(cases)} cases: traceback, hang or wrong exit code")
 
 
 if __name__ == "__main__":

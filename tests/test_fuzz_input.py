@@ -5,7 +5,8 @@ Each case must end as a valid Scenario (then its numbers are finite and inside t
 or one ScenarioError (one line, naming ``--set`` or the file and a key) — never another
 exception, never a hang (an alarm fails a case that runs on). Most cases validate in-process
 through the scenario loader; a few build worlds; a handful run the CLI on tiny durations.
-Hypothesis runs derandomized (same examples every run) and keeps no database.
+Hypothesis runs derandomized (same examples every run) and keeps no database; set
+``MJSWARM_FUZZ_EXAMPLES`` for a longer randomized search.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -31,8 +33,11 @@ from mjswarm.scenario import Scenario, default_scenario, load_scenario
 from mjswarm.seeding import SeedStreams
 from mjswarm.world.arena import make_terrain
 
+#: a deeper, randomized search: MJSWARM_FUZZ_EXAMPLES=5000 pytest tests/test_fuzz_input.py
+DEEP = int(os.environ.get("MJSWARM_FUZZ_EXAMPLES", "0"))
 FUZZ = settings(
-    derandomize=True,
+    derandomize=not DEEP,
+    max_examples=DEEP or 100,
     database=None,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
@@ -185,12 +190,14 @@ SCALARS = st.one_of(
     st.text(max_size=20),
     st.sampled_from(["", "\x00", "a\x00b", "\x7f", "\u202e", "\ud7ff", "x" * 20_000]),
 )
-VALUES = st.recursive(
+_LIST = st.lists(SCALARS, max_size=4)
+_TABLE = st.dictionaries(st.text(max_size=8), SCALARS, max_size=3)
+VALUES = st.one_of(  # scalars, lists and tables of them, and one more level of nesting
     SCALARS,
-    lambda inner: (
-        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=3)
-    ),
-    max_leaves=8,
+    _LIST,
+    _TABLE,
+    st.lists(_LIST | _TABLE, max_size=3),
+    st.dictionaries(st.text(max_size=8), _LIST | _TABLE, max_size=2),
 )
 
 

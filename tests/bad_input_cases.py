@@ -103,6 +103,17 @@ CASES: tuple[Case, ...] = (
         "tasks.region",
         ('tasks.deployment="regional"', "tasks.region=[200.0, 200.0, 300.0, 300.0]"),
     ),
+    Case(
+        "regional_inside_an_obstacle",
+        "--set",
+        "tasks.region",
+        (
+            'tasks.deployment="regional"',
+            "tasks.region=[75.0, 75.0, 85.0, 85.0]",
+            "tasks.min_separation=0.0",
+            "world.obstacles.items=[{position=[80.0, 80.0], size=[30.0, 30.0]}]",
+        ),
+    ),
     Case("psr_1e308", "--set", "sensors.psr", ("sensors.psr=1e308",)),
     Case("psr_inf", "--set", "sensors.psr", ("sensors.psr=inf",)),
     Case(

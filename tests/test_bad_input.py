@@ -24,3 +24,16 @@ def test_listed_bad_input_exits_2_with_one_error_line(case, tmp_path, capsys):
     line = lines[0]
     assert case.expected_source(tmp_path) in line and case.key in line, line
     assert not (tmp_path / "out" / "summary.json").exists()  # refused before any run
+
+
+def test_an_error_in_the_file_names_the_file_even_with_overrides(tmp_path):
+    from mjswarm.scenario import ScenarioError, load_scenario
+
+    path = tmp_path / "s.toml"
+    path.write_text("[sensors]\npsr = inf\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path, ["run.duration=5", "sensors.odsr=4.0"])
+    assert info.value.source == str(path) and info.value.key == "sensors.psr"
+    with pytest.raises(ScenarioError) as info:  # the override's own key: --set
+        load_scenario(path, ["sensors.psr=1e308"])
+    assert info.value.source == "--set" and info.value.key == "sensors.psr"

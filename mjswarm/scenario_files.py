@@ -15,9 +15,11 @@ from pathlib import Path
 from typing import Any
 
 from mjswarm.config_schema import ScenarioError
+from mjswarm.scenario_limits import MAX_DEPTH, MAX_FILE_BYTES
 
 DEFAULT = "default"  # the name ``extends`` uses for the embedded default
 DEFAULT_SOURCE = "<default: Table 11>"
+_BOM = b"\xef\xbb\xbf"
 
 
 def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -31,20 +33,45 @@ def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def toml_problem(err: BaseException) -> str:
+    """What the TOML reader's ``err`` means, in a user's words."""
+    if isinstance(err, tomllib.TOMLDecodeError):
+        return f"not valid TOML: {err}"
+    if isinstance(err, RecursionError):
+        return f"tables or lists nested too deeply (at most {MAX_DEPTH} levels)"
+    if isinstance(err, MemoryError):
+        return "too large to read"
+    if "digits" in str(err):
+        return "an integer with more than 4300 digits"
+    return f"cannot be read as TOML: {err}"
+
+
 def _parse(text: str, source: str) -> dict[str, Any]:
     try:
         return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(source, "", f"not valid TOML: {err}") from None
+    except (ValueError, RecursionError, MemoryError) as err:  # TOMLDecodeError is a ValueError
+        raise ScenarioError(source, "", toml_problem(err)) from None
 
 
 def _read(path: Path, source: str) -> dict[str, Any]:
+    """A scenario file's table: an existing UTF-8 file (no BOM) of at most MAX_FILE_BYTES."""
     if not path.is_file():
         raise ScenarioError(source, "", "no such scenario file")
     try:
-        return _parse(path.read_text(), source)
-    except (OSError, UnicodeDecodeError) as err:
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise ScenarioError(source, "", f"expected a file of at most {MAX_FILE_BYTES} bytes")
+        raw = path.read_bytes()
+    except OSError as err:
         raise ScenarioError(source, "", f"cannot read: {err}") from None
+    if raw.startswith(_BOM):
+        raise ScenarioError(
+            source, "", "starts with a UTF-8 byte-order mark (BOM): save it as UTF-8 without BOM"
+        )
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ScenarioError(source, "", f"cannot read: {err}") from None
+    return _parse(text, source)
 
 
 def _anchor_mesh(data: dict[str, Any], base_dir: Path) -> None:

@@ -15,6 +15,7 @@ from mjswarm.progress import slow_note
 from mjswarm.robot import CHASSIS_RADIUS, RobotSpec, attach_robot
 from mjswarm.robot_limits import robot_slope_limits
 from mjswarm.scenario import Scenario, ScenarioError
+from mjswarm.scenario_limits import MAX_ELEVATION
 from mjswarm.seeding import SeedStreams
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.groups import COLLIDE_NONE, GROUP_MARKER
@@ -45,10 +46,19 @@ class World:
         return (0.0, 0.0, s, s)
 
     def compile(self) -> mujoco.MjModel:
-        """Compile the MJCF to a MuJoCo model (saying so on stderr when it takes over 1 s)."""
+        """Compile the MJCF to a MuJoCo model (saying so on stderr when it takes over 1 s); a
+        world MuJoCo rejects is a ScenarioError."""
         nrow, ncol = self.terrain.heights.shape
-        with slow_note(f"compiling the world ({len(self.robots)} robots, {nrow}×{ncol} hfield)"):
-            return mujoco.MjModel.from_xml_string(self.xml, self.assets)
+        try:
+            with slow_note(
+                f"compiling the world ({len(self.robots)} robots, {nrow}×{ncol} hfield)"
+            ):
+                return mujoco.MjModel.from_xml_string(self.xml, self.assets)
+        except ValueError as err:
+            detail = " ".join(str(err).split())
+            raise ScenarioError(
+                self.scenario.source, "world", f"MuJoCo cannot compile this world: {detail}"
+            ) from None
 
 
 def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
@@ -67,9 +77,17 @@ def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
         return Terrain.hills(region, cfg.resolution, cfg.height, cfg.hills, cfg.hill_radius, rng)
     placement = MeshPlacement(cfg.fit, cfg.offset, cfg.scale, cfg.z_scale, cfg.crop)
     try:
-        return Terrain.from_mesh(cfg.mesh, region, cfg.resolution, placement)
+        terrain = Terrain.from_mesh(cfg.mesh, region, cfg.resolution, placement)
     except TerrainError as err:
         raise ScenarioError(scenario.source, "world.terrain.mesh", str(err)) from None
+    if max(terrain.zmax, -terrain.zmin) > MAX_ELEVATION:
+        raise ScenarioError(
+            scenario.source,
+            "world.terrain.mesh",
+            f"expected a surface within ±{MAX_ELEVATION:g} m of z = 0 over the region, got z "
+            f"from {terrain.zmin:g} to {terrain.zmax:g} m",
+        )
+    return terrain
 
 
 def _check_standable(scenario: Scenario, terrain: Terrain, pts: np.ndarray, key: str) -> None:
@@ -216,8 +234,8 @@ def build_world(
         )
         keepout = [(float(x), float(y), wc.obstacles.clearance) for x, y in starts]
         keepout += [(p.center[0], p.center[1], max(p.half_size) + 1.5) for p in placed]
-        placed.extend(
-            obstacle_lib.generate_obstacles(
+        try:
+            generated = obstacle_lib.generate_obstacles(
                 region,
                 wc.obstacles.density,
                 orng,
@@ -226,7 +244,9 @@ def build_world(
                 wc.obstacles.height,
                 keepout,
             )
-        )
+        except ValueError as err:  # the density cannot be placed
+            raise ScenarioError(scenario.source, "world.obstacles.density", str(err)) from None
+        placed.extend(generated)
     walls = (
         obstacle_lib.boundary_walls(region, wc.obstacles.wall_height) if wc.obstacles.walls else []
     )

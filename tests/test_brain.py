@@ -132,7 +132,7 @@ class Scripted:
         self.output = output
         self.coverage: list[float] = []
 
-    def step(self, perception, inbox, coverage):
+    def step(self, perception, inbox, coverage, blocked=False):
         self.coverage.append(coverage)
         return self.output
 

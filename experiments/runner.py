@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from experiments.registry import SCALES, Experiment, Point, all_experiments, get_experiment
+from mjswarm.cli_options import add_set_option
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 FINAL = ("ok", "unstable", "error")
@@ -459,8 +460,10 @@ def run_sweep(
     extra: Sequence[str] = (),
     quiet: bool = True,
     report: bool = True,
+    dynamics: Sequence[str] | None = None,
 ) -> SweepOutcome:
-    """Run (or resume) ``exp`` at ``scale`` into ``out``; see the module docstring."""
+    """Run (or resume) ``exp`` at ``scale`` into ``out``; see the module docstring.
+    ``dynamics`` (default: the experiment's) are the backends swept (``run.dynamics``)."""
     from mjswarm.scenario import load_scenario
 
     extra = tuple(extra)
@@ -468,8 +471,8 @@ def run_sweep(
     runs = sc.runs if runs is None else runs
     if runs < 1:
         raise SweepError(f"--runs: expected at least 1, got {runs}")
-    dynamics = exp.dynamics
-    points = exp.points(scale)
+    dynamics = tuple(exp.dynamics if dynamics is None else dynamics)
+    points = exp.points(scale, dynamics)
     _check_extra(exp, points, extra)
     base_seed = load_scenario(_base_path(exp.base), exp.overrides_at(scale) + extra).run.seed
     seeds = [base_seed + r for r in range(runs)]
@@ -542,8 +545,6 @@ def default_workers() -> int:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``mjswarm experiment``."""
-    from mjswarm.cli import add_set_option
-
     p.add_argument("name", nargs="?", metavar="NAME", help="experiment to run (see --list)")
     p.add_argument(
         "--list",

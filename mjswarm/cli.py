@@ -1,4 +1,5 @@
-"""Command line: ``mjswarm run``, ``mjswarm bench``, ``mjswarm experiment``, ``mjswarm plot``.
+"""Command line: ``mjswarm run``, ``mjswarm bench``, ``mjswarm experiment``, ``mjswarm plot``,
+``mjswarm validate``.
 
 Exit status: 0 success, 1 the run itself failed (unstable, interrupted), 2 bad input (one line
 ``error: ...`` on stderr, no traceback).
@@ -11,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from mjswarm.cli_options import add_set_option
 from mjswarm.config_schema import ScenarioError
 from mjswarm.record.video import VideoError
 
@@ -52,19 +54,6 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, metavar="S", help="shorthand for --set run.duration=S")
     _add_record_options(p)
     p.set_defaults(func=cmd_run)
-
-
-def add_set_option(p: argparse.ArgumentParser, what: str) -> None:
-    """The repeatable ``--set KEY=VALUE`` scenario override (into ``args.overrides``); ``what``
-    starts its help text."""
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help=f"{what} (repeatable; VALUE is TOML)",
-    )
 
 
 def _arg_type(parse, name: str):
@@ -178,6 +167,18 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=command)
 
 
+def _add_validate(sub: argparse._SubParsersAction) -> None:
+    from experiments.validate import VALIDATE_HELP, add_arguments, command
+
+    p = sub.add_parser(
+        "validate",
+        help="run the thesis's §6.2-6.5 studies and check every number (validation.md)",
+        description=VALIDATE_HELP,
+    )
+    add_arguments(p)
+    p.set_defaults(func=command)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mjswarm", description="MuJoCo swarm simulator (Akın 2005)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -185,6 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_bench(sub)
     _add_plot(sub)
     _add_experiment(sub)
+    _add_validate(sub)
     return parser
 
 

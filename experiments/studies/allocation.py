@@ -57,6 +57,12 @@ def max_share(summary: dict[str, Any], sim: Any = None) -> float:
     return float(100.0 * counts.max() / counts.sum()) if counts.sum() > 0 else NAN
 
 
+def min_share_of_mean(summary: dict[str, Any], sim: Any = None) -> float:
+    """The smallest robot's task count / the mean count (1: every robot as busy as the mean)."""
+    counts = np.asarray(summary["tasks"]["per_robot_completed"], dtype=float)
+    return float(counts.min() / counts.mean()) if counts.sum() > 0 else NAN
+
+
 def convergence(summary: dict[str, Any], sim: Any = None) -> float:
     """Time (s) from which every share stays within 0.05 of 1/N (§6.5.1.1); NaN if never."""
     from mjswarm.allocation_metrics import convergence_time, cumulative_counts
@@ -105,6 +111,7 @@ FAIRNESS = Experiment(
     metrics=(
         Metric("fairness", fairness_metric, "", "ρ of the per-robot task counts"),
         Metric("max_share_pct", max_share, "%", "largest robot's share of tasks"),
+        Metric("min_share_of_mean", min_share_of_mean, "", "smallest robot's tasks / the mean"),
         Metric("convergence_s", convergence, "s", "time to settle within 5 points of 20 %"),
         Metric("task_rate_hz", task_rate, "Hz", "tasks per robot per second"),
         Metric("completions", completions, "", "(sub)tasks completed, all robots"),

@@ -39,6 +39,7 @@ __all__ = [
     "ROWS",
     "STUDY_SCALES",
     "STUDIES",
+    "BACKENDS",
     "at_most",
     "at_least",
     "between",
@@ -463,6 +464,8 @@ FAULT_ROWS: tuple[Row, ...] = tuple(
 )
 
 ROWS: tuple[Row, ...] = COVERAGE_ROWS + TARGET_ROWS + COMM_ROWS + FAIRNESS_ROWS + FAULT_ROWS
+
+BACKENDS = ("kinematic", "mujoco")  # run.dynamics, the validation backend first
 
 # in the order ``mjswarm validate`` runs them: the allocation studies (§6.5) first
 STUDIES = (FA, FT, "coverage-time", "heuristic-coverage", TR, CR)

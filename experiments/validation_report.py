@@ -2,8 +2,9 @@
 thesis's value, its tolerance, ours per backend (mean, 95 % CI, sample size), the verdict, and
 MuJoCo's difference from kinematic (see ``experiments.validation``).
 
-validation.json: ``meta`` (scale, backends, per study its scale, seeds and run status counts,
-verdict counts per backend) and ``rows``, one object per table row: ``id``, ``section``,
+validation.json: ``meta`` (scale, backends, ``complete``, per study its scale, seeds, run
+status counts and ``run_wall_s``: the runs' own wall time summed, per backend; verdict counts
+per backend) and ``rows``, one object per table row: ``id``, ``section``,
 ``quantity``, ``kind`` (value, ratio, order, curve), ``unit``, ``thesis``, ``tolerance``,
 ``tolerance_source``, and per backend ``verdict``, ``why``, ``mean``, ``ci`` ([low, high] or
 null), ``n`` (finite values), ``runs`` (finished runs), ``x`` (an argmin's axis value) and
@@ -166,11 +167,14 @@ def markdown(results: Sequence[RowResult], meta: Mapping[str, Any]) -> str:
     ]
     lines.append("|" + "---|" * (3 + len(backends)))
     for name, s in meta["studies"].items():
-        st = [s["status"].get(b, {}) for b in backends]
-        cells = [
-            f"{c.get('ok', 0)} ok, {c.get('unstable', 0)} unstable, {c.get('error', 0)} error"
-            for c in st
-        ]
+        cells = []
+        for b in backends:
+            c = s["status"].get(b, {})
+            wall = s.get("run_wall_s", {}).get(b)
+            cells.append(
+                f"{c.get('ok', 0)} ok, {c.get('unstable', 0)} unstable, {c.get('error', 0)} error"
+                + (f"; runs {wall:.0f} s" if wall is not None else "")
+            )
         lines.append(f"| {name} | {s['scale']} | {s['runs']} | " + " | ".join(cells) + " |")
     head = ["id", "section", "quantity", "thesis", "tolerance"]
     if kin:

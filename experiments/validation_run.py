@@ -84,10 +84,11 @@ def run_validation(
         data[dyn][study] = outcome.rows
         errors |= any(r["status"] == "error" for r in outcome.rows)
         entry = meta_studies.setdefault(
-            study, {"scale": study_scale, "runs": n, "folders": {}, "status": {}}
+            study, {"scale": study_scale, "runs": n, "folders": {}, "status": {}, "run_wall_s": {}}
         )
         entry["folders"][dyn] = str(folder.relative_to(out))
         entry["status"][dyn] = status_counts(outcome.rows)
+        entry["run_wall_s"][dyn] = round(sum(r["wall_s"] for r in outcome.rows), 1)
         results = evaluate_all(data, [d for d in dynamics if data[d]])
         meta = {
             "scale": scale,

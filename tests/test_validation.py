@@ -197,3 +197,27 @@ def test_validate_tiny_writes_the_table_with_verdicts_from_real_runs(tmp_path, c
         " id ", " section ", " quantity ", " thesis ", " tolerance ", " kinematic ", " verdict "
     ]  # fmt: skip
     assert "`target_lock.healthy_excluded`" in md
+
+
+def test_the_table_flags_a_mujoco_row_that_differs_and_leaves_out_rows_not_run():
+    from experiments.validation_report import build_json, markdown
+    from experiments.validation_run import evaluate_all
+
+    kin = {"fairness": _rows({"obstacle_free": [0.018, 0.019, 0.020]}, metric="task_rate_hz")}
+    mj = {"fairness": _rows({"obstacle_free": [0.008, 0.009, 0.010]}, metric="task_rate_hz")}
+    for rows in (kin["fairness"], mj["fairness"]):
+        for r in rows:
+            r.update(fairness=0.02, convergence_s=700.0, min_share_of_mean=0.8)
+    results = evaluate_all({"kinematic": kin, "mujoco": mj}, ["kinematic", "mujoco"])
+    assert {r.row.id for r in results} == {r.id for r in ROWS if samples(r)[0].study == "fairness"}
+    meta = {"scale": "small", "dynamics": ["kinematic", "mujoco"], "complete": False, "studies": {}}
+    md = markdown(results, meta)
+    line = next(x for x in md.splitlines() if x.startswith("| `6.5.1.1.task_rate_free`"))
+    cells = [c.strip() for c in line.split("|")[1:-1]]
+    assert cells[6] == "PASS" and cells[8] == "**FAIL**" and cells[-1] == "**differs**"
+    assert cells[-2].startswith("-0.01 [")
+    assert "Partial" in md
+    doc = build_json(results, meta)
+    rate = next(r for r in doc["rows"] if r["id"] == "6.5.1.1.task_rate_free")
+    assert rate["mujoco"]["differs"] is True and rate["kinematic"]["n"] == 3
+    assert doc["meta"]["verdicts"]["kinematic"]["PASS"] >= 1

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from experiments.validation_table import (
+from experiments.validation_rows import (
     CurveRow,
     OrderRow,
     RatioRow,

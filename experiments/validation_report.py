@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from experiments.validation import NA, Comparison, Estimate, Outcome
-from experiments.validation_table import (
+from experiments.validation_rows import (
     CurveRow,
     OrderRow,
     RatioRow,

@@ -24,7 +24,8 @@ from experiments.report import status_counts
 from experiments.runner import run_sweep
 from experiments.validation import compare, evaluate
 from experiments.validation_report import RowResult
-from experiments.validation_table import BACKENDS, ROWS, STUDIES, STUDY_SCALES, samples
+from experiments.validation_rows import samples
+from experiments.validation_table import BACKENDS, ROWS, STUDIES, STUDY_SCALES
 
 
 @dataclass

@@ -10,10 +10,7 @@ import pytest
 
 from experiments import validate
 from experiments.validation import compare, estimate, evaluate
-from experiments.validation_table import (
-    ROWS,
-    STUDIES,
-    STUDY_SCALES,
+from experiments.validation_rows import (
     CurveRow,
     OrderRow,
     RatioRow,
@@ -22,6 +19,7 @@ from experiments.validation_table import (
     at_least,
     samples,
 )
+from experiments.validation_table import ROWS, STUDIES, STUDY_SCALES
 from mjswarm.cli import build_parser
 
 ROW = {r.id: r for r in ROWS}

@@ -1,0 +1,137 @@
+"""``mjswarm validate``: the §6.2-6.5 studies run on each backend and every thesis number of
+``experiments.validation_table`` checked against its tolerance, into ``DIR/validation.md`` and
+``DIR/validation.json``. The options and the exit status are here; the run is
+``experiments.validation_run`` (imported when the command runs, as scipy is slow to import).
+
+Exit status: 0 complete (FAIL rows are results, not errors), 1 some run raised an error (the
+files are still written), 2 bad input, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from experiments.runner import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    SweepError,
+    WorkerLost,
+    default_workers,
+)
+from experiments.validation_table import BACKENDS, STUDIES, STUDY_SCALES
+from mjswarm.cli_options import add_set_option
+
+DYNAMICS_CHOICES = {"both": BACKENDS, "kinematic": ("kinematic",), "mujoco": ("mujoco",)}
+
+VALIDATE_HELP = (
+    "Run the thesis's §6.2-6.5 studies (coverage Tables 7-9, target reaching Figs 67-72, "
+    "communication range Figs 74-75, fairness Table 16, faults Tables 17-23) on the kinematic "
+    "and MuJoCo backends and check every thesis number against its tolerance: DIR/validation.md "
+    "and DIR/validation.json (thesis, ours with 95 % CI and n, PASS/FAIL; MuJoCo against "
+    "kinematic). Each study's runs are in DIR/STUDY/BACKEND/results.csv; the same command "
+    "resumes. Exit status: 0 complete, 1 some run raised an error, 2 bad input, 130 interrupted."
+)
+
+
+# -- command line -------------------------------------------------------------------------------
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``mjswarm validate``."""
+    p.add_argument(
+        "--scale",
+        choices=tuple(STUDY_SCALES),
+        default="small",
+        help="full: the thesis's protocols, >= 10 seeds (hours on 2 cores); small: each study's "
+        "small scale (default); tiny: seconds, for tests",
+    )
+    p.add_argument("--out", metavar="DIR", help="output folder (default: runs/validation-SCALE)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        metavar="W",
+        default=default_workers(),
+        help="parallel runs (default: the cores, %(default)s here)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local process pool (default) or Ray (pip install 'ray[default]')",
+    )
+    p.add_argument(
+        "--ray-address", metavar="ADDR", help="Ray cluster to join (default: start a local one)"
+    )
+    p.add_argument(
+        "--runs",
+        type=int,
+        metavar="N",
+        help="seeds per grid point of every study (default: the scale's)",
+    )
+    p.add_argument(
+        "--dynamics",
+        choices=tuple(DYNAMICS_CHOICES),
+        default="both",
+        help="backends to run: both (default), kinematic (the validation backend) or mujoco",
+    )
+    p.add_argument(
+        "--study",
+        dest="studies",
+        action="append",
+        choices=STUDIES,
+        metavar="NAME",
+        help=f"run only this study (repeatable; default: all of {', '.join(STUDIES)})",
+    )
+    add_set_option(p, "override a scenario key for every run")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def command(args: argparse.Namespace) -> int:
+    """``mjswarm validate``: the exit status."""
+    if args.workers < 1:
+        print(f"error: --workers: expected at least 1, got {args.workers}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.runs is not None and args.runs < 1:
+        print(f"error: --runs: expected at least 1, got {args.runs}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    out = Path(args.out) if args.out else Path("runs") / f"validation-{args.scale}"
+    from experiments.validation_run import run_validation
+
+    try:
+        outcome = run_validation(
+            out,
+            scale=args.scale,
+            dynamics=DYNAMICS_CHOICES[args.dynamics],
+            studies=args.studies or STUDIES,
+            runs=args.runs,
+            workers=args.workers,
+            backend=args.backend,
+            ray_address=args.ray_address,
+            extra=args.overrides,
+            quiet=args.quiet,
+        )
+    except SweepError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except WorkerLost as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_FAILED
+    if outcome.interrupted:
+        print(f"interrupted: the same command resumes → {out}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if not args.quiet and outcome.doc is not None:
+        counts = outcome.doc["meta"]["verdicts"]
+        text = "; ".join(
+            f"{b}: {c['PASS']} PASS, {c['FAIL']} FAIL, {c['n/a']} n/a" for b, c in counts.items()
+        )
+        print(f"{text} ({outcome.wall_s:.0f} s) → {out / 'validation.md'}", file=sys.stderr)
+    if outcome.errors:
+        print(
+            f"error: some runs failed; their reasons are in {out}/*/*/results.csv", file=sys.stderr
+        )
+        return EXIT_FAILED
+    return EXIT_OK

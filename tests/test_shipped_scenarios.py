@@ -23,6 +23,7 @@ FAULT_ON, FAULT_OFF, DURATION = 10.0, 50.0, 60.0
 PROMISES = {
     "obstacle_dense.toml": {"density": 0.105, "tasks": True, "completes": True},
     "hills_mesh.toml": {"relief": True, "tasks": True, "completes": True},
+    "real_terrain.toml": {"relief": True, "tasks": True},
     "fault_motor_degradation.toml": {"tasks": True},
     "fault_obstacle_avoidance.toml": {"density": 0.105, "tasks": True},
     "fault_one_wheel.toml": {"tasks": True},

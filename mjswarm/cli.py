@@ -189,10 +189,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from mjswarm.interrupts import stop_on_signals
+
+    with stop_on_signals() as stop:
+        return _run(args, stop)
+
+
+def _run(args: argparse.Namespace, stop) -> int:
+    """``mjswarm run`` under :func:`mjswarm.interrupts.stop_on_signals` (``stop`` is set by
+    SIGINT/SIGTERM/SIGHUP; the run ends after the current tick with status "interrupted")."""
+    if not args.out:
+        raise ScenarioError('--out: expected an output folder, got ""')
     if args.video:  # choose the offscreen GL backend before mujoco is first imported
         from mjswarm.record.video import prepare_gl
 
         prepare_gl()
+    from mjswarm.interrupts import signals_held
+    from mjswarm.outputs import write_text_atomic
     from mjswarm.progress import ProgressBar
     from mjswarm.scenario import load_scenario
     from mjswarm.sim import Simulation
@@ -204,15 +217,29 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)  # fail on a bad --out before, not after, the run
     sim = Simulation(scenario, recorders=_recorders(args, out))
+    sim.spill_to(out)  # the trajectory goes to disk as it grows
     if args.dump_mjcf:
-        Path(args.dump_mjcf).write_text(sim.world.xml)
+        write_text_atomic(Path(args.dump_mjcf), sim.world.xml)
+    # summary.json is written last: a folder without one holds no finished save
+    (out / "summary.json").unlink(missing_ok=True)
     bar = None if args.quiet else ProgressBar(scenario.run.duration, "run")
+
+    def each_tick(sim_t: float, wall_s: float) -> None:
+        if bar:
+            bar.update(sim_t, wall_s)
+        if stop:
+            raise KeyboardInterrupt  # Simulation.run: status "interrupted"
+
     try:
-        result = sim.run(progress=bar.update if bar else None)
+        result = sim.run(progress=each_tick)
     finally:
         if bar:
             bar.close()
-    sim.save_outputs(out, result)
+    if result.status == "interrupted" and stop:
+        result.reason = f"{stop.name()} at t={result.sim_time:.1f} s"
+        result.summary["reason"] = result.reason
+    with signals_held():  # a second signal waits until every file is complete
+        sim.save_outputs(out, result)
     for note in (n for r in sim.recorders for n in getattr(r, "notes", ())):
         print(f"note: {note}", file=sys.stderr)
     if not args.quiet:
@@ -270,8 +297,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as err:
-        print(f"error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"error: {where}{err.strerror or err}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:  # before a command installed its own handling
+        print("error: interrupted", file=sys.stderr)
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":

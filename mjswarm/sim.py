@@ -22,11 +22,12 @@ from controllers.lowlevel import DiffDriveParams
 from controllers.planner.auction import TaskAllocator, draw_clock_offsets
 from controllers.swarm import Swarm
 from controllers.waypoint import WaypointController
+from mjswarm.chunks import ChunkedArray
 from mjswarm.comms import Medium
 from mjswarm.config_schema import to_dict
 from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
 from mjswarm.faults import AllocationWatch, FaultInjector
-from mjswarm.outputs import write_json_atomic
+from mjswarm.outputs import write_json_atomic, write_npz
 from mjswarm.robot import drive_params
 from mjswarm.scenario import Scenario
 from mjswarm.seeding import SeedStreams
@@ -152,8 +153,8 @@ class Simulation:
         self.watch = AllocationWatch(self.planners)
         self.distance = np.zeros(n)
         self.trajectory_stride = max(1, trajectory_stride)
-        self.trajectory_t: list[float] = []
-        self.trajectory: list[np.ndarray] = []  # (n, 4): x, y, z, yaw per recorded tick
+        self.trajectory_t = ChunkedArray((), float)  # s, per recorded tick
+        self.trajectory = ChunkedArray((n, 4), float)  # x, y, z m, yaw rad per recorded tick
         self.phase_time = dict.fromkeys(("detect", "decide", "deliver", "move", "account"), 0.0)
         self._last_pos = self.backend.state().position
         self._record_pose(self.backend.state())
@@ -304,6 +305,12 @@ class Simulation:
         self.trajectory_t.append(self.time)
         self.trajectory.append(np.column_stack([state.position, state.yaw]))
 
+    def spill_to(self, folder: Path) -> None:
+        """Keep the recorded trajectory in an anonymous file in ``folder`` rather than in memory
+        (memory flat in run length; ``trajectory_array`` still reads it all)."""
+        self.trajectory_t.spill_to(folder)
+        self.trajectory.spill_to(folder)
+
     def step(self) -> TickRecord:
         """Advance one control tick; raises Unstable."""
         clock = time.perf_counter
@@ -421,14 +428,13 @@ class Simulation:
         }
 
     def save_outputs(self, out: Path, result: RunResult) -> None:
-        """Write ``summary.json`` and the resolved ``scenario.json`` (atomically) and
-        ``trajectory.npz`` (times, poses) to ``out``."""
+        """Write ``trajectory.npz`` (times, poses), the resolved ``scenario.json`` and, last,
+        ``summary.json`` to ``out``, each atomically (mjswarm.outputs)."""
         out.mkdir(parents=True, exist_ok=True)
-        t, poses = self.trajectory_array()
-        np.savez_compressed(out / "trajectory.npz", time=t, poses=poses)
+        write_npz(out / "trajectory.npz", {"time": self.trajectory_t, "poses": self.trajectory})
         write_json_atomic(out / "scenario.json", to_dict(self.scenario))  # exactly what ran
         write_json_atomic(out / "summary.json", result.summary)
 
     def trajectory_array(self) -> tuple[np.ndarray, np.ndarray]:
         """Recorded times (T,) s and poses (T, n, 4): x, y, z m and yaw rad."""
-        return np.asarray(self.trajectory_t), np.asarray(self.trajectory)
+        return self.trajectory_t.array(), self.trajectory.array()

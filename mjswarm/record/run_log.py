@@ -17,14 +17,14 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from controllers.maps import GridSpec, coverage_grid
-from mjswarm.outputs import write_json_atomic
+from mjswarm.chunks import ChunkedArray, RaggedLog
+from mjswarm.outputs import write_json_atomic, write_npz
 
 if TYPE_CHECKING:
     from mjswarm.sim import RunResult, Simulation, TickRecord
@@ -170,21 +170,6 @@ def scenery_arrays(sim: Simulation) -> dict[str, np.ndarray]:
     }
 
 
-def _ragged(samples: list[list[dict[str, float]]], n: int) -> tuple[list[str], np.ndarray]:
-    """Names in first-seen order and a (T, n, F) array, NaN where a robot lacked a name."""
-    names: dict[str, int] = {}
-    for per_robot in samples:
-        for d in per_robot:
-            for k in d:
-                names.setdefault(k, len(names))
-    arr = np.full((len(samples), n, len(names)), np.nan)
-    for t, per_robot in enumerate(samples):
-        for i, d in enumerate(per_robot):
-            for k, v in d.items():
-                arr[t, i, names[k]] = float(v)
-    return list(names), arr
-
-
 class RunLog:
     """Recorder writing ``out/timeseries.npz`` and ``out/timeseries.json`` at the end of a run.
 
@@ -203,19 +188,39 @@ class RunLog:
         self._map_every = max(1, round(self.map_every / sim.dt))
         self._visits = VisitMap.for_sim(sim)
         self._visits.update(sim.tick, sim.backend.state().position)
-        self._t: list[float] = []
-        self._cols: dict[str, list[np.ndarray]] = {
-            k: [] for k in ("speed", "energy", "distance", "state", "engaged")
-        }
-        self._tasks: list[np.ndarray] = []
-        self._fitness: list[list[dict[str, float]]] = []
-        self._activity: list[list[dict[str, float]]] = []
-        self._coverage: list[float] = []
-        self._snap_t: list[float] = [sim.time]
-        self._snaps: list[np.ndarray] = [self._visits.counts.copy()]
-        self._task_rows: list[tuple[float, ...]] = []
+        n = sim.n
+        self._t = ChunkedArray((), float)
+        self._cols = {k: ChunkedArray((n,), float) for k in ("speed", "energy", "distance")}
+        self._cols["state"] = ChunkedArray((n,), np.int8)
+        self._cols["engaged"] = ChunkedArray((n,), np.int64)
+        self._tasks = ChunkedArray((n,), np.int64)
+        self._fitness = RaggedLog(n)
+        self._activity = RaggedLog(n)
+        self._coverage = ChunkedArray((), float)
+        self._snap_t = ChunkedArray((), float)
+        self._snaps = ChunkedArray(self._visits.counts.shape, np.int64)
+        self._task_rows = ChunkedArray((8,), float)
+        self.out.mkdir(parents=True, exist_ok=True)
+        for rec in self._records():  # samples go to disk block by block: memory flat in time
+            rec.spill_to(self.out)
+        self._snap_t.append(sim.time)
+        self._snaps.append(self._visits.counts)
         self._last: TickRecord | None = None
         self._last_sampled = -1
+        self._last_snap_t = sim.time
+
+    def _records(self) -> list[ChunkedArray | RaggedLog]:
+        return [
+            self._t,
+            *self._cols.values(),
+            self._tasks,
+            self._fitness,
+            self._activity,
+            self._coverage,
+            self._snap_t,
+            self._snaps,
+            self._task_rows,
+        ]
 
     def on_tick(self, sim: Simulation, tick: TickRecord) -> None:
         self._visits.update(tick.tick, tick.state.position)
@@ -223,15 +228,18 @@ class RunLog:
         if tick.tick % self._every == 0:
             self._sample(sim, tick)
         if tick.tick % self._map_every == 0:
-            self._snap_t.append(tick.time)
-            self._snaps.append(self._visits.counts.copy())
+            self._snapshot(tick.time)
+
+    def _snapshot(self, t: float) -> None:
+        self._snap_t.append(t)
+        self._snaps.append(self._visits.counts)
+        self._last_snap_t = t
 
     def on_end(self, sim: Simulation, result: RunResult) -> None:
         if self._last is not None and self._last_sampled != self._last.tick:
             self._sample(sim, self._last)
-        if self._snap_t[-1] != sim.time:
-            self._snap_t.append(sim.time)
-            self._snaps.append(self._visits.counts.copy())
+        if self._last_snap_t != sim.time:
+            self._snapshot(sim.time)
         self.write(sim)
 
     # -- sampling ---------------------------------------------------------------------------
@@ -251,47 +259,61 @@ class RunLog:
                 [-1 if o.engaged_task is None else o.engaged_task for o in outputs], dtype=np.int64
             )
         )
-        self._fitness.append([dict(o.fitness) for o in outputs])
-        self._activity.append([dict(o.activity) for o in outputs])
+        self._fitness.append([o.fitness for o in outputs])
+        self._activity.append([o.activity for o in outputs])
         done = tasks_completed(sim)
         if done is not None:
             self._tasks.append(done)
         self._coverage.append(self._visits.coverage())
-        for src, state in task_sources(sim):
-            x, y, z = (float(v) for v in src.position)
-            self._task_rows.append(
-                (tick.time, src.task_id, src.root_id, x, y, z, TASK_STATES.index(state), src.kappa)
+        rows = [
+            (
+                tick.time,
+                src.task_id,
+                src.root_id,
+                *src.position,
+                TASK_STATES.index(state),
+                src.kappa,
             )
+            for src, state in task_sources(sim)
+        ]
+        if rows:
+            self._task_rows.extend(rows)
 
     # -- output -----------------------------------------------------------------------------
     def arrays(self, sim: Simulation) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """The npz arrays and the JSON description of what was recorded."""
-        n = sim.n
-        arrays: dict[str, np.ndarray] = {"time": np.asarray(self._t, dtype=float)}
-        for k, rows in self._cols.items():
-            arrays[k] = np.asarray(rows).reshape(len(self._t), n)
-        fitness_names, arrays["fitness"] = _ragged(self._fitness, n)
-        activity_names, arrays["activity"] = _ragged(self._activity, n)
-        arrays["coverage"] = np.asarray(self._coverage, dtype=float)
+        records, meta = self.records(sim)
+        return {k: np.asarray(v) for k, v in records.items()}, meta
+
+    def records(
+        self, sim: Simulation
+    ) -> tuple[dict[str, np.ndarray | ChunkedArray | RaggedLog], dict[str, Any]]:
+        """Like :meth:`arrays`, the long records left as they were recorded (in blocks)."""
+        arrays: dict[str, np.ndarray | ChunkedArray | RaggedLog] = {"time": self._t}
+        arrays.update(self._cols)
+        arrays["fitness"] = self._fitness
+        arrays["activity"] = self._activity
+        fitness_names, activity_names = list(self._fitness.names), list(self._activity.names)
+        arrays["coverage"] = self._coverage
         arrays["coverage_visits"] = self._visits.counts.copy()
-        arrays["coverage_snapshot_time"] = np.asarray(self._snap_t, dtype=float)
-        arrays["coverage_snapshots"] = np.asarray(self._snaps)
+        arrays["coverage_snapshot_time"] = self._snap_t
+        arrays["coverage_snapshots"] = self._snaps
         arrays["coverage_cell"] = np.array(self._visits.grid.cell)
         lacks = []
-        if self._tasks:
-            arrays["tasks_completed"] = np.asarray(self._tasks)
+        if len(self._tasks):
+            arrays["tasks_completed"] = self._tasks
         else:
             lacks.append("tasks_completed")
         if not fitness_names:
             lacks.append("fitness")
         if not activity_names:
             lacks.append("activity")
-        arrays["task_samples"] = np.asarray(self._task_rows, dtype=float).reshape(-1, 8)
+        arrays["task_samples"] = self._task_rows
         arrays.update(scenery_arrays(sim))
         meta = {
             "scenario": sim.scenario.name,
             "seed": sim.scenario.run.seed,
-            "n_robots": n,
+            "n_robots": sim.n,
             "stride_s": self._every * sim.dt,
             "psr_m": sim.scenario.sensors.psr,
             "robot_states": list(ROBOT_STATES),
@@ -324,12 +346,10 @@ class RunLog:
         return arrays, meta
 
     def write(self, sim: Simulation) -> None:
-        """Write ``timeseries.npz`` (atomically) and ``timeseries.json``."""
-        arrays, meta = self.arrays(sim)
+        """Write ``timeseries.npz`` and ``timeseries.json``, each atomically."""
+        records, meta = self.records(sim)
         self.out.mkdir(parents=True, exist_ok=True)
-        tmp = self.out / ".timeseries.tmp.npz"
-        np.savez_compressed(tmp, **arrays)
-        os.replace(tmp, self.out / "timeseries.npz")
+        write_npz(self.out / "timeseries.npz", records)
         write_json_atomic(self.out / "timeseries.json", _jsonable(meta))
 
 

@@ -42,6 +42,8 @@ from pathlib import Path
 from typing import Any
 
 from experiments.registry import SCALES, Experiment, Point, all_experiments, get_experiment
+from mjswarm.interrupts import interrupt_on_signals, signals_held
+from mjswarm.outputs import write_text_atomic
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 FINAL = ("ok", "unstable", "error")
@@ -75,8 +77,14 @@ def _on_sigint(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
 
-def _worker_init() -> None:
-    signal.signal(signal.SIGINT, _on_sigint)
+def _worker_init(parent: int | None = None) -> None:
+    """A pool worker: SIGINT, SIGTERM and SIGHUP interrupt its run (which returns status
+    ``interrupted``, never a row); it dies with its parent (``parent``: the sweep's pid)."""
+    from mjswarm.interrupts import STOP_SIGNALS, die_with_parent
+
+    for s in STOP_SIGNALS:
+        signal.signal(s, _on_sigint)
+    die_with_parent(parent)
 
 
 def _describe(err: BaseException) -> str:
@@ -225,6 +233,7 @@ def run_pool(
         max_workers=workers,
         mp_context=multiprocessing.get_context("spawn"),
         initializer=_worker_init,
+        initargs=(os.getpid(),),
     )
     futures = {pool.submit(run_one, *_job_args(exp, job, scale, extra)): job for job in jobs}
     pending = set(futures)
@@ -238,13 +247,37 @@ def run_pool(
             f"a worker process died ({err}); run the same command again to resume"
         ) from None
     except KeyboardInterrupt:
-        pool.shutdown(wait=True, cancel_futures=True)
+        _stop_pool(pool)
         for fut in pending:  # runs that finished while we were stopping are kept
             if fut.done() and not fut.cancelled() and fut.exception() is None:
                 yield futures[fut], fut.result()
         raise
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+POOL_STOP_S = 15.0  # s a stopping worker may take to return before it is killed
+
+
+def _stop_pool(pool: Any) -> None:
+    """Stop a pool on an interrupt: cancel what has not started, interrupt (SIGTERM) the runs
+    in progress (they return status ``interrupted``), wait up to ``POOL_STOP_S`` for the
+    workers to exit, kill those that did not, and shut the pool down."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            try:
+                os.kill(proc.pid, signal.SIGTERM)  # silent in a worker not started yet
+            except (ProcessLookupError, PermissionError):
+                pass
+    deadline = time.monotonic() + POOL_STOP_S
+    for proc in procs:
+        proc.join(max(0.0, deadline - time.monotonic()))
+        if proc.is_alive():
+            proc.kill()
+            proc.join(1.0)
+    pool.shutdown(wait=True)
 
 
 def run_ray(
@@ -366,13 +399,9 @@ class ResultsFile:
     def write(self) -> None:
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerow(self.columns)
-        text = buf.getvalue() + "".join(self._lines[k] for k in sorted(self._lines))
-        tmp = self.path.with_name(f".{self.path.name}.tmp")
-        with tmp.open("w", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.path)
+        write_text_atomic(
+            self.path, buf.getvalue() + "".join(self._lines[k] for k in sorted(self._lines))
+        )
 
     def typed(self, points: Sequence[Point], seeds: Iterable[int]) -> list[dict[str, Any]]:
         """Rows of the current grid and seeds with typed values (parameters from the points)."""
@@ -490,26 +519,29 @@ def run_sweep(
     counts = dict.fromkeys(FINAL, 0)
     interrupted = False
     bar = _progress(len(jobs), exp.name, skipped, quiet)
-    try:
-        for job, row in stream if jobs else ():
-            if row["status"] not in FINAL:  # a worker was interrupted: the sweep is not complete
-                interrupted = True
-                continue
-            counts[row["status"]] += 1
-            results.add(job.point, row)
+    # SIGTERM and SIGHUP (a scheduler, a closed terminal) stop the sweep as SIGINT does
+    with interrupt_on_signals():
+        try:
+            for job, row in stream if jobs else ():
+                if row["status"] not in FINAL:  # a worker was interrupted: not complete
+                    interrupted = True
+                    continue
+                counts[row["status"]] += 1
+                results.add(job.point, row)
+                if bar is not None:
+                    bar.set_postfix_str(
+                        f"unstable {counts['unstable']}, error {counts['error']}", refresh=False
+                    )
+                    bar.update(1)
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
             if bar is not None:
-                bar.set_postfix_str(
-                    f"unstable {counts['unstable']}, error {counts['error']}", refresh=False
-                )
-                bar.update(1)
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        if bar is not None:
-            bar.close()
-        if hasattr(stream, "close"):
-            stream.close()
-    results.write()  # also when a row was added but an interrupt cut its write short
+                bar.close()
+            if hasattr(stream, "close"):
+                stream.close()
+        with signals_held():
+            results.write()  # also when a row was added but an interrupt cut its write short
     rows = results.typed(points, seeds)
     if report and not interrupted:
         from experiments.report import write_report

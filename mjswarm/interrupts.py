@@ -1,4 +1,5 @@
-"""Stopping a run cleanly on the signals a user or a scheduler sends.
+"""Stopping a run or a sweep cleanly on the signals a user or a scheduler sends, and worker
+processes that die with their parent.
 
 SIGINT (Ctrl-C), SIGTERM (``kill``, batch schedulers, containers) and SIGHUP (a closed
 terminal) only set a flag; the run loop looks at it after every control tick and stops with
@@ -10,7 +11,11 @@ nothing), so a second signal during the save cannot corrupt a file.
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import os
 import signal
+import sys
+import threading
 from collections.abc import Iterator
 from types import FrameType
 
@@ -60,3 +65,45 @@ def signals_held() -> Iterator[None]:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+@contextlib.contextmanager
+def interrupt_on_signals() -> Iterator[StopRequest]:
+    """Within the block, the first SIGINT/SIGTERM/SIGHUP raises KeyboardInterrupt (where the
+    main thread is); later ones are only recorded, so that the clean-up after the first is not
+    cut short. Does nothing outside the main thread."""
+    request = StopRequest()
+    if threading.current_thread() is not threading.main_thread():
+        yield request
+        return
+
+    def handle(signum: int, frame: FrameType | None) -> None:
+        first = request.signum is None
+        request._handle(signum, frame)
+        if first:
+            raise KeyboardInterrupt
+
+    previous = {s: signal.signal(s, handle) for s in STOP_SIGNALS}
+    try:
+        yield request
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with_parent(parent: int | None) -> None:
+    """In a worker process: be killed (SIGKILL) as soon as the process that started it exits,
+    even by SIGKILL (Linux ``prctl(PR_SET_PDEATHSIG)``); exit at once if ``parent`` (its pid)
+    is already gone. Elsewhere nothing happens (the pool's own shutdown is all there is)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        return
+    if parent is not None and os.getppid() != parent:  # the parent died before the prctl
+        os._exit(1)

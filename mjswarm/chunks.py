@@ -67,11 +67,10 @@ class ChunkedArray:
                 self._flush()
 
     def _flush(self) -> None:
-        block, self._fill = self._buf, 0
-        self._buf = np.empty_like(block)
+        self._fill = 0
         if self._file is not None and not self._blocks and self.spill_error is None:
             try:
-                self._file.write(block.tobytes())
+                self._file.write(memoryview(self._buf).cast("B"))
                 self._file.flush()
             except OSError as err:  # e.g. a full disk: keep the block in memory instead
                 self.spill_error = err
@@ -79,8 +78,9 @@ class ChunkedArray:
                 self._file.truncate()
             else:
                 self._spilled += self._block_rows
-                return
-        self._blocks.append(block)
+                return  # the buffer is free again
+        self._blocks.append(self._buf)
+        self._buf = np.empty_like(self._buf)
 
     def read(self, start: int, stop: int) -> np.ndarray:
         """Rows ``start:stop`` as a new array."""

@@ -42,6 +42,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--out",
         metavar="DIR",
+        type=_arg_type(_folder, "folder"),
         default="runs/latest",
         help="output folder for summary.json and trajectory.npz (default: runs/latest)",
     )
@@ -65,6 +66,13 @@ def add_set_option(p: argparse.ArgumentParser, what: str) -> None:
         metavar="KEY=VALUE",
         help=f"{what} (repeatable; VALUE is TOML)",
     )
+
+
+def _folder(text: str) -> str:
+    """An output folder argument: any path but the empty one (not silently the current folder)."""
+    if not text:
+        raise ValueError('expected an output folder, got ""')
+    return text
 
 
 def _arg_type(parse, name: str):
@@ -198,8 +206,6 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace, stop) -> int:
     """``mjswarm run`` under :func:`mjswarm.interrupts.stop_on_signals` (``stop`` is set by
     SIGINT/SIGTERM/SIGHUP; the run ends after the current tick with status "interrupted")."""
-    if not args.out:
-        raise ScenarioError('--out: expected an output folder, got ""')
     if args.video:  # choose the offscreen GL backend before mujoco is first imported
         from mjswarm.record.video import prepare_gl
 

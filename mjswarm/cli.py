@@ -1,4 +1,4 @@
-"""Command line: ``mjswarm run``, ``mjswarm bench``, ``mjswarm experiment``, ``mjswarm plot``.
+"""Command line: ``mjswarm run``, ``mjswarm view``, ``mjswarm bench``, ``mjswarm experiment``, ``mjswarm plot``.
 
 Exit status: 0 success, 1 the run itself failed (unstable, interrupted), 2 bad input (one line
 ``error: ...`` on stderr, no traceback).
@@ -13,6 +13,7 @@ from pathlib import Path
 
 from mjswarm.config_schema import ScenarioError
 from mjswarm.record.video import VideoError
+from mjswarm.scenario import DEFAULT_SOURCE, blame_overrides
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -42,7 +43,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--out",
         metavar="DIR",
-        type=_arg_type(_folder, "folder"),
+        type=_arg_type(parse_out_dir, "DIR"),
         default="runs/latest",
         help="output folder for summary.json and trajectory.npz (default: runs/latest)",
     )
@@ -68,10 +69,12 @@ def add_set_option(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
-def _folder(text: str) -> str:
-    """An output folder argument: any path but the empty one (not silently the current folder)."""
-    if not text:
-        raise ValueError('expected an output folder, got ""')
+def parse_out_dir(text: str) -> str:
+    """An output folder name: not empty (that would write into the current folder)."""
+    if not text.strip():
+        raise ValueError("expected a folder name, got an empty string")
+    if "\0" in text:
+        raise ValueError("expected a folder name without a NUL character")
     return text
 
 
@@ -88,6 +91,7 @@ def _arg_type(parse, name: str):
 
 def _add_record_options(p: argparse.ArgumentParser) -> None:
     """Rerun recording and video options of ``mjswarm run`` (mjswarm.record)."""
+    from mjswarm.record.rerun_viewer import parse_address, parse_stride
     from mjswarm.record.video import parse_camera, parse_positive, parse_size
 
     g = p.add_argument_group("recording")
@@ -97,7 +101,25 @@ def _add_record_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--rerun-spawn",
         action="store_true",
-        help="also stream to a Rerun viewer when one is available",
+        help="also stream to a Rerun viewer it starts on 127.0.0.1 (or finds there); "
+        "waits at most 15 s for it, then records to the file only",
+    )
+    g.add_argument(
+        "--rerun-connect",
+        nargs="?",
+        const="127.0.0.1",
+        type=_arg_type(parse_address, "address"),
+        metavar="ADDR",
+        help="stream live to a running Rerun viewer (start one with `rerun`) at HOST[:PORT] "
+        "(default 127.0.0.1:9876); waits at most 5 s for it, then records to the file only",
+    )
+    g.add_argument(
+        "--rerun-every",
+        type=_arg_type(parse_stride, "stride"),
+        default=1,
+        metavar="N",
+        help="log poses, forces, sensing and series every N control ticks (default: 1); "
+        "events every tick",
     )
     g.add_argument(
         "--video",
@@ -129,8 +151,11 @@ def _add_record_options(p: argparse.ArgumentParser) -> None:
         "--camera",
         type=_arg_type(parse_camera, "camera"),
         default="top",
-        metavar="top|track:ID|orbit",
-        help="video camera: top-down over the region, tracking robot ID, or orbiting (default: top)",
+        metavar="top|orbit|track:ID|follow:ID",
+        help=(
+            "video camera: top-down over the region, orbiting it, looking at robot ID, or "
+            "following behind robot ID (default: top)"
+        ),
     )
 
 
@@ -139,10 +164,17 @@ def _recorders(args: argparse.Namespace, out: Path) -> list:
     from mjswarm.record.run_log import RunLog
 
     recorders: list = [RunLog(out)]
-    if args.rerun or args.rerun_spawn:
+    if args.rerun or args.rerun_spawn or args.rerun_connect:
         from mjswarm.record.rerun import RerunRecorder
 
-        recorders.append(RerunRecorder(args.rerun, spawn=args.rerun_spawn))
+        recorders.append(
+            RerunRecorder(
+                args.rerun,
+                spawn=args.rerun_spawn,
+                connect=args.rerun_connect,
+                every=args.rerun_every,
+            )
+        )
     if args.video:
         from mjswarm.record.video import VideoRecorder
 
@@ -186,14 +218,54 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=command)
 
 
+def _add_view(sub: argparse._SubParsersAction) -> None:
+    from mjswarm.view.command import DESCRIPTION, add_arguments, command
+
+    p = sub.add_parser("view", help="watch a scenario run live", description=DESCRIPTION)
+    add_arguments(p)
+    p.set_defaults(func=command)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mjswarm", description="MuJoCo swarm simulator (Akın 2005)")
+    parser.add_argument("--version", action="version", version=version_line())
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_run(sub)
+    _add_view(sub)
     _add_bench(sub)
     _add_plot(sub)
     _add_experiment(sub)
     return parser
+
+
+def version_line() -> str:
+    """``mjswarm X.Y.Z (mujoco A.B.C, Python D.E)`` from the installed package metadata."""
+    from importlib.metadata import version
+
+    from mjswarm import __version__
+
+    py = ".".join(str(v) for v in sys.version_info[:3])
+    return f"mjswarm {__version__} (mujoco {version('mujoco')}, Python {py})"
+
+
+def final_line(
+    result, out: Path, args: argparse.Namespace, video_speed: float | None = None
+) -> str:
+    """The last line of ``mjswarm run``: the outcome and every file the run wrote;
+    ``video_speed`` is the speed-up the video actually plays (whole ticks per frame)."""
+    rate = result.sim_time / result.wall_time if result.wall_time > 0 else float("inf")
+    names = ("summary.json", "scenario.json", "trajectory.npz", "timeseries.npz", "timeseries.json")
+    wrote = [n for n in names if (out / n).is_file()]
+    parts = [f"{out}/{{{', '.join(wrote)}}}"]
+    if args.video and Path(args.video).is_file():
+        speed = args.video_speed if video_speed is None else video_speed
+        parts.append(f"video {args.video} ({speed:g}× speed-up, {args.video_fps:g} fps)")
+    if args.rerun and Path(args.rerun).is_file():
+        parts.append(f"Rerun {args.rerun}")
+    return (
+        f"{result.status}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s "
+        f"({rate:.1f}× real time) → " + "; ".join(parts)
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -224,6 +296,14 @@ def _run(args: argparse.Namespace, stop) -> int:
     out.mkdir(parents=True, exist_ok=True)  # fail on a bad --out before, not after, the run
     sim = Simulation(scenario, recorders=_recorders(args, out))
     sim.spill_to(out)  # the trajectory goes to disk as it grows
+    terrain = sim.terrain_summary()
+    if terrain["hfield_rms_error_m"] is not None:
+        print(
+            f"note: terrain hfield {terrain['hfield_shape'][0]}×{terrain['hfield_shape'][1]} vs "
+            f"mesh: RMS error {terrain['hfield_rms_error_m']:.3f} m, max "
+            f"{terrain['hfield_max_error_m']:.3f} m (at cell centres)",
+            file=sys.stderr,
+        )
     if args.dump_mjcf:
         write_text_atomic(Path(args.dump_mjcf), sim.world.xml)
     # summary.json is written last: a folder without one holds no finished save
@@ -249,11 +329,8 @@ def _run(args: argparse.Namespace, stop) -> int:
     for note in (n for r in sim.recorders for n in getattr(r, "notes", ())):
         print(f"note: {note}", file=sys.stderr)
     if not args.quiet:
-        print(
-            f"{result.status}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s "
-            f"→ {out / 'summary.json'}",
-            file=sys.stderr,
-        )
+        played = [r.played for r in sim.recorders if hasattr(r, "played")]
+        print(final_line(result, out, args, played[0] if played else None), file=sys.stderr)
     if result.status != "ok":
         print(f"error: run {result.status}: {result.reason}", file=sys.stderr)
         return EXIT_FAILED
@@ -297,6 +374,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.func(args)
     except ScenarioError as err:
+        if args.func is cmd_run:  # an error found building the world may be an override's
+            err = blame_overrides(err, args.scenario or DEFAULT_SOURCE, args.overrides)
         print(f"error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except VideoError as err:

@@ -2,7 +2,7 @@
 
 Thesis §3.1 (primary + auxiliary sensors), §5.5 (noisy range S_R = R + N(0, (0.05 R)²) per
 direction, line of sight). Rays are masked to the obstacle group: rays that may hit the hfield
-cost ~30× more (DESIGN.md), so line of sight over terrain is sampled on the heightfield instead.
+cost ~30× more (docs/thesis-notes.md), so line of sight over terrain is sampled on the heightfield instead.
 
 Faults change sensors through ``SensorHealth`` (range scale, dead ray sector, noise multiplier,
 disabled flags): the same code path as normal operation.
@@ -125,7 +125,8 @@ class SensorHealth:
     ``obstacle_range_scale`` multiplies ODSR; ``dead_sector`` (n, 2) is a (start, width) angle
     pair in rad, relative to the heading, whose obstacle rays return nothing (width 0 = none);
     ``noise_scale`` multiplies every Gaussian σ; ``primary_ok``/``obstacle_ok``/``robot_ok``
-    disable a sensor entirely.
+    disable a sensor entirely. ``tipped`` is the tilt sensor's reading: the robot has tipped
+    over (set by the simulation from ``mjswarm.tipping``).
     """
 
     obstacle_range_scale: np.ndarray
@@ -134,6 +135,7 @@ class SensorHealth:
     primary_ok: np.ndarray
     obstacle_ok: np.ndarray
     robot_ok: np.ndarray
+    tipped: np.ndarray
 
     @classmethod
     def healthy(cls, n: int) -> SensorHealth:
@@ -144,6 +146,7 @@ class SensorHealth:
             np.ones(n, bool),
             np.ones(n, bool),
             np.ones(n, bool),
+            np.zeros(n, bool),
         )
 
 
@@ -308,8 +311,9 @@ class Sensors:
             )
         return geomid, dist
 
-    def _segment_clear(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
-        """(m,3),(m,3) → bool (m,): nothing (terrain or obstacle) blocks the segment.
+    def _segment_clear(self, p0: np.ndarray, p1: np.ndarray, obstacles: bool = True) -> np.ndarray:
+        """(m,3),(m,3) → bool (m,): nothing (terrain, or obstacles too when ``obstacles``)
+        blocks the segment.
 
         A segment that may cross an obstacle footprint (FootprintGrid) is tested with one
         mj_ray, against the segment tile of its start where it is short enough for the tile
@@ -317,6 +321,8 @@ class Sensors:
         if len(p0) == 0:
             return np.zeros(0, bool)
         clear = np.asarray(self.terrain.line_of_sight(p0, p1), dtype=bool)
+        if not obstacles:
+            return clear
         todo = np.flatnonzero(clear)
         if self.footprints is not None and len(todo) >= _CULL_FROM:
             todo = todo[self.footprints.may_cross(p0[todo, :2], p1[todo, :2])]
@@ -366,7 +372,9 @@ class Sensors:
         eff = self.cfg.psr * (1.0 + sigma[who] * np.concatenate(draws))  # §5.5 noisy range
         inside = dist[who, src] < eff
         who, src = who[inside], src[inside]
-        clear = self._segment_clear(origins[who], sources.positions[src])
+        clear = self._segment_clear(
+            origins[who], sources.positions[src], self.cfg.primary_los != "terrain"
+        )
         seen = np.zeros(near.shape, bool)
         seen[who[clear], src[clear]] = True
         told = np.matmul(seen, same_task)  # bool: the tasks of the sources each robot sees
@@ -472,6 +480,7 @@ class Sensors:
         contact = state.chassis_contact.astype(bool).tolist()
         types = self.primary_types.tolist()
         comm = self.comm_units.astype(bool).tolist()
+        tipped = self.health.tipped.tolist()
         return [
             Perception(
                 robot_id=i,
@@ -489,6 +498,7 @@ class Sensors:
                 steep_points=steep[i],
                 wheel_speeds=state.wheel_speeds[i],
                 chassis_contact=contact[i],
+                tipped=tipped[i],
             )
             for i in range(self.n)
         ]

@@ -28,14 +28,17 @@ from mjswarm.config_schema import to_dict
 from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
 from mjswarm.faults import AllocationWatch, FaultInjector
 from mjswarm.outputs import write_json_atomic, write_npz
-from mjswarm.robot import drive_params
-from mjswarm.scenario import Scenario
+from mjswarm.robot import CHASSIS_RADIUS, drive_params
+from mjswarm.robot_limits import robot_slope_limits, with_robot_limits
+from mjswarm.scenario import Scenario, ScenarioError
 from mjswarm.seeding import SeedStreams
 from mjswarm.sensors import SENSOR_HEIGHT, Sensors, TaskSourceView
 from mjswarm.tasks import TaskManager
+from mjswarm.tipping import TipWatch
 from mjswarm.types import ControlOutput, Perception, TargetDetection
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.arena import MARKER_HIDDEN_Z, World, build_world
+from mjswarm.world.reachability import reachable_grid, reachable_points
 from mjswarm.world.terrain import Terrain
 
 TASK_HEIGHT = 0.3  # m: task sources sit this high above the terrain (what the primary sensor sees)
@@ -70,7 +73,8 @@ class TickRecord:
 
 @dataclass
 class RunResult:
-    """Outcome of a run: status ("ok", "unstable", "interrupted"), ``reason`` when not ok,
+    """Outcome of a run: status ("ok", "unstable", "interrupted", "tipped" with
+    ``run.stop_on_tip``), ``reason`` when not ok,
     simulated and wall time (s), and the summary dict written to summary.json."""
 
     status: str
@@ -99,6 +103,7 @@ class Simulation:
         trajectory_stride: int = 1,
         terrain: Terrain | None = None,
     ) -> None:
+        scenario = with_robot_limits(scenario)  # e.g. the slope limit the robot really has
         self.scenario = scenario
         self.streams = SeedStreams(scenario.run.seed)
         self.world: World = build_world(
@@ -155,6 +160,9 @@ class Simulation:
         self.trajectory_stride = max(1, trajectory_stride)
         self.trajectory_t = ChunkedArray((), float)  # s, per recorded tick
         self.trajectory = ChunkedArray((n, 4), float)  # x, y, z m, yaw rad per recorded tick
+        self.orientation = ChunkedArray((n, 4), float)  # chassis quaternion w, x, y, z
+        self.tipping = TipWatch(n, np.radians(robot_slope_limits().tip))
+        self.newly_tipped = np.zeros(0, dtype=int)  # robots that tipped over this tick
         self.phase_time = dict.fromkeys(("detect", "decide", "deliver", "move", "account"), 0.0)
         self._last_pos = self.backend.state().position
         self._record_pose(self.backend.state())
@@ -202,13 +210,18 @@ class Simulation:
 
     def _make_tasks(self) -> TaskManager:
         terrain = self.world.terrain
-        return TaskManager(
-            self.scenario.tasks,
-            self.world.region,
-            self.streams.generator("tasks"),
-            self._free_point,
-            height_at=lambda x, y: float(terrain.height(x, y)) + TASK_HEIGHT,
-        )
+        cfg = self.scenario.tasks
+        try:
+            return TaskManager(
+                cfg,
+                self.world.region,
+                self.streams.generator("tasks"),
+                self._free_point,
+                height_at=lambda x, y: float(terrain.height(x, y)) + TASK_HEIGHT,
+            )
+        except RuntimeError as err:  # no free point to deploy a task at
+            key = "tasks.region" if cfg.deployment == "regional" else "tasks.specs"
+            raise ScenarioError(self.scenario.source, key, str(err)) from None
 
     def _comm_blocked(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
         """Communication blocking by obstacles and terrain (comms.blocking)."""
@@ -298,18 +311,22 @@ class Simulation:
         step = state.position[:, :2] - self._last_pos[:, :2]
         self.distance += np.sqrt((step * step).sum(axis=1))  # np.linalg.norm(step, axis=1)
         self._last_pos = state.position
+        self.newly_tipped = self.tipping.update(self.time, state.up_z)
+        if self.tipping.tipped.any() or self.sensors.health.tipped.any():
+            self.sensors.health.tipped[:] = self.tipping.tipped  # the tilt sensor
         if self.tick % self.trajectory_stride == 0:
             self._record_pose(state)
 
     def _record_pose(self, state: RobotState) -> None:
         self.trajectory_t.append(self.time)
         self.trajectory.append(np.column_stack([state.position, state.yaw]))
+        self.orientation.append(np.array(state.quat, dtype=float))
 
     def spill_to(self, folder: Path) -> None:
         """Keep the recorded trajectory in an anonymous file in ``folder`` rather than in memory
         (memory flat in run length; ``trajectory_array`` still reads it all)."""
-        self.trajectory_t.spill_to(folder)
-        self.trajectory.spill_to(folder)
+        for record in (self.trajectory_t, self.trajectory, self.orientation):
+            record.spill_to(folder)
 
     def step(self) -> TickRecord:
         """Advance one control tick; raises Unstable."""
@@ -360,6 +377,11 @@ class Simulation:
                 self.step()
                 if progress is not None:
                     progress(self.time, time.perf_counter() - t0)
+                if self.newly_tipped.size and self.scenario.run.stop_on_tip:
+                    status = "tipped"
+                    ids = ", ".join(map(str, self.newly_tipped.tolist()))
+                    reason = f"robot {ids} tipped over at t={self.time:.1f} s (run.stop_on_tip)"
+                    break
         except Unstable as err:
             status, reason = "unstable", err.reason
         except KeyboardInterrupt:
@@ -405,6 +427,10 @@ class Simulation:
                         i, self.watch.allocations[i], self.time
                     ),
                     "final_pose": [x, y, z, float(state.yaw[i])],
+                    "tipped_s": None
+                    if np.isnan(self.tipping.first_tipped[i])
+                    else float(self.tipping.first_tipped[i]),
+                    "final_up_z": float(state.up_z[i]),
                 }
             )
         return {
@@ -421,17 +447,58 @@ class Simulation:
             "control_hz": self.scenario.run.control_hz,
             "physics_dt": self.scenario.run.physics_dt,
             "robots": robots,
-            "tasks": self.tasks.summary(),
+            "tipped": self.tipping.ever(),
+            "terrain": self.terrain_summary(),
+            "tasks": {**self.tasks.summary(), "unreachable": self.unreachable_tasks(state)},
             "fairness": self.tasks.summary().get("fairness"),
             "comms": self.medium.summary(),
             "faults": self.faults.windows(),
         }
 
+    def unreachable_tasks(self, state: RobotState) -> list[dict[str, Any]]:
+        """The open task sources no upright robot can reach now: no ground within the task's
+        arrival radius that is passable (no steeper than the robot climbs, off obstacles) and
+        connected to a robot (``mjswarm.world.reachability``); their ids and positions (m)."""
+        sources = self.tasks.sources()
+        if not sources:
+            return []
+        upright = ~self.tipping.tipped & np.isfinite(state.position).all(axis=1)
+        grid = reachable_grid(
+            self.world.terrain,
+            robot_slope_limits().climb,
+            list(self.world.obstacles),
+            state.position[upright, :2],
+            CHASSIS_RADIUS,
+        )
+        where = np.array([s.position[:2] for s in sources], dtype=float)
+        ok = reachable_points(self.world.terrain, grid, where, self.scenario.tasks.arrival_radius)
+        return [
+            {"task_id": int(s.task_id), "position": [float(v) for v in s.position]}
+            for s, reach in zip(sources, ok.tolist(), strict=True)
+            if not reach
+        ]
+
+    def terrain_summary(self) -> dict[str, Any]:
+        """The terrain's kind, hfield shape and, for a mesh, how far the hfield is from it
+        (RMS and max height error at the cell centres, m)."""
+        terrain = self.world.terrain
+        error = terrain.mesh_error
+        return {
+            "kind": self.scenario.world.terrain.kind,
+            "hfield_shape": list(terrain.heights.shape),
+            "hfield_rms_error_m": None if error is None else error[0],
+            "hfield_max_error_m": None if error is None else error[1],
+        }
+
     def save_outputs(self, out: Path, result: RunResult) -> None:
-        """Write ``trajectory.npz`` (times, poses), the resolved ``scenario.json`` and, last,
-        ``summary.json`` to ``out``, each atomically (mjswarm.outputs)."""
+        """Write ``trajectory.npz`` (``time``, ``poses`` x, y, z, yaw and ``quat`` w, x, y, z, the
+        full chassis orientation), the resolved ``scenario.json`` and, last, ``summary.json`` to
+        ``out``, each atomically (mjswarm.outputs)."""
         out.mkdir(parents=True, exist_ok=True)
-        write_npz(out / "trajectory.npz", {"time": self.trajectory_t, "poses": self.trajectory})
+        write_npz(
+            out / "trajectory.npz",
+            {"time": self.trajectory_t, "poses": self.trajectory, "quat": self.orientation},
+        )
         write_json_atomic(out / "scenario.json", to_dict(self.scenario))  # exactly what ran
         write_json_atomic(out / "summary.json", result.summary)
 

@@ -91,6 +91,7 @@ class World:
             for i in range(n)
         ]
         self.t = 0.0
+        self.blocked: set[int] = set()  # robots whose physical situation reports them stuck
         self.outboxes = [[] for _ in range(n)]
         self.events, self.sent = [], []  # task events; (t, sender, packet)
         self.outputs = []
@@ -120,7 +121,7 @@ class World:
                 bool(self.has_unit[i]),
                 targets=seen,
             )
-            out = planner.step(perception, inboxes[i], coverage=0.6)
+            out = planner.step(perception, inboxes[i], coverage=0.6, blocked=i in self.blocked)
             self.outputs.append(out)
             self.outboxes.append(list(out.outbox))
             self.sent += [(self.t, i, m.packet()) for m in out.outbox]
@@ -189,6 +190,21 @@ def test_trp_expires_and_is_reannounced_with_lower_fitness_until_the_timeout():
     # after the request timeout the manager releases the task and keeps away from it
     assert w.robots[0].state == "free" and not w.roots_done()
     assert w.robots[0].fitness.communication_failures == 0
+
+
+@pytest.mark.parametrize("blocked", [True, False])
+def test_a_blocked_worker_is_not_punished_like_a_slow_one(blocked):
+    # Robot 1 is acknowledged but cannot reach its subtask within the arrival timeout. Blocked
+    # (its physical situation reports it stuck) it gave up an unreachable task: no failure.
+    # Moving but slow (a motor fault, §6.5.3.3) it failed: a communication failure.
+    cfg = dataclasses.replace(CFG, arrival_timeout=10.0)
+    w = World([sync_at(50, 50)], [(45, 50), (50, 80)], config=cfg, speed=[2.5, 0.3])
+    if blocked:
+        w.blocked.add(1)
+    w.run(20.0)
+    assert w.robots[1].stats["allocated"] == 1 and not w.roots_done()
+    assert w.robots[1].state == "free"
+    assert w.robots[1].fitness.communication_failures == (0 if blocked else 1)
 
 
 def test_negative_fitness_robot_neither_bids_nor_is_acknowledged():

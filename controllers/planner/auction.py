@@ -158,6 +158,9 @@ class TaskAllocator:
         # root -> local time a TRP from another manager was heard
         self._heard: dict[int, float] = {}
         self._avoid: dict[int, float] = {}  # root -> local time until which it is avoided
+        self._unreachable: dict[
+            int, float
+        ] = {}  # root -> local time until which no TRP is answered
         self._buffer: list[tuple[float, float, TaskRequestPacket]] = []  # (received, expires, TRP)
         self._lock: _Lock | None = None
         # candidate / worker
@@ -165,6 +168,7 @@ class TaskAllocator:
         self._deadline = 0.0
         self._ack_deadline = 0.0
         self._ready_since: float | None = None
+        self._blocked = False  # stuck or without progress on the way to the allocated subtask
         self._phase = ""
         self._last_report = -math.inf
         self._reported_ready = False
@@ -184,11 +188,19 @@ class TaskAllocator:
     # -- one tick -----------------------------------------------------------------------------
 
     def step(
-        self, perception: Perception, inbox: Sequence[Message], coverage: float
+        self,
+        perception: Perception,
+        inbox: Sequence[Message],
+        coverage: float,
+        blocked: bool = False,
     ) -> PlannerOutput:
         """Process ``inbox``, advance the protocol and say where to go. ``coverage`` is the
-        fraction of the region covered within the fitness coverage window (Table 12: 80 s)."""
+        fraction of the region covered within the fitness coverage window (Table 12: 80 s).
+        ``blocked``: the robot's physical situation found it stuck or making no progress
+        towards its goal (§3.2.2.9) on the last tick."""
         self.now = perception.time + self.clock_offset
+        if blocked and self.state == "worker" and self._phase == "travel":
+            self._blocked = True
         self.p = perception
         self._out = []
         self.fitness.observe(
@@ -232,8 +244,9 @@ class TaskAllocator:
 
     @property
     def can_allocate(self) -> bool:
-        """May take part in task allocation: has a comm unit and F_success − F_failure ≥ 0."""
-        return self.p.has_comm_unit and self.terms.net >= 0.0
+        """May take part in task allocation: has a comm unit, F_success − F_failure ≥ 0 and has
+        not tipped over (a physical fault, §6.5.3.3)."""
+        return self.p.has_comm_unit and not self.p.tipped and self.terms.net >= 0.0
 
     def _send(self, packet: Packet, to: int | None = None) -> None:
         self._counter += 1
@@ -291,6 +304,8 @@ class TaskAllocator:
             return
         if self.state != "free" or trp.requested_type != self.primary_type:
             return
+        if self._unreachable.get(trp.root_id, -math.inf) > self.now:
+            return  # it could not get there last time
         offset = trp.request_time - self.now  # §4.2.2.2 RequestTime sync
         self._sync[trp.own_id] = offset
         # the expiration on our clock, as _local(own_id, expiration_time) gives it
@@ -370,6 +385,7 @@ class TaskAllocator:
             self._go_free()
             return
         self.state, self._phase, self._ready_since = "worker", "travel", None
+        self._blocked = False
         self._deadline = self._ack_deadline = self._local(tap.manager_id, tap.expiration_time)
         self._last_report = self.now
         self._lock = _Lock(
@@ -401,7 +417,7 @@ class TaskAllocator:
     def _on_release(self, rel: ReleaseCommandPacket) -> None:
         if self.state == "worker" and self._trp is not None and rel.manager_id == self._trp.own_id:
             if rel.reason == ReleaseReason.TIMEOUT and self._phase == "travel":
-                self.fitness.communication_failure(self.now)  # §6.5.3.3: did not reach it in time
+                self._missed_arrival()
             self.stats["released"] += 1
             self._go_free()
         elif (
@@ -416,10 +432,13 @@ class TaskAllocator:
     # -- free: lock onto a task or answer a request -----------------------------------------------
 
     def _free_step(self) -> None:
-        if len(self._heard) + len(self._avoid) > 256:  # forget stale bookkeeping
+        if (
+            len(self._heard) + len(self._avoid) + len(self._unreachable) > 256
+        ):  # forget stale bookkeeping
             horizon = self.now - 2 * self.config.trp_expiration
             self._heard = {r: t for r, t in self._heard.items() if t > horizon}
             self._avoid = {r: t for r, t in self._avoid.items() if t > self.now}
+            self._unreachable = {r: t for r, t in self._unreachable.items() if t > self.now}
         target = self._choose_target()
         if target is not None:
             self._buffer.clear()
@@ -778,6 +797,20 @@ class TaskAllocator:
         )
         self._last_report, self._reported_ready = self.now, ready
 
+    def _missed_arrival(self) -> None:
+        """The allocated subtask was not reached before the acknowledge expired. A robot that
+        kept moving towards it, only too slowly, failed (§6.5.3.3: a communication failure); one
+        whose way was blocked (stuck, or no progress for a while) was given an unreachable
+        task: no failure, and it keeps away from that task for a while."""
+        root = self._lock.root if self._lock is not None else None
+        if self._blocked:
+            if root is not None:
+                self._unreachable[root] = self.now + self.config.avoid_time
+            self._go_free(avoid_root=root)
+            return
+        self.fitness.communication_failure(self.now)
+        self._go_free()
+
     def _worker_step(self) -> None:
         lock = self._lock
         if lock.done:
@@ -804,9 +837,8 @@ class TaskAllocator:
                 self._report(ReportStatus.DONE, True)
                 self._go_free()
             elif self.now > self._deadline:  # §6.5.3.3: did not reach the allocated task in time
-                self.fitness.communication_failure(self.now)
                 self._report(ReportStatus.ERROR, False)
-                self._go_free()
+                self._missed_arrival()
             elif self.now - self._last_report >= self.config.report_period:
                 self._report(ReportStatus.TRAVELING, lock.ready)
             return

@@ -11,11 +11,15 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
+from mjswarm.progress import slow_note
 from mjswarm.robot import CHASSIS_RADIUS, RobotSpec, attach_robot
+from mjswarm.robot_limits import robot_slope_limits
 from mjswarm.scenario import Scenario, ScenarioError
+from mjswarm.scenario_limits import MAX_ELEVATION
 from mjswarm.seeding import SeedStreams
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.groups import COLLIDE_NONE, GROUP_MARKER
+from mjswarm.world.mesh_placement import MeshPlacement
 from mjswarm.world.terrain import Terrain, TerrainError
 
 MARKER_HIDDEN_Z = -50.0  # parked markers sit out of sight under the world
@@ -42,8 +46,19 @@ class World:
         return (0.0, 0.0, s, s)
 
     def compile(self) -> mujoco.MjModel:
-        """Compile the MJCF to a MuJoCo model."""
-        return mujoco.MjModel.from_xml_string(self.xml, self.assets)
+        """Compile the MJCF to a MuJoCo model (saying so on stderr when it takes over 1 s); a
+        world MuJoCo rejects is a ScenarioError."""
+        nrow, ncol = self.terrain.heights.shape
+        try:
+            with slow_note(
+                f"compiling the world ({len(self.robots)} robots, {nrow}×{ncol} hfield)"
+            ):
+                return mujoco.MjModel.from_xml_string(self.xml, self.assets)
+        except ValueError as err:
+            detail = " ".join(str(err).split())
+            raise ScenarioError(
+                self.scenario.source, "world", f"MuJoCo cannot compile this world: {detail}"
+            ) from None
 
 
 def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
@@ -60,13 +75,44 @@ def make_terrain(scenario: Scenario, streams: SeedStreams) -> Terrain:
             else streams.generator("terrain")
         )
         return Terrain.hills(region, cfg.resolution, cfg.height, cfg.hills, cfg.hill_radius, rng)
+    placement = MeshPlacement(cfg.fit, cfg.offset, cfg.scale, cfg.z_scale, cfg.crop)
     try:
-        return Terrain.from_mesh(cfg.mesh, region, cfg.resolution)
+        terrain = Terrain.from_mesh(cfg.mesh, region, cfg.resolution, placement)
     except TerrainError as err:
         raise ScenarioError(scenario.source, "world.terrain.mesh", str(err)) from None
+    if max(terrain.zmax, -terrain.zmin) > MAX_ELEVATION:
+        raise ScenarioError(
+            scenario.source,
+            "world.terrain.mesh",
+            f"expected a surface within ±{MAX_ELEVATION:g} m of z = 0 over the region, got z "
+            f"from {terrain.zmin:g} to {terrain.zmax:g} m",
+        )
+    return terrain
 
 
-def _start_positions(scenario: Scenario, rng: np.random.Generator, prims: list) -> np.ndarray:
+def _check_standable(scenario: Scenario, terrain: Terrain, pts: np.ndarray, key: str) -> None:
+    """Raise a ScenarioError naming ``key`` if a start in ``pts`` (n, 2) m is on a slope steeper
+    than the robot can stand on (``robot_slope_limits().climb``)."""
+    limit = robot_slope_limits().climb
+    slope = np.degrees(np.atleast_1d(terrain.slope(pts[:, 0], pts[:, 1])))
+    bad = np.flatnonzero(slope > limit)
+    if bad.size:
+        i = int(bad[0])
+        where = f"swarm.positions[{i}]" if key == "swarm.positions" else key
+        raise ScenarioError(
+            scenario.source,
+            where,
+            f"robot {i} would start at ({pts[i, 0]:g}, {pts[i, 1]:g}) m on a {slope[i]:.1f}° "
+            f"slope; the robot stands and climbs on at most {limit:.1f}° "
+            "(mjswarm.robot_limits): expected start points on gentler ground",
+        )
+
+
+def _start_positions(
+    scenario: Scenario, rng: np.random.Generator, prims: list, terrain: Terrain
+) -> np.ndarray:
+    """Start points (n, 2) m: fixed, a grid at the centre or uniform at random, never inside an
+    obstacle nor on a slope steeper than the robot can stand on."""
     sw = scenario.swarm
     s = scenario.world.size
     n = sw.count
@@ -79,6 +125,7 @@ def _start_positions(scenario: Scenario, rng: np.random.Generator, prims: list) 
                 f"swarm.positions[{bad[0]}]",
                 f"expected a point inside the region [0, {s:g}]²",
             )
+        _check_standable(scenario, terrain, pts, "swarm.positions")
         return pts
     if sw.start == "center":
         cols = math.ceil(math.sqrt(n))
@@ -90,20 +137,34 @@ def _start_positions(scenario: Scenario, rng: np.random.Generator, prims: list) 
             raise ScenarioError(
                 scenario.source, "swarm.spacing", "the start grid does not fit in the region"
             )
+        _check_standable(scenario, terrain, pts, "swarm.start")
         return pts
-    # random: uniform, obstacle-free, at least 2 robot radii apart
+    # random: uniform, obstacle-free, standable, at least 2 robot radii apart
+    limit = np.radians(robot_slope_limits().climb)
     pts: list[np.ndarray] = []
+    steep = 0
     for _ in range(200 * n):
         p = rng.uniform(1.0, s - 1.0, size=2)
         if prims and obstacle_lib.occupied(prims, p[None], margin=CHASSIS_RADIUS + 0.3)[0]:
+            continue
+        if terrain.zmax > terrain.zmin and terrain.slope(p[0], p[1]) > limit:
+            steep += 1
             continue
         if pts and np.min(np.linalg.norm(np.asarray(pts) - p, axis=1)) < 4 * CHASSIS_RADIUS:
             continue
         pts.append(p)
         if len(pts) == n:
             return np.asarray(pts)
+    why = (
+        f" ({steep} of {200 * n} draws fell on slopes steeper than the "
+        f"{np.degrees(limit):.1f}° the robot can stand on)"
+        if steep
+        else ""
+    )
     raise ScenarioError(
-        scenario.source, "swarm.count", f"cannot place {n} robots at random in the free space"
+        scenario.source,
+        "swarm.count",
+        f"cannot place {n} robots at random in the free space{why}",
     )
 
 
@@ -113,6 +174,11 @@ def _add_scenery(root: mjcf.RootElement, size: float) -> None:
     getattr(root.visual, "global").offwidth = 1920
     getattr(root.visual, "global").offheight = 1080
     root.visual.map.zfar = 50.0
+    # A sky for rendered views (video, viewer): a vertical gradient, small so it costs nothing.
+    root.asset.add(
+        "texture", name="sky", type="skybox", builtin="gradient",
+        rgb1=(0.50, 0.68, 0.88), rgb2=(0.93, 0.95, 0.98), width=32, height=192,
+    )  # fmt: skip
     root.statistic.extent = size
     root.statistic.center = (size / 2, size / 2, 0.0)
     root.worldbody.add(
@@ -159,7 +225,7 @@ def build_world(
     for spec in wc.obstacles.items:
         placed.extend(obstacle_lib.shape_primitives(spec))
     deploy = streams.generator("deploy")
-    starts = _start_positions(scenario, deploy, placed)
+    starts = _start_positions(scenario, deploy, placed, terrain)
     if wc.obstacles.density > 0:
         orng = (
             np.random.default_rng(wc.obstacles.seed)
@@ -168,8 +234,8 @@ def build_world(
         )
         keepout = [(float(x), float(y), wc.obstacles.clearance) for x, y in starts]
         keepout += [(p.center[0], p.center[1], max(p.half_size) + 1.5) for p in placed]
-        placed.extend(
-            obstacle_lib.generate_obstacles(
+        try:
+            generated = obstacle_lib.generate_obstacles(
                 region,
                 wc.obstacles.density,
                 orng,
@@ -178,7 +244,9 @@ def build_world(
                 wc.obstacles.height,
                 keepout,
             )
-        )
+        except ValueError as err:  # the density cannot be placed
+            raise ScenarioError(scenario.source, "world.obstacles.density", str(err)) from None
+        placed.extend(generated)
     walls = (
         obstacle_lib.boundary_walls(region, wc.obstacles.wall_height) if wc.obstacles.walls else []
     )

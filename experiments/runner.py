@@ -252,6 +252,9 @@ def run_pool(
             if fut.done() and not fut.cancelled() and fut.exception() is None:
                 yield futures[fut], fut.result()
         raise
+    except GeneratorExit:  # closed early (the caller was interrupted): stop the runs too
+        _stop_pool(pool)
+        raise
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
 

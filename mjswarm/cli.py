@@ -282,7 +282,7 @@ def _run(args: argparse.Namespace, stop) -> int:
         from mjswarm.record.video import prepare_gl
 
         prepare_gl()
-    from mjswarm.interrupts import signals_held
+    from mjswarm.interrupts import ignore_signals_until_exit, signals_held
     from mjswarm.outputs import write_text_atomic
     from mjswarm.progress import ProgressBar
     from mjswarm.scenario import load_scenario
@@ -326,6 +326,8 @@ def _run(args: argparse.Namespace, stop) -> int:
         result.summary["reason"] = result.reason
     with signals_held():  # a second signal waits until every file is complete
         sim.save_outputs(out, result)
+    if stop:  # stopped by a signal: a later one changes nothing, up to the exit
+        ignore_signals_until_exit()
     for note in (n for r in sim.recorders for n in getattr(r, "notes", ())):
         print(f"note: {note}", file=sys.stderr)
     if not args.quiet:

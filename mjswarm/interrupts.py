@@ -50,8 +50,9 @@ def stop_on_signals() -> Iterator[StopRequest]:
     try:
         yield request
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        if not _IGNORED_TO_EXIT:
+            for s, handler in previous.items():
+                signal.signal(s, handler)
 
 
 @contextlib.contextmanager
@@ -65,6 +66,19 @@ def signals_held() -> Iterator[None]:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+_IGNORED_TO_EXIT = False
+
+
+def ignore_signals_until_exit() -> None:
+    """Ignore the stop signals for the rest of the process: once a stopped run is saved, a
+    later signal (a second Ctrl-C) must not kill it while Python shuts down (which resets its
+    handlers, not an ignored signal), turning its exit status into the signal's."""
+    global _IGNORED_TO_EXIT
+    _IGNORED_TO_EXIT = True
+    for s in STOP_SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
 
 
 @contextlib.contextmanager

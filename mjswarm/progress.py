@@ -38,6 +38,8 @@ class ProgressBar:
         if wall_s > 0:
             self._bar.set_postfix_str(f"RTF {sim_t / wall_s:.1f}x", refresh=False)
         self._bar.update(step)
+        if self._bar.n > self._bar.total:  # summed rounded steps may overshoot by 1e-12
+            self._bar.n = self._bar.total
 
     def close(self) -> None:
         self._bar.close()

@@ -578,6 +578,26 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+def add_pool_options(p: argparse.ArgumentParser) -> None:
+    """``--workers``, ``--backend`` and ``--ray-address``: where a sweep's runs go."""
+    p.add_argument(
+        "--workers",
+        type=int,
+        metavar="W",
+        default=default_workers(),
+        help="parallel runs (default: the cores, %(default)s here)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local process pool (default) or Ray (pip install 'ray[default]')",
+    )
+    p.add_argument(
+        "--ray-address", metavar="ADDR", help="Ray cluster to join (default: start a local one)"
+    )
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``mjswarm experiment``."""
     p.add_argument("name", nargs="?", metavar="NAME", help="experiment to run (see --list)")
@@ -595,22 +615,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="small",
         help="small: minutes on 2 cores (default); full: the thesis's protocol; tiny: seconds, for tests",
     )
-    p.add_argument(
-        "--workers",
-        type=int,
-        metavar="W",
-        default=default_workers(),
-        help="parallel runs (default: the cores, %(default)s here)",
-    )
-    p.add_argument(
-        "--backend",
-        choices=("local", "ray"),
-        default="local",
-        help="local process pool (default) or Ray (pip install 'ray[default]')",
-    )
-    p.add_argument(
-        "--ray-address", metavar="ADDR", help="Ray cluster to join (default: start a local one)"
-    )
+    add_pool_options(p)
     p.add_argument(
         "--out", metavar="DIR", help="output folder (default: runs/experiments/NAME-SCALE)"
     )

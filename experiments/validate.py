@@ -20,7 +20,7 @@ from experiments.runner import (
     EXIT_OK,
     SweepError,
     WorkerLost,
-    default_workers,
+    add_pool_options,
 )
 from experiments.validation_table import BACKENDS, STUDIES, STUDY_SCALES
 from mjswarm.cli_options import add_set_option
@@ -50,22 +50,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "small scale (default); tiny: seconds, for tests",
     )
     p.add_argument("--out", metavar="DIR", help="output folder (default: runs/validation-SCALE)")
-    p.add_argument(
-        "--workers",
-        type=int,
-        metavar="W",
-        default=default_workers(),
-        help="parallel runs (default: the cores, %(default)s here)",
-    )
-    p.add_argument(
-        "--backend",
-        choices=("local", "ray"),
-        default="local",
-        help="local process pool (default) or Ray (pip install 'ray[default]')",
-    )
-    p.add_argument(
-        "--ray-address", metavar="ADDR", help="Ray cluster to join (default: start a local one)"
-    )
+    add_pool_options(p)
     p.add_argument(
         "--runs",
         type=int,

@@ -158,9 +158,8 @@ class TaskAllocator:
         # root -> local time a TRP from another manager was heard
         self._heard: dict[int, float] = {}
         self._avoid: dict[int, float] = {}  # root -> local time until which it is avoided
-        self._unreachable: dict[
-            int, float
-        ] = {}  # root -> local time until which no TRP is answered
+        # root -> local time until which its TRPs are not answered (it could not get there)
+        self._unreachable: dict[int, float] = {}
         self._buffer: list[tuple[float, float, TaskRequestPacket]] = []  # (received, expires, TRP)
         self._lock: _Lock | None = None
         # candidate / worker

@@ -57,7 +57,10 @@ def stop_on_signals() -> Iterator[StopRequest]:
 
 @contextlib.contextmanager
 def signals_held() -> Iterator[None]:
-    """Block the stop signals for the block (they stay pending and arrive after it)."""
+    """Block the stop signals for the block in the calling (main) thread: they stay pending
+    and arrive after it. The mask is per thread; a signal the kernel gives to another thread
+    (tqdm's monitor, say) still runs the handler, which under :func:`stop_on_signals` only
+    records it, and every output is written atomically either way."""
     if not hasattr(signal, "pthread_sigmask"):
         yield
         return

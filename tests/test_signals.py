@@ -91,7 +91,10 @@ def test_signal_ends_the_run_interrupted_with_complete_files(tmp_path, signals):
 def test_a_signal_while_saving_waits_until_the_save_is_done():
     with stop_on_signals() as stop:
         with signals_held():
-            os.kill(os.getpid(), signal.SIGTERM)
+            # to this (the main) thread: the mask is per thread, and a signal the kernel hands
+            # to another thread of the test process (a library's helper thread) would run the
+            # handler at once, which then only records it
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)
             held = bool(stop)  # not delivered inside the block
         assert not held and stop.signum == signal.SIGTERM  # delivered, and only recorded
 

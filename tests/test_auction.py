@@ -7,13 +7,22 @@ TaskManager and Medium, so every check below is an outcome of the protocol itsel
 from __future__ import annotations
 
 import dataclasses
+import typing
 
 import numpy as np
 import pytest
 
-from controllers.planner.auction import TaskAllocator, draw_clock_offsets
+from controllers.planner.auction import (
+    HANDLERS,
+    ROLE_STEPS,
+    Phase,
+    Role,
+    TaskAllocator,
+    draw_clock_offsets,
+)
 from mjswarm.comms import Medium
 from mjswarm.messages import (
+    Packet,
     ReportStatus,
     TaskAcknowledgePacket,
     TaskReportPacket,
@@ -166,7 +175,7 @@ def test_two_robots_complete_a_sync_task_through_the_auction_with_unsynchronised
     # TAP times are on the manager's clock (offset +4 s)
     assert ack.acknowledge_time == pytest.approx(t_ack + 4.0)
     w.run(1.0)  # the robots notice the task is gone and are released
-    assert all(r.state == "free" for r in w.robots)
+    assert all(r.role == Role.FREE for r in w.robots)
     assert w.robots[0].fitness.targets_reached == w.robots[1].fitness.targets_reached == 1
 
 
@@ -188,7 +197,7 @@ def test_trp_expires_and_is_reannounced_with_lower_fitness_until_the_timeout():
     assert len({p.packet_id for _t, _i, p in trps}) == 4
     assert all(p.expiration_time == pytest.approx(p.request_time + 2.0) for _t, _i, p in trps)
     # after the request timeout the manager releases the task and keeps away from it
-    assert w.robots[0].state == "free" and not w.roots_done()
+    assert w.robots[0].role == Role.FREE and not w.roots_done()
     assert w.robots[0].fitness.communication_failures == 0
 
 
@@ -203,7 +212,7 @@ def test_a_blocked_worker_is_not_punished_like_a_slow_one(blocked):
         w.blocked.add(1)
     w.run(20.0)
     assert w.robots[1].stats["allocated"] == 1 and not w.roots_done()
-    assert w.robots[1].state == "free"
+    assert w.robots[1].role == Role.FREE
     assert w.robots[1].fitness.communication_failures == (0 if blocked else 1)
 
 
@@ -286,9 +295,9 @@ def test_a_busy_swarm_never_commits_a_worker_to_two_managers():
         members = [x for team in teams for x in team]
         assert len(members) == len(set(members))
         for r in w.robots:
-            if r.state == "worker":
+            if r.role == Role.WORKER:
                 assert (
-                    r.robot_id in teams[r.manager_of] or w.robots[r.manager_of].state != "manager"
+                    r.robot_id in teams[r.manager_of] or w.robots[r.manager_of].role != Role.MANAGER
                 )
     assert len(w.roots_done()) == 4
 
@@ -313,8 +322,8 @@ def test_worker_that_cannot_reach_the_task_in_time_fails_and_is_released():
     )  # §6.5.3.3: 10 % speed
     w.run(20.0)
     assert w.robots[1].fitness.communication_failures == 1
-    assert all(r.state in ("free", "manager") for r in w.robots) and not w.roots_done()
-    assert w.robots[1].state == "free"
+    assert all(r.role in (Role.FREE, Role.MANAGER) for r in w.robots) and not w.roots_done()
+    assert w.robots[1].role == Role.FREE
 
 
 def test_sequential_task_is_executed_in_order_through_the_protocol():
@@ -442,3 +451,31 @@ def test_a_free_robot_answers_the_best_of_its_buffered_requests_with_one_draw_ea
     reference = np.random.default_rng(3)
     reference.random(3)  # one tie-break draw per buffered request, nothing else
     assert planner.rng.bit_generator.state == reference.bit_generator.state
+
+
+def test_every_protocol_packet_has_a_handler_and_every_busy_role_a_tick():
+    assert set(HANDLERS) == set(typing.get_args(Packet))
+    assert set(ROLE_STEPS) == set(Role) - {Role.FREE}  # a free robot is stepped after any role
+
+
+def test_roles_hold_a_lock_only_when_they_go_somewhere_and_phases_only_move_forward():
+    specs = [sync_at(x, y) for x, y in ((20, 20), (50, 50), (80, 80))]
+    robots = [(15, 20), (55, 50), (80, 75), (50, 20), (50, 80)]
+    w = World(
+        specs, robots, offsets=draw_clock_offsets(AllocationConfig(), 5, np.random.default_rng(4))
+    )
+    last = [(None, Phase.NONE)] * len(robots)  # (lock, phase) per robot
+    roles_seen = set()
+    for _ in range(900):
+        w.tick()
+        for i, r in enumerate(w.robots):
+            s = r.auction
+            roles_seen.add(s.role)
+            locked = s.role in (Role.SOLO, Role.MANAGER, Role.WORKER)
+            assert (s.lock is not None) == locked
+            assert (s.phase != Phase.NONE) <= (s.role in (Role.MANAGER, Role.WORKER))
+            if s.lock is not None and s.lock is last[i][0]:
+                assert s.phase >= last[i][1] or s.role == Role.SOLO
+            last[i] = (s.lock, s.phase)
+    assert {Role.CANDIDATE, Role.MANAGER, Role.WORKER} <= roles_seen
+    assert len(w.roots_done()) >= 2

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from controllers.planner.auction import TaskAllocator
+from controllers.planner.roles import free
 from mjswarm.comms import Medium, _corrupt
 from mjswarm.messages import (
     AddressingMode,
@@ -178,11 +179,12 @@ def test_range_test_sums_squares_in_norms_order():
 def test_a_free_robot_buffers_a_request_with_its_expiration_on_its_own_clock():
     alloc = TaskAllocator(5, 0, AllocationConfig(), np.random.default_rng(0))
     alloc.now = 10.3
+    market = alloc.auction.market
     trp = TaskRequestPacket(1, 2, 0, 0, 0, 3, 3, 12.7, 14.9, 0.5, 0.1, (1, 2, 0), 50, (3, 4, 0))
-    alloc._on_request(trp)
-    assert alloc._heard == {3: 10.3}
-    assert alloc._sync == {2: 12.7 - 10.3}
-    assert alloc._buffer == [(10.3, alloc._local(2, 14.9), trp)]
+    free.on_request(alloc, trp)
+    assert market.heard == {3: 10.3}
+    assert market.sync == {2: 12.7 - 10.3}
+    assert market.buffer == [(10.3, alloc.local(2, 14.9), trp)]
     other = dataclasses.replace(trp, requested_type=1, root_id=4)
-    alloc._on_request(other)  # another type: heard, not buffered
-    assert alloc._heard == {3: 10.3, 4: 10.3} and len(alloc._buffer) == 1
+    free.on_request(alloc, other)  # another type: heard, not buffered
+    assert market.heard == {3: 10.3, 4: 10.3} and len(market.buffer) == 1

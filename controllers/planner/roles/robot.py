@@ -1,0 +1,110 @@
+"""One robot's side of the market (§4.2.2): who it is, its own clock, its fitness, what it
+sees and sends this tick, and its :class:`~controllers.planner.roles.state.AuctionState`.
+
+The role modules are functions of an :class:`AuctionRobot`; this module holds only what they
+all share: sending (every packet and message gets the next number of the robot's counter),
+clock conversion, the right to take part in allocation, and the way back to free.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from controllers.planner.fitness import PRESETS, FitnessTerms, FitnessTracker
+from controllers.planner.roles.state import AuctionState, released
+from mjswarm.messages import Message, Packet, make_message
+from mjswarm.scenario import AllocationConfig
+from mjswarm.types import Perception, PlannerOutput, TargetDetection
+
+__all__ = ["AuctionRobot", "LockOk", "EPS", "SILENCE_REPORTS", "draw_clock_offsets", "dist"]
+
+LockOk = Callable[[float, int, bool], bool]
+"""``lock_ok(time, task_id, allocated) -> bool``: may the robot lock onto this (sub)task now?
+``allocated`` is True for a task given to it by auction (Table 19's fault), False for one it
+detected itself."""
+
+EPS = 1e-6  # s: clock comparisons tolerate float round-off of summed ticks
+SILENCE_REPORTS = 5  # a worker unheard for this many report periods is lost; an orphan gives up
+
+
+def draw_clock_offsets(config: AllocationConfig, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Per-robot clock offsets (s), uniform in ±``clock_offset_spread``."""
+    s = config.clock_offset_spread
+    return rng.uniform(-s, s, n) if s > 0 else np.zeros(n)
+
+
+def dist(a: Sequence[float], b: Sequence[float]) -> float:
+    """Euclidean distance (m) between two points."""
+    return float(math.dist(tuple(a), tuple(b)))
+
+
+class AuctionRobot:
+    """One robot in the auction. ``robot_id`` and ``primary_type`` identify it;
+    ``clock_offset`` s is added to the simulation time to give its own clock;
+    ``communication_range`` m is what its TRPs advertise; ``lock_ok`` is the target-lock hook
+    (see :data:`LockOk`). ``stats`` counts tasks managed, allocated (acknowledged as worker),
+    executed, responses sent and releases received.
+
+    Per tick (set by the allocator's step): ``now`` (own clock, s), ``p`` the perception,
+    ``terms`` the fitness terms, ``targets`` the sensed (sub)tasks by id, ``out`` the messages
+    sent so far.
+    """
+
+    def __init__(
+        self,
+        robot_id: int,
+        primary_type: int,
+        config: AllocationConfig,
+        rng: np.random.Generator,
+        clock_offset: float = 0.0,
+        *,
+        communication_range: float = math.inf,
+        lock_ok: LockOk | None = None,
+    ) -> None:
+        self.robot_id = robot_id
+        self.primary_type = primary_type
+        self.config = config
+        self.rng = rng
+        self.clock_offset = clock_offset
+        self.communication_range = communication_range
+        self.lock_ok: LockOk = lock_ok or (lambda t, task_id, allocated: True)
+        self.fitness = FitnessTracker(
+            PRESETS[config.fitness], config.terms, config.avoidance_clear_time
+        )
+        self.stats = {"managed": 0, "allocated": 0, "executed": 0, "responses": 0, "released": 0}
+        self.auction = AuctionState()
+        self.counter = 0
+        self.now = 0.0
+        self.p: Perception | None = None
+        self.terms: FitnessTerms | None = None  # None until the first step
+        self.targets: dict[int, TargetDetection] = {}
+        self.out: list[Message] = []
+        # the last "free" output that sent nothing, and the fitness terms it logs
+        self.idle: tuple[FitnessTerms, PlannerOutput] | None = None
+
+    @property
+    def can_allocate(self) -> bool:
+        """May take part in task allocation: has a comm unit, F_success − F_failure ≥ 0 and has
+        not tipped over (a physical fault, §6.5.3.3)."""
+        return self.p.has_comm_unit and not self.p.tipped and self.terms.net >= 0.0
+
+    def send(self, packet: Packet, to: int | None = None) -> None:
+        """Queue ``packet`` for this tick: explicit to robot ``to``, or broadcast."""
+        self.counter += 1
+        self.out.append(make_message(packet, self.robot_id, self.counter, to))
+
+    def next_id(self) -> int:
+        """A packet id unique over the swarm."""
+        self.counter += 1
+        return self.robot_id * 1_000_000 + self.counter
+
+    def local(self, peer: int, peer_time: float) -> float:
+        """A peer's clock reading converted to this robot's clock (s)."""
+        return peer_time - self.auction.market.sync.get(peer, 0.0)
+
+    def go_free(self, avoid_root: int | None = None) -> None:
+        """Back to free; with ``avoid_root``, that task is avoided for ``avoid_time`` s."""
+        released(self.auction, self.now + self.config.avoid_time, avoid_root)

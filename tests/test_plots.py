@@ -10,15 +10,13 @@ from matplotlib.patches import Circle, Polygon
 
 from mjswarm.cli import main
 from mjswarm.record.plots import (
-    RunData,
     fitness_sum_excluding_distance,
-    load_run,
     make_figures,
     plot_fitness,
     plot_paths,
     plot_tasks,
-    scenario_title,
 )
+from mjswarm.record.run_data import RunData, load_run, scenario_title
 from mjswarm.record.run_log import ROBOT_STATES, RunLog, VisitMap
 from mjswarm.scenario import default_scenario
 from mjswarm.sim import Simulation

@@ -19,63 +19,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
 from mjswarm.allocation_metrics import fairness
 from mjswarm.scenario import TasksConfig, TaskSpec
-from mjswarm.types import TaskKind
+from mjswarm.task_tree import TaskEvent, TaskNode, TaskSource
 
 __all__ = ["TaskSource", "TaskEvent", "TaskManager"]
 
-_KINDS = {
-    "uncorrelated": TaskKind.UNCORRELATED,
-    "correlated": TaskKind.CORRELATED,
-    "sync": TaskKind.SYNC_CORRELATED,
-    "sequential": TaskKind.SEQ_CORRELATED,
-}
 _PLACEMENT_TRIES = 500
 _EPS = 1e-9
-
-
-@dataclass(frozen=True)
-class TaskSource:
-    """A detectable (not done) leaf: the world-side fields of a ``TargetDetection``.
-
-    ``kind`` is the kind of the composite the leaf belongs to (UNCORRELATED for a top-level
-    leaf); ``order`` its Q in a sequential parent (1-based, 0 otherwise); ``ready`` False while
-    a predecessor is not done; ``position`` (3,) m.
-    """
-
-    task_id: int
-    root_id: int
-    kind: TaskKind
-    sensor_type: int
-    kappa: int
-    execution_time: float
-    order: int
-    ready: bool
-    position: np.ndarray
-
-
-@dataclass(frozen=True)
-class TaskEvent:
-    """Something that happened to a task node at ``time`` s.
-
-    ``kind``: ``spawn`` (a root appeared), ``progress`` (a leaf or sync composite became fully
-    staffed and started executing), ``complete``, ``restart`` (staff lost, progress reset),
-    ``timeout`` (a root released, §4.1.3). ``robots`` are those involved; ``progress`` the
-    execution time (s) accumulated when it happened.
-    """
-
-    kind: Literal["spawn", "progress", "complete", "restart", "timeout"]
-    time: float
-    task_id: int
-    root_id: int
-    robots: tuple[int, ...] = ()
-    progress: float = 0.0
 
 
 def _planar_d2(p: list[float], x: float, y: float) -> float:
@@ -83,64 +37,6 @@ def _planar_d2(p: list[float], x: float, y: float) -> float:
     dx = p[0] - x
     dy = p[1] - y
     return dx * dx + dy * dy
-
-
-class _Node:
-    """A task tree node (mutable world state; never handed to controllers)."""
-
-    __slots__ = (
-        "id",
-        "root",
-        "parent",
-        "kind",
-        "sensor_type",
-        "kappa",
-        "execution_time",
-        "order",
-        "children",
-        "position",
-        "done",
-        "progress",
-        "present",
-        "staff",
-        "spec",
-        "spawn_time",
-        "engaged_since",
-        "banned",
-        "leaf_nodes",
-    )
-
-    def __init__(
-        self, node_id: int, kind: str, spec: TaskSpec, parent: _Node | None, order: int
-    ) -> None:
-        self.id = node_id
-        self.kind = kind
-        self.spec = spec
-        self.parent = parent
-        self.root: _Node = parent.root if parent is not None else self
-        self.sensor_type = spec.sensor_type
-        self.kappa = spec.kappa
-        self.execution_time = spec.execution_time
-        self.order = order
-        self.children: list[_Node] = []
-        self.position = np.zeros(3)
-        self.done = False
-        self.progress = 0.0
-        self.present: dict[int, float] = {}  # robot -> time it arrived (leaves)
-        self.staff: tuple[int, ...] = ()
-        self.spawn_time = 0.0
-        self.engaged_since: float | None = None  # roots: first engagement, for the timeout
-        self.banned: set[int] = set()  # roots: robots released by a timeout until they disengage
-        self.leaf_nodes: list[_Node] = []  # roots: leaves(), set once the tree is built
-
-    def leaves(self) -> list[_Node]:
-        if self.kind == "uncorrelated":
-            return [self]
-        return [leaf for child in self.children for leaf in child.leaves()]
-
-    @property
-    def leaf_kind(self) -> TaskKind:
-        return _KINDS[self.parent.kind] if self.parent is not None else TaskKind.UNCORRELATED
 
 
 class TaskManager:
@@ -170,8 +66,8 @@ class TaskManager:
         self.free_point = free_point
         self.height_at = height_at
         self._next_id = 1
-        self._roots: list[_Node] = []
-        self._leaves: dict[int, _Node] = {}
+        self._roots: list[TaskNode] = []
+        self._leaves: dict[int, TaskNode] = {}
         self._pending: list[TaskEvent] = []
         self.version = 0  # changes whenever sources() would (spawn, completion, removal)
         self._sources: list[TaskSource] | None = None  # sources() of this version
@@ -195,8 +91,8 @@ class TaskManager:
         self._next_id += 1
         return self._next_id - 1
 
-    def _build(self, spec: TaskSpec, parent: _Node | None, order: int) -> _Node:
-        node = _Node(self._new_id(), spec.kind, spec, parent, order)
+    def _build(self, spec: TaskSpec, parent: TaskNode | None, order: int) -> TaskNode:
+        node = TaskNode(self._new_id(), spec.kind, spec, parent, order)
         q = 0
         for sub in spec.subtasks:
             for _ in range(sub.count):
@@ -228,7 +124,9 @@ class TaskManager:
             raise RuntimeError(f"no free point found inside the task region {self.config.region}")
         return best
 
-    def _spawn(self, spec: TaskSpec, t: float, fixed: tuple[float, float] | None = None) -> _Node:
+    def _spawn(
+        self, spec: TaskSpec, t: float, fixed: tuple[float, float] | None = None
+    ) -> TaskNode:
         root = self._build(spec, None, 0)
         if fixed is not None:
             z = self.height_at(*fixed) if self.height_at is not None else 0.0
@@ -258,7 +156,7 @@ class TaskManager:
         self.version += 1
         self._sources = None
 
-    def _set_done(self, node: _Node) -> None:
+    def _set_done(self, node: TaskNode) -> None:
         """Mark ``node`` done (the only way a node becomes done)."""
         node.done = True
         self._changed()
@@ -277,7 +175,7 @@ class TaskManager:
             self._sources = out
         return list(self._sources)
 
-    def _collect(self, node: _Node, ready: bool, out: list[TaskSource]) -> None:
+    def _collect(self, node: TaskNode, ready: bool, out: list[TaskSource]) -> None:
         if node.done:
             return
         if node.kind == "uncorrelated":
@@ -299,7 +197,7 @@ class TaskManager:
             self._collect(child, ready and self._predecessors_done(child), out)
 
     @staticmethod
-    def _predecessors_done(child: _Node) -> bool:
+    def _predecessors_done(child: TaskNode) -> bool:
         parent = child.parent
         if parent is None or parent.kind != "sequential":
             return True
@@ -351,7 +249,7 @@ class TaskManager:
         return events
 
     @staticmethod
-    def _idle(root: _Node, busy: set[_Node]) -> bool:
+    def _idle(root: TaskNode, busy: set[TaskNode]) -> bool:
         """True when stepping ``root`` would change nothing: no robot is engaged on it (it is
         not in ``busy``), nobody was present after its last step (``engaged_since`` None, so
         no progress is left to restart either) and no released robot awaits unbanning. Then
@@ -360,7 +258,7 @@ class TaskManager:
 
     def _step_root(
         self,
-        root: _Node,
+        root: TaskNode,
         t: float,
         dt: float,
         xy: list[list[float]],
@@ -406,7 +304,7 @@ class TaskManager:
             events.append(TaskEvent("timeout", t, root.id, root.id, robots))
 
     def _advance(
-        self, node: _Node, ready: bool, t: float, dt: float, events: list[TaskEvent]
+        self, node: TaskNode, ready: bool, t: float, dt: float, events: list[TaskEvent]
     ) -> None:
         if node.done:
             return
@@ -438,7 +336,7 @@ class TaskManager:
             if node.parent is not None:
                 events.append(TaskEvent("complete", t, node.id, node.root.id))
 
-    def _complete_leaf(self, leaf: _Node, t: float, events: list[TaskEvent]) -> None:
+    def _complete_leaf(self, leaf: TaskNode, t: float, events: list[TaskEvent]) -> None:
         self._set_done(leaf)
         progress = (
             leaf.parent.progress
@@ -453,7 +351,7 @@ class TaskManager:
         if leaf.parent is not None:  # a root leaf's completion is reported by _finish
             events.append(TaskEvent("complete", t, leaf.id, leaf.root.id, leaf.staff, progress))
 
-    def _reset(self, node: _Node) -> None:
+    def _reset(self, node: TaskNode) -> None:
         if node.done:
             return
         node.progress = 0.0
@@ -462,7 +360,7 @@ class TaskManager:
         for child in node.children:
             self._reset(child)
 
-    def _finish(self, root: _Node, t: float, events: list[TaskEvent]) -> None:
+    def _finish(self, root: TaskNode, t: float, events: list[TaskEvent]) -> None:
         robots = tuple(sorted({i for leaf in root.leaves() for i in leaf.staff}))
         events.append(TaskEvent("complete", t, root.id, root.id, robots, t - root.spawn_time))
         self._roots.remove(root)

@@ -15,8 +15,9 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
    a planner target reaching pursues the nearest detected target it can serve (§3.2.3.1);
 4. runs the physical situation and state evaluation (bus lines), the behaviors and the
    coordination of ``controller.strategy`` to one force;
-5. turns the force into wheel speeds with :func:`controllers.lowlevel.command_from_force`
-   (zero while holding) and passes on the planner's outbox, task, role and fitness terms.
+5. turns the force into wheel speeds with :mod:`controllers.lowlevel` (zero while holding;
+   :mod:`controllers.swarm` turns every brain's force in one pass) and passes on the
+   planner's outbox, task, role and fitness terms.
 """
 
 from __future__ import annotations

@@ -12,14 +12,16 @@ Speed: a :class:`FieldParams` computes its R2/R3 coefficients once; one distance
 in plain floats (:meth:`FieldParams.at`), and short arrays (the usual few obstacle particles or
 robots) point by point the same way, which is several times cheaper than numpy's per-call
 overhead on tiny arrays. Every path does the same floating-point operations in the same order,
-so they give the same values bit for bit.
+so they give the same values bit for bit. The fields of many points on many robots at once
+are summed by :func:`summed_forces` (one robot: its only row block).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -131,16 +133,12 @@ def force_magnitude(x: np.ndarray | float, p: FieldParams) -> np.ndarray:
 
 
 def _magnitude_array(x: np.ndarray, p: FieldParams) -> np.ndarray:
-    """Eq. (1) on a float array ``x`` (m) with masks, region by region (as :meth:`FieldParams.at`)."""
-    out = np.full(x.shape, p._f3)
-    out[x < p.x1] = p._f1
-    r2 = (x >= p.x1) & (x < p.x2)
-    if r2.any():
-        out[r2] = p._f2 if p._r2_flat else p._m / x[r2] ** 2 + p._n
-    r3 = (x >= p.x2) & (x < p.x3)
-    if r3.any():
-        out[r3] = p._f2 if p._r3_flat else p._slope * x[r3] + p._f2 - p._slope_x2
-    return out
+    """Eq. (1) on a float array ``x`` (m): the formulas of :meth:`FieldParams.at`, each taken
+    where ``x`` falls in its region. A region's formula sees ``x`` clipped to its region, so the
+    elements of the other regions (0, inf) raise no floating-point warning."""
+    r2 = p._f2 if p._r2_flat else p._m / ((xr := np.maximum(x, p.x1)) * xr) + p._n
+    r3 = p._f2 if p._r3_flat else p._slope * np.minimum(x, p.x3) + p._f2 - p._slope_x2
+    return np.where(x < p.x1, p._f1, np.where(x < p.x2, r2, np.where(x < p.x3, r3, p._f3)))
 
 
 def table1(psr: float, odsr: float, rsdsr: float, cr: float) -> dict[str, FieldParams]:
@@ -191,54 +189,29 @@ def point_distances(diff: np.ndarray) -> np.ndarray:
     return np.sqrt(np.add.reduce(diff * diff, axis=1))
 
 
-def summed_force(diff: np.ndarray, dist: np.ndarray, p: FieldParams) -> tuple[np.ndarray, bool]:
-    """Σ_i |F|(dist_i)·diff_i/dist_i (3,) over the rows of ``diff`` (k, 3) m with lengths
-    ``dist`` (k,) m, and whether any |F| is positive (the field is felt). Rows of length
-    ≤ 1e-9 m (a point at the robot's own position) contribute nothing."""
-    if len(dist) > SMALL:
-        mag = _magnitude_array(dist, p)
-        safe = dist > 1e-9
-        scale = np.where(safe, mag / np.where(safe, dist, 1.0), 0.0)
-        return scale @ diff, bool((mag > 0).any())
-    at = p.at
-    scale = []
-    felt = False
-    for d in dist.tolist():
-        m = at(d)
-        felt = felt or m > 0
-        scale.append(m / d if d > 1e-9 else 0.0)
-    return np.array(scale) @ diff, felt
-
-
 def summed_forces(
-    owner: np.ndarray, n: int, diff: np.ndarray, dist: np.ndarray, p: FieldParams
-) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`summed_force` for ``n`` robots at once: row ``j`` of ``diff`` (P, 3) m with
-    length ``dist[j]`` (P,) m belongs to robot ``owner[j]`` (P,). Returns the forces (n, 3)
-    (read-only) and whether each robot feels the field (n,) bool.
+    starts: Sequence[int], diff: np.ndarray, dist: np.ndarray, p: FieldParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each of n robots' summed field Σ_j |F|(dist_j)·diff_j/dist_j over its own rows.
 
-    Each robot's rows are added in order starting from 0.0 (``np.bincount``), so a robot's
-    force does not depend on which other robots are in the batch.
+    Robot ``i`` owns the rows of ``diff`` (P, 3) m (lengths ``dist`` (P,) m) from
+    ``starts[i]`` up to the next robot's start (``starts`` increasing, every robot owning at
+    least one row: :func:`row_starts`). Rows of length ≤ 1e-9 m (a point at the robot's own
+    position) contribute nothing. Returns the forces (n, 3), whether each robot feels the field
+    (any |F| positive) (n,) bool, and each robot's nearest distance (n,) m. A robot's rows are
+    added in order, so its answer does not depend on the other robots'.
     """
     mag = _magnitude_array(dist, p)
     safe = dist > 1e-9
     weighted = diff * np.where(safe, mag / np.where(safe, dist, 1.0), 0.0)[:, None]
-    forces = np.empty((n, 3))
-    for k in range(3):
-        forces[:, k] = np.bincount(owner, weighted[:, k], minlength=n)
-    forces.flags.writeable = False
-    return forces, np.bincount(owner, mag > 0.0, minlength=n) > 0.0
+    forces = np.add.reduceat(weighted, starts, axis=0)
+    felt = np.maximum.reduceat(mag, starts) > 0.0
+    return forces, felt, np.minimum.reduceat(dist, starts)
 
 
-def nearest_distances(dist: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """The smallest of each robot's distances (n,) m: ``dist`` (P,) holds ``counts[i]``
-    consecutive entries per robot; inf for a robot with none."""
-    out = np.full(len(counts), INF)
-    has = counts > 0
-    if has.any():
-        starts = np.cumsum(counts) - counts
-        out[has] = np.minimum.reduceat(dist, starts[has])
-    return out
+def row_starts(counts: Sequence[int]) -> list[int]:
+    """Index of each robot's first row when robot ``i`` owns ``counts[i]`` consecutive rows."""
+    return [0, *itertools.accumulate(counts[:-1])]
 
 
 def field_response(
@@ -252,8 +225,11 @@ def field_response(
         return np.zeros(3), np.zeros(0), False
     diff = pts - origin if attract else origin - pts
     dist = point_distances(diff)
-    force, felt = summed_force(diff, dist, p)
-    return force, dist, felt
+    forces, felt, _ = summed_forces(_ONE_ROBOT, diff, dist, p)
+    return forces[0], dist, bool(felt[0])
+
+
+_ONE_ROBOT = (0,)  # row_starts of one robot owning every row
 
 
 def field_force(

@@ -1,22 +1,22 @@
-"""Every robot's control tick, with the stateless behaviors vectorised over the swarm.
+"""Every robot's control tick, with the stateless stages run once for the whole swarm.
 
 The simulator calls :meth:`Swarm.step` once per tick instead of each controller's ``step``.
-Brains (:class:`controllers.brain.Brain`) keep their per-robot ``step``; what changes is that
-the behaviors whose response is a function of the tick's perception alone
-(:class:`~controllers.behaviors.base.PerceptionBehavior`: obstacle avoidance, robot
-separation) answer for all robots in one vectorised pass (``respond_all``), and each brain
-finds its robot's answer in ``Stimulus.precomputed``. A robot's answer does not depend on
-which robots share the pass (each robot's sums run over its own rows only); a brain stepped
-alone computes the same forces robot by robot, equal to rounding (``VECTORISE_FROM``).
+Brains (:class:`controllers.brain.Brain`) keep their per-robot state; the stages without
+state are written for all robots at once and run as one pass over the swarm:
 
-From ``VECTORISE_FROM`` brains with the same drive on, their low-level controllers run as one
-pass too: each brain coordinates its force (:meth:`Brain.coordinate`), the wheel commands of
-all of them come from :func:`controllers.lowlevel.commands_from_forces`, and each brain
-finishes its output (:meth:`Brain.finish`). Brains do not share state, so coordinating all of
-them before finishing any changes nothing but the order of the work.
+- the behaviors whose response is a function of the tick's perception alone
+  (:class:`~controllers.behaviors.base.PerceptionBehavior`: obstacle avoidance, robot
+  separation) answer for all robots together (``respond_all``), and each brain finds its
+  robot's answer in ``Stimulus.precomputed``;
+- the low-level controller: each brain coordinates its force (:meth:`Brain.coordinate`), the
+  wheel commands of all of them come from :func:`controllers.lowlevel.wheel_commands`, and
+  each brain finishes its output (:meth:`Brain.finish`). Brains do not share state, so
+  coordinating all of them before finishing any changes nothing but the order of the work.
 
-Brains whose behavior parameters differ are grouped by ``batch_key``; any other controller
-is stepped as it is.
+A robot's answer does not depend on which robots share the pass (each robot's sums run over
+its own rows only), so a brain stepped alone (:meth:`Brain.step`, a pass of one) computes
+the same forces. Brains whose behavior parameters differ are grouped by ``batch_key``, brains
+with different drives by their drive; any other controller is stepped as it is.
 """
 
 from __future__ import annotations
@@ -24,23 +24,21 @@ from __future__ import annotations
 import operator
 from collections.abc import Sequence
 
-import numpy as np
-
-from controllers.behaviors.base import VECTORISE_FROM, BehaviorOutput, PerceptionBehavior
+from controllers.behaviors.base import BehaviorOutput, PerceptionBehavior
 from controllers.brain import HALT, Brain
-from controllers.lowlevel import DiffDriveParams, commands_from_forces
+from controllers.lowlevel import DiffDriveParams, wheel_commands
 from mjswarm.types import ControlOutput, Perception, WheelCommand
 
 
 class Swarm:
     """Steps a list of controllers together (see the module docstring). The grouping of the
-    brains' perception behaviors is worked out once and again only when the list changes."""
+    brains' perception behaviors and drives is worked out once and again only when the list
+    changes."""
 
     def __init__(self) -> None:
         self._controllers: tuple = ()
         self._groups: list[tuple[PerceptionBehavior, list[int]]] = []
-        self._with_answers: list[bool] = []  # stepped alone, with the precomputed answers
-        self._drives: list[tuple[DiffDriveParams, list[int]]] = []  # vectorised wheels
+        self._drives: list[tuple[DiffDriveParams, list[int]]] = []
 
     def _plan(self, controllers: Sequence) -> None:
         groups: dict[tuple, tuple[PerceptionBehavior, list[int]]] = {}
@@ -51,11 +49,7 @@ class Swarm:
                     groups.setdefault((b.name, b.batch_key), (b, []))[1].append(i)
                 drives.setdefault(c.drive, []).append(i)
         self._groups = list(groups.values())
-        self._with_answers = [isinstance(c, Brain) for c in controllers]
-        self._drives = [(d, m) for d, m in drives.items() if len(m) >= VECTORISE_FROM]
-        for _, members in self._drives:
-            for i in members:
-                self._with_answers[i] = False  # coordinated and finished by the drive group
+        self._drives = list(drives.items())
         self._controllers = tuple(controllers)
 
     def step(
@@ -84,11 +78,9 @@ class Swarm:
             wheels = _wheels(drive, ticks, [perceptions[i] for i in members])
             for i, tick, w in zip(members, ticks, wheels, strict=True):
                 outputs[i] = controllers[i].finish(tick, perceptions[i], w)
-        for i, (c, p, inbox, pre, answers) in enumerate(
-            zip(controllers, perceptions, inboxes, precomputed, self._with_answers, strict=True)
-        ):
+        for i, (c, p, inbox) in enumerate(zip(controllers, perceptions, inboxes, strict=True)):
             if outputs[i] is None:
-                outputs[i] = c.step(p, inbox, pre) if answers else c.step(p, inbox)
+                outputs[i] = c.step(p, inbox)
         return outputs
 
 
@@ -100,11 +92,9 @@ def _wheels(
     moving = [i for i, t in enumerate(ticks) if not t.hold]
     wheels = [HALT] * len(ticks)
     if moving:
-        forces = np.array([ticks[i].result.force for i in moving], dtype=float)
-        normals = np.array([perceptions[i].terrain_normal for i in moving], dtype=float)
-        headings = np.array([perceptions[i].heading for i in moving], dtype=float)
-        velocities = np.array([perceptions[i].velocity for i in moving], dtype=float)
-        left, right = commands_from_forces(forces, normals, headings, drive, velocities)
-        for i, lw, rw in zip(moving, left.tolist(), right.tolist(), strict=True):
-            wheels[i] = WheelCommand(lw, rw)
+        commands = wheel_commands(
+            [ticks[i].result.force for i in moving], [perceptions[i] for i in moving], drive
+        )
+        for i, w in zip(moving, commands, strict=True):
+            wheels[i] = w
     return wheels

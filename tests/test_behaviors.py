@@ -13,7 +13,7 @@ from controllers.behaviors.heuristic_wander import HeuristicWander, quantised_an
 from controllers.behaviors.obstacle_avoidance import (
     ObstacleAvoidance,
     boundary_points,
-    boundary_tangent,
+    boundary_tangents,
 )
 from controllers.behaviors.physical_situation import (
     LOCAL_MINIMUM,
@@ -155,12 +155,12 @@ def test_boundary_curve_tangent_follows_a_curved_obstacle():
     # the point at 30° around has tangent perpendicular to its radius
     ang = np.radians(np.arange(120, 241, 5))
     pts = np.stack([4 + 3 * np.cos(ang), 3 * np.sin(ang)], axis=1)
-    idx = boundary_points(pts, int(np.argmin(np.linalg.norm(pts, axis=1))), 7, 1.0)
-    t = boundary_tangent(pts[idx], np.zeros(2))
+    idx = boundary_points([pts], [int(np.argmin(np.linalg.norm(pts, axis=1)))], 7, 1.0)[0]
+    t = boundary_tangents([pts[idx]], np.zeros((1, 2)))[0]
     assert abs(t[0]) < 1e-6 and abs(abs(t[1]) - 1) < 1e-6
     robot = np.array([4 + 5 * np.cos(np.radians(150)), 5 * np.sin(np.radians(150))])
     k = int(np.argmin(np.linalg.norm(pts - robot, axis=1)))
-    t2 = boundary_tangent(pts[boundary_points(pts, k, 7, 1.0)], robot)
+    t2 = boundary_tangents([pts[boundary_points([pts], [k], 7, 1.0)[0]]], robot[None])[0]
     radius = pts[k] - np.array([4.0, 0.0])
     assert abs(np.dot(t2, radius / np.linalg.norm(radius))) < 0.02
 
@@ -169,7 +169,7 @@ def test_boundary_points_do_not_mix_in_a_second_obstacle():
     near = wall(1.0, -1.0, 1.0)[:, :2]
     other = wall(3.0, -1.0, 1.0)[:, :2]
     pts = np.concatenate([near, other])
-    idx = boundary_points(pts, 4, 20, gap=0.5)
+    idx = boundary_points([pts], [4], 20, gap=0.5)[0]
     assert set(idx.tolist()) <= set(range(len(near)))
     assert len(idx) == len(near)
 
@@ -340,3 +340,10 @@ def test_target_reaching_at_the_goal_itself_gives_no_force():
     tr = TargetReaching(T1["target_reaching"])
     out = tr.respond(Stimulus(perception(pos=(1.0, 1.0)), target_goal=np.array([1.0, 1.0, 0.0])))
     assert not out.triggered and not np.any(out.force) and out.info == {"distance": 0.0}
+
+
+def test_physical_situation_rim_speed_is_the_mean_absolute_wheel_speed():
+    ps = PhysicalSituation(np.random.default_rng(0), 5.0, 0.5, 0.3, 10.0, (10, 10, 10), 0.1)
+    wheels = np.array([-0.3, 0.7])
+    ps.update(perception(wheel_speeds=wheels), exempt=False)
+    assert ps.history[-1][3] == 0.5 * float(np.abs(wheels).sum()) * 0.1

@@ -1,17 +1,16 @@
-"""The stateless behaviors answered for many robots in one vectorised pass (issue 8) agree with
-the same behaviors answered one robot at a time, and the simulator's swarm step uses them."""
+"""The stateless stages written once for many robots (issues 8, 18): a robot's answer in a pass
+does not depend on the others in it, one robot is a pass of one, and the answers mean what the
+thesis says (boundary points stay on one obstacle, tangents follow it, wheels obey the drive)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from controllers.behaviors.base import VECTORISE_FROM, Stimulus
+from controllers.behaviors.base import Stimulus
 from controllers.behaviors.obstacle_avoidance import (
     ObstacleAvoidance,
     boundary_points,
-    boundary_points_all,
-    boundary_tangent,
     boundary_tangents,
 )
 from controllers.behaviors.robot_separation import RobotSeparation
@@ -82,69 +81,91 @@ BEHAVIORS = {
 
 
 @pytest.mark.parametrize("name", sorted(BEHAVIORS))
-def test_one_vectorised_pass_agrees_with_one_robot_at_a_time(name):
-    behavior = BEHAVIORS[name]
-    ps = perceptions(11, 300)
-    together = behavior.respond_vectorised(ps)
-    tangential = 0
-    for p, got in zip(ps, together, strict=True):
-        want = behavior.respond_alone(p)
-        assert got.triggered == want.triggered
-        assert got.info.keys() == want.info.keys()
-        for key, value in want.info.items():
-            assert got.info[key] == pytest.approx(value, rel=1e-12, abs=1e-12), key
-        np.testing.assert_allclose(got.force, want.force, rtol=1e-12, atol=1e-12)
-        tangential += want.info.get("tangential", 0.0) > 0.0
-    if name.startswith("obstacle"):
-        assert tangential > 30  # the tangential fit was exercised, not only the repulsion
-
-
-@pytest.mark.parametrize("name", sorted(BEHAVIORS))
 def test_a_robots_answer_does_not_depend_on_the_others_in_the_pass(name):
     behavior = BEHAVIORS[name]
     ps = perceptions(12, 120)
-    everyone = behavior.respond_vectorised(ps)
+    everyone = behavior.respond_all(ps)
     some = list(range(3, 120, 7))
-    subset = behavior.respond_vectorised([ps[i] for i in some])
-    for i, got in zip(some, subset, strict=True):
-        assert got.force.tobytes() == everyone[i].force.tobytes()
-        assert got.triggered == everyone[i].triggered and got.info == everyone[i].info
-
-
-def test_few_robots_are_answered_one_at_a_time_bit_for_bit():
-    behavior = BEHAVIORS["obstacle_avoidance"]
-    ps = perceptions(13, VECTORISE_FROM - 1)
-    for p, got in zip(ps, behavior.respond_all(ps), strict=True):
-        want = behavior.respond_alone(p)
-        assert got.force.tobytes() == want.force.tobytes() and got.info == want.info
+    for members in (some, *([i] for i in some[:5])):  # a pass of many, passes of one
+        for i, got in zip(members, behavior.respond_all([ps[i] for i in members]), strict=True):
+            assert got.force.tobytes() == everyone[i].force.tobytes()
+            assert got.triggered == everyone[i].triggered and got.info == everyone[i].info
+    tangential = sum(out.info.get("tangential", 0.0) > 0.0 for out in everyone)
+    assert tangential > 10 or not name.startswith("obstacle")  # the tangential fit ran
 
 
 def test_a_precomputed_answer_is_what_the_behavior_responds():
     behavior = BEHAVIORS["robot_separation"]
     p = perception(np.random.default_rng(14), 0)
-    answer = behavior.respond_vectorised([p])[0]
+    answer = behavior.respond_all([p])[0]
     assert behavior.respond(Stimulus(p, precomputed={behavior.name: answer})) is answer
 
 
-def test_boundary_points_of_many_robots_are_each_robots_own():
+@pytest.mark.parametrize("name", sorted(BEHAVIORS))
+def test_repulsions_point_away_from_what_was_sensed(name):
+    behavior = BEHAVIORS[name]
+    obstacles = name.startswith("obstacle")
+    ps = perceptions(15, 200)
+    pushed = 0
+    for p, out in zip(ps, behavior.respond_all(ps), strict=True):
+        sensed = p.obstacle_points if obstacles else p.robots.positions
+        away = p.position - np.asarray(sensed).reshape(-1, 3)
+        dist = np.linalg.norm(away, axis=1)
+        if not obstacles:
+            away, dist = away[dist <= behavior.rsdsr], dist[dist <= behavior.rsdsr]
+        if len(dist) == 0:  # nothing sensed (within RSDSR): no force
+            assert not out.triggered and not np.any(out.force) and not out.info
+            continue
+        assert out.info["nearest"] == pytest.approx(dist.min(), rel=1e-12)
+        if out.info.get("tangential", 0.0) == 0.0 and np.any(out.force):
+            assert np.max(away @ out.force) > 0.0  # a sum of pushes away from each of them
+            pushed += 1
+        if obstacles and dist.min() >= 9.0:  # beyond the repulsive reach x3 = 9 m (ODSR 10)
+            assert not out.triggered and not np.any(out.force)
+        if not obstacles:
+            assert out.info["count"] == len(dist)
+    assert pushed > 20
+
+
+def test_boundary_points_of_each_robot_stay_on_the_obstacle_around_its_nearest_particle():
     rng = np.random.default_rng(15)
-    for n, gap in ((7, 1.0), (3, 0.3), (20, 0.0), (1, 2.0)):
-        sets = [random_particles(rng) for _ in range(200)]
-        nearest = [int(rng.integers(len(s))) for s in sets]
-        together = boundary_points_all(sets, nearest, n, gap)
-        for s, i, got in zip(sets, nearest, together, strict=True):
-            want = boundary_points(s, i, n, gap)
-            assert got.dtype == want.dtype and got.tolist() == want.tolist()
+    sets, nearest, walls = [], [], []
+    for _ in range(50):
+        near = np.column_stack([np.full(9, 1.0), np.linspace(-2.0, 2.0, 9)])  # 0.5 m apart
+        far = near + [rng.uniform(1.2, 3.0), 0.0]  # a second wall, more than the gap away
+        pts = np.concatenate([near, far])[rng.permutation(18)]
+        sets.append(pts)
+        walls.append(pts[:, 0] < 1.1)
+        nearest.append(int(np.flatnonzero(walls[-1])[rng.integers(9)]))
+    for n in (3, 7, 20):
+        for chosen, first, on_wall in zip(
+            boundary_points(sets, nearest, n, 0.6), nearest, walls, strict=True
+        ):
+            assert chosen[0] == first and len(chosen) == min(n, 9)
+            assert on_wall[chosen].all()  # the second wall is not mixed in
+    alone = boundary_points([sets[0]], [nearest[0]], 7, 0.0)  # no link: the particle alone
+    assert alone[0].tolist() == [nearest[0]]
 
 
-def test_boundary_tangents_of_many_robots_are_the_least_squares_fits():
+def test_boundary_tangents_follow_lines_and_circles():
     rng = np.random.default_rng(16)
-    sets = [random_particles(rng)[: int(rng.integers(1, 9))] for _ in range(400)]
-    robots = rng.standard_normal((400, 2)) * 2.0
-    together = boundary_tangents(sets, robots)
-    for s, r, got in zip(sets, robots, together, strict=True):
-        np.testing.assert_allclose(got, boundary_tangent(s, r), rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(np.linalg.norm(together, axis=1), 1.0)
+    sets, robots, want = [], [], []
+    for _ in range(100):
+        angle = rng.uniform(-np.pi, np.pi)
+        along = np.array([np.cos(angle), np.sin(angle)])
+        k = int(rng.integers(2, 8))
+        line = np.outer(np.linspace(0.0, 2.0, k), along) * rng.choice([-1.0, 1.0])
+        sets.append(line)
+        robots.append(np.array([-along[1], along[0]]) * rng.uniform(0.5, 3.0))
+        want.append(along)
+        ang = np.radians(np.arange(-40, 41, 10))  # a circle of radius 3 around (3, 0)
+        circle = np.column_stack([3 - 3 * np.cos(ang), 3 * np.sin(ang)])
+        sets.append(circle[np.argsort(np.abs(ang), kind="stable")])
+        robots.append(np.array([-rng.uniform(0.5, 3.0), 0.0]))
+        want.append(np.array([0.0, 1.0]))
+    tangents = boundary_tangents(sets, np.array(robots))
+    np.testing.assert_allclose(np.linalg.norm(tangents, axis=1), 1.0)
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", tangents, want)), 1.0, atol=1e-9)
 
 
 def swarm_and_alone(robots: int) -> tuple[list, list]:
@@ -162,9 +183,9 @@ def swarm_and_alone(robots: int) -> tuple[list, list]:
     return together, alone
 
 
-def test_the_simulator_steps_a_large_swarm_as_each_brain_alone_to_rounding():
-    together, alone = swarm_and_alone(40)
-    assert len(together) == 40
+def test_the_simulator_steps_a_swarm_as_each_brain_would_alone():
+    together, alone = swarm_and_alone(24)
+    assert len(together) == 24
     for x, y in zip(together, alone, strict=True):
         np.testing.assert_allclose(x.force, y.force, rtol=1e-9, atol=1e-9)
         assert x.wheels.left == pytest.approx(y.wheels.left, rel=1e-9, abs=1e-9)
@@ -172,16 +193,8 @@ def test_the_simulator_steps_a_large_swarm_as_each_brain_alone_to_rounding():
         assert x.activity == y.activity and x.behavior_forces.keys() == y.behavior_forces.keys()
 
 
-def test_the_simulator_steps_a_small_swarm_exactly_as_each_brain_alone():
-    together, alone = swarm_and_alone(5)
-    for x, y in zip(together, alone, strict=True):
-        assert x.force.tobytes() == y.force.tobytes() and x.wheels == y.wheels
-
-
-def test_wheel_commands_of_many_robots_are_the_robot_by_robot_ones():
-    rng = np.random.default_rng(17)
-    drive = DiffDriveParams()
-    n = 500
+def robots_on_slopes(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Terrain normals (n, 3) tilted up to 0.4 rad and headings (n, 3) on their planes."""
     tilt = rng.uniform(0.0, 0.4, n)
     azimuth = rng.uniform(-np.pi, np.pi, n)
     normals = np.column_stack(
@@ -189,22 +202,51 @@ def test_wheel_commands_of_many_robots_are_the_robot_by_robot_ones():
     )
     yaw = rng.uniform(-np.pi, np.pi, n)
     headings = np.column_stack([np.cos(yaw), np.sin(yaw), np.zeros(n)])
-    forces = rng.standard_normal((n, 3)) * rng.choice([1e-10, 0.5, 5.0, 60.0], (n, 1))
+    headings -= np.einsum("ij,ij->i", headings, normals)[:, None] * normals
+    return normals, headings / np.linalg.norm(headings, axis=1)[:, None]
+
+
+def test_wheel_commands_turn_towards_the_force_on_the_terrain_plane_within_the_wheel_limit():
+    rng = np.random.default_rng(17)
+    drive = DiffDriveParams()
+    n = 500
+    normals, headings = robots_on_slopes(rng, n)
+    left_of = np.cross(normals, headings)  # on the plane, 90° CCW of the heading
+    turn = rng.uniform(-1.0, 1.0, n)
+    size = rng.choice([1e-10, 0.5, 5.0, 60.0], n)
+    push = rng.standard_normal(n) * 10.0  # along the normal: ignored
+    forces = (headings + turn[:, None] * left_of) * size[:, None] + push[:, None] * normals
     forces[::50] = 0.0  # no force: the robot stops
     left, right = commands_from_forces(forces, normals, headings, drive)
-    for i in range(n):
-        p = Perception(
-            robot_id=i,
-            time=0.0,
-            position=np.zeros(3),
-            yaw=float(yaw[i]),
-            heading=headings[i],
-            velocity=np.zeros(3),
-            terrain_normal=normals[i],
-            primary_type=0,
-            has_comm_unit=True,
-        )
-        want = command_from_force(forces[i], p, drive)
-        assert left[i] == pytest.approx(want.left, rel=1e-9, abs=1e-9)
-        assert right[i] == pytest.approx(want.right, rel=1e-9, abs=1e-9)
-    assert (left != right).sum() > n // 2  # most robots turn, so the turn law was exercised
+    limit = drive.max_wheel_speed
+    assert np.all(np.abs(left) <= limit * (1 + 1e-12)) and np.all(
+        np.abs(right) <= limit * (1 + 1e-12)
+    )
+    still = np.zeros(n, dtype=bool)
+    still[::50] = True
+    still |= size < 1e-9
+    assert np.all(left[still] == 0.0) and np.all(right[still] == 0.0)
+    moving = ~still & (np.abs(turn) > 1e-3)
+    assert np.all(np.sign(right - left)[moving] == np.sign(turn)[moving])  # CCW: left turn
+    assert np.all(left[~still] + right[~still] > 0.0)  # within 90°: forward
+    # straight ahead along the plane, whatever pushes along the normal: no turn, and a force of
+    # 10 (full_speed_force 20) drives at half the maximum speed
+    sl, sr = commands_from_forces(
+        headings * 10.0 + push[:, None] * normals, normals, headings, drive
+    )
+    np.testing.assert_allclose(sl, sr, atol=1e-9)
+    np.testing.assert_allclose(sl, 0.5 * limit)
+
+
+def test_one_robots_wheel_command_is_what_it_gets_in_the_pass():
+    rng = np.random.default_rng(18)
+    drive = DiffDriveParams()
+    normals, headings = robots_on_slopes(rng, 40)
+    forces = rng.standard_normal((40, 3)) * 20.0
+    velocities = headings * rng.uniform(0.0, 4.0, (40, 1))  # some over max_speed: speed hold
+    left, right = commands_from_forces(forces, normals, headings, drive, velocities)
+    z = np.zeros(3)
+    for i in range(40):
+        p = Perception(i, 0.0, z, 0.0, headings[i], velocities[i], normals[i], 0, False)
+        alone = command_from_force(forces[i], p, drive)
+        assert (alone.left, alone.right) == pytest.approx((left[i], right[i]), rel=1e-12, abs=1e-12)

@@ -75,22 +75,15 @@ class Behavior:
         """Return to the initial state (the reset line)."""
 
 
-#: Fewest robots :meth:`PerceptionBehavior.respond_all` answers with one vectorised pass; for
-#: fewer, numpy's per-call cost exceeds what the pass saves over one robot at a time (measured:
-#: at 5 robots the pass costs ~13 µs per robot for obstacle avoidance, robot by robot ~4).
-VECTORISE_FROM = 16
-
-
 class PerceptionBehavior(Behavior):
-    """A behavior without state whose response is a function of one tick's perception only.
+    """A behavior without state whose response is a function of one tick's perception only,
+    written for many robots at once.
 
-    :meth:`respond_alone` answers for one robot in plain floats and small arrays;
-    :meth:`respond_all` answers for many robots at once, from ``VECTORISE_FROM`` robots on as
-    one vectorised pass over all their perceptions. The two agree to rounding (their sums add
-    the same terms in different orders); a robot's answer from the pass does not depend on the
-    other robots in it. :meth:`respond` returns the answer already computed for the robot
-    with the others (``Stimulus.precomputed``), or computes it alone. Two behaviors with equal
-    :attr:`batch_key` give the same answers, so one may answer for both.
+    :meth:`respond_all` answers every robot's perception in one vectorised pass; one robot is
+    a pass of one. A robot's answer does not depend on the other robots in the pass (its sums
+    run over its own rows only). :meth:`respond` returns the answer already computed for the
+    robot with the others (``Stimulus.precomputed``), or computes it as a pass of one. Two
+    behaviors with equal :attr:`batch_key` give the same answers, so one may answer for both.
     """
 
     @property
@@ -98,23 +91,13 @@ class PerceptionBehavior(Behavior):
         """What the responses depend on besides the perception (its parameters)."""
         raise NotImplementedError
 
-    def respond_alone(self, perception: Perception) -> BehaviorOutput:
-        """The response to one robot's perception."""
-        raise NotImplementedError
-
     def respond_all(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
         """The response to each of ``perceptions`` (one per robot), in order."""
-        if len(perceptions) < VECTORISE_FROM:
-            return [self.respond_alone(p) for p in perceptions]
-        return self.respond_vectorised(perceptions)
-
-    def respond_vectorised(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
-        """:meth:`respond_all` as one vectorised pass, whatever the number of robots."""
         raise NotImplementedError
 
     def respond(self, stimulus: Stimulus) -> BehaviorOutput:
         out = stimulus.precomputed.get(self.name)
-        return out if out is not None else self.respond_alone(stimulus.perception)
+        return out if out is not None else self.respond_all([stimulus.perception])[0]
 
 
 class BehaviorUnit:

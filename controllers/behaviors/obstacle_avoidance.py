@@ -31,12 +31,10 @@ import numpy as np
 from controllers.behaviors.base import QUIET, BehaviorOutput, PerceptionBehavior
 from controllers.fields import (
     FieldParams,
-    field_response,
     force_magnitude,
-    nearest_distances,
     point_distances,
+    row_starts,
     summed_forces,
-    vector_length,
 )
 from mjswarm.types import Perception
 
@@ -44,86 +42,12 @@ from mjswarm.types import Perception
 REFERENCE_RAYS = 32
 
 
-def boundary_points(points_xy: np.ndarray, nearest: int, n: int, gap: float) -> np.ndarray:
-    """Indices of up to ``n`` particles on the boundary around particle ``nearest``: those linked
-    to it through chains of particles at most ``gap`` m apart, nearest first (step 2).
-
-    Only the ``max(4n, n + 1)`` particles nearest to ``nearest`` are chained. Plain floats: with
-    the usual 10-30 particles a search over lists is several times cheaper than numpy's pairwise
-    link matrix, and the distances are the same floating-point operations (|Δ| = √(Δx² + Δy²)).
-    """
-    xs, ys = points_xy.T.tolist()
-    x0, y0 = xs[nearest], ys[nearest]
-    d0 = [math.sqrt((x - x0) * (x - x0) + (y - y0) * (y - y0)) for x, y in zip(xs, ys, strict=True)]
-    order = sorted(range(len(d0)), key=d0.__getitem__)[: max(4 * n, n + 1)]  # stable, as argsort
-    pts = [(xs[i], ys[i]) for i in order]
-    member = [True] + [False] * (len(order) - 1)  # order[0]: the nearest particle itself
-    frontier = [pts[0]]
-    unlinked = list(range(1, len(order)))
-    while frontier and unlinked:
-        xi, yi = frontier.pop()
-        still = []
-        for j in unlinked:
-            dx, dy = xi - pts[j][0], yi - pts[j][1]
-            if math.sqrt(dx * dx + dy * dy) <= gap:
-                member[j] = True
-                frontier.append(pts[j])
-            else:
-                still.append(j)
-        unlinked = still
-    return np.array([i for i, m in zip(order, member, strict=True) if m][:n], dtype=np.intp)
-
-
-def boundary_tangent(points_xy: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
-    """Unit tangent (2,) at ``points_xy[0]`` of the least-squares cubic through ``points_xy``
-    (k, 2), fitted in the frame whose ordinate points from ``points_xy[0]`` to the robot."""
-    p0 = points_xy[0]
-    v = robot_xy - p0
-    nv = vector_length(v)
-    v = v / nv if nv > 1e-9 else np.array([0.0, 1.0])
-    vx, vy = v.tolist()
-    u = np.array([vy, -vx])
-    rel = points_xy - p0
-    a, b = rel @ u, rel @ v
-    slope = 0.0
-    xs = a.tolist()
-    spread = _spread(xs)
-    if len(xs) >= 2 and spread > 1e-6:
-        deg = min(3, len(xs) - 1)
-        scale = spread
-        coef, *_ = np.linalg.lstsq(_vander([x / scale for x in xs], deg), b, rcond=None)
-        slope = float(coef[1]) / scale  # d b / d a at a = 0
-    t = u + slope * v
-    return t / vector_length(t)
-
-
-def _spread(xs: list[float]) -> float:
-    """``np.ptp`` of the floats ``xs``: max − min (0 when empty, NaN when one is NaN)."""
-    if not xs:
-        return 0.0
-    if any(x != x for x in xs):
-        return math.nan
-    return max(xs) - min(xs)
-
-
-def _vander(xs: list[float], deg: int) -> np.ndarray:
-    """``np.vander(xs, deg + 1, increasing=True)`` (k, deg + 1) built from floats: columns
-    1, x, x·x, x·x·x (the same products, in the same order, as numpy's)."""
-    return np.array([[1.0, x, x * x, x * x * x][: deg + 1] for x in xs])
-
-
-def tangential_direction(tangent_xy: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """Heading (3,) projected onto the vertical surface containing ``tangent_xy`` (steps 5-6):
-    its horizontal part (d·t)·t, length |d·t| ≤ 1."""
-    t = np.array([tangent_xy[0], tangent_xy[1], 0.0])
-    return float(np.dot(heading, t)) * t
-
-
-def boundary_points_all(
+def boundary_points(
     point_sets: Sequence[np.ndarray], nearest: Sequence[int], n: int, gap: float
 ) -> list[np.ndarray]:
-    """:func:`boundary_points` for many robots at once: robot ``r``'s particles
-    ``point_sets[r]`` (k_r, 2) m around its particle ``nearest[r]``.
+    """Indices of up to ``n`` particles on the boundary around each robot's nearest particle
+    (step 2): robot ``r``'s particles ``point_sets[r]`` (k_r, 2) m linked to its particle
+    ``nearest[r]`` through chains of particles at most ``gap`` m apart, nearest first.
 
     Only the ``max(4n, n + 1)`` particles nearest to the nearest one (a stable sort, so ties
     keep their order) are chained; the chains grow one link per pass for all robots together
@@ -160,8 +84,10 @@ def boundary_points_all(
 
 
 def boundary_tangents(point_sets: Sequence[np.ndarray], robots_xy: np.ndarray) -> np.ndarray:
-    """:func:`boundary_tangent` for many robots: robot ``r`` at ``robots_xy[r]`` (robots, 2) m
-    with boundary points ``point_sets[r]`` (k_r, 2) m, nearest first. Returns (robots, 2).
+    """Unit tangents (robots, 2) at each robot's nearest boundary point (steps 3-4): robot ``r``
+    at ``robots_xy[r]`` (robots, 2) m with boundary points ``point_sets[r]`` (k_r, 2) m, nearest
+    first; the least-squares cubic through them is fitted in the frame whose ordinate points
+    from the nearest point to the robot.
 
     The cubic (degree k − 1 when fewer than 4 points) is fitted on abscissae scaled by their
     spread; robots with the same number of points are solved together by the SVD
@@ -230,71 +156,43 @@ class ObstacleAvoidance(PerceptionBehavior):
     def batch_key(self) -> Hashable:
         return (type(self), self.repulsive, self.tangential, self.n_points, self.gap, self.weight)
 
-    def respond_vectorised(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
+    def respond_all(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
         """Every robot's response in one pass: the repulsive fields of all robots' particles,
         then the tangential fit (steps 1-6) of every robot that feels the tangential field.
         ``info`` gives the ``nearest`` particle's distance (m), the number of ``particles``
         and the length of the ``tangential`` force."""
-        n = len(perceptions)
-        counts = np.array([len(p.obstacle_points) for p in perceptions], dtype=np.intp)
-        if not counts.any():
-            return [QUIET] * n
-        owner = np.repeat(np.arange(n), counts)
-        points = np.concatenate([p.obstacle_points for p in perceptions]).reshape(-1, 3)
-        own = np.array([p.position for p in perceptions], dtype=float)
-        diff = own[owner] - points  # away from each particle
+        out = [QUIET] * len(perceptions)
+        seeing = [i for i, p in enumerate(perceptions) if len(p.obstacle_points)]
+        if not seeing:
+            return out
+        sets = [perceptions[i].obstacle_points for i in seeing]
+        counts = [len(s) for s in sets]
+        starts = row_starts(counts)
+        own = np.array([perceptions[i].position for i in seeing], dtype=float)
+        diff = np.repeat(own, counts, axis=0) - np.concatenate(sets)  # away from each particle
         dist = point_distances(diff)
-        f_rep, rep_on = summed_forces(owner, n, diff, dist, self.repulsive)
+        force, felt, nearest = summed_forces(starts, diff, dist, self.repulsive)
         if self.weight != 1.0:
-            f_rep = self.weight * f_rep
-        nearest = nearest_distances(dist, counts)
-        mag_tan = force_magnitude(nearest, self.tangential)  # inf (no particle): F3 = 0
-        f_tan = np.zeros((n, 3))
-        turn = np.flatnonzero(mag_tan > 0.0)
-        if turn.size:
-            starts = (np.cumsum(counts) - counts)[turn].tolist()
-            ends = np.cumsum(counts)[turn].tolist()
-            sets = [points[s:e, :2] for s, e in zip(starts, ends, strict=True)]
-            first = [int(dist[s:e].argmin()) for s, e in zip(starts, ends, strict=True)]
-            chosen = boundary_points_all(sets, first, self.n_points, self.gap)
+            force = self.weight * force
+        mag_tan = force_magnitude(nearest, self.tangential)
+        turning = mag_tan > 0.0
+        tangential = [0.0] * len(seeing)
+        if turning.any():
+            turn = np.flatnonzero(turning).tolist()
+            xy = [sets[k][:, :2] for k in turn]
+            first = [int(dist[starts[k] : starts[k] + counts[k]].argmin()) for k in turn]
+            chosen = boundary_points(xy, first, self.n_points, self.gap)
             tangent = boundary_tangents(
-                [p[i] for p, i in zip(sets, chosen, strict=True)], own[turn, :2]
+                [p[i] for p, i in zip(xy, chosen, strict=True)], own[turn, :2]
             )
-            heading = np.array([perceptions[i].heading for i in turn.tolist()], dtype=float)
-            f_tan[turn] = mag_tan[turn, None] * tangential_directions(tangent, heading)
-        force = f_rep + f_tan
-        tangential = np.sqrt(np.add.reduce(f_tan * f_tan, axis=1)).tolist()
-        felt = (rep_on | (mag_tan > 0.0)).tolist()
-        return [
-            BehaviorOutput(
-                force[i],
-                felt[i],
-                {"nearest": d, "particles": float(c), "tangential": tangential[i]},
+            heading = np.array([perceptions[seeing[k]].heading for k in turn], dtype=float)
+            f_tan = mag_tan[turn, None] * tangential_directions(tangent, heading)
+            force[turn] += f_tan
+            for k, length in zip(turn, point_distances(f_tan).tolist(), strict=True):
+                tangential[k] = length
+        info = zip(counts, nearest.tolist(), tangential, (felt | turning).tolist(), strict=True)
+        for k, (i, (c, d, t, f)) in enumerate(zip(seeing, info, strict=True)):
+            out[i] = BehaviorOutput(
+                force[k], f, {"nearest": d, "particles": float(c), "tangential": t}
             )
-            if c
-            else QUIET
-            for i, (c, d) in enumerate(zip(counts.tolist(), nearest.tolist(), strict=True))
-        ]
-
-    def respond_alone(self, p: Perception) -> BehaviorOutput:
-        """One robot's response (what :meth:`respond_vectorised` gives it, to rounding)."""
-        pts = p.obstacle_points
-        if len(pts) == 0:
-            return QUIET
-        f_rep, dist, rep_on = field_response(p.position, pts, self.repulsive, attract=False)
-        if self.weight != 1.0:
-            f_rep = self.weight * f_rep
-        i = int(dist.argmin())
-        nearest = float(dist[i])
-        mag_tan = self.tangential.at(nearest)
-        if mag_tan > 0.0:
-            idx = boundary_points(pts[:, :2], i, self.n_points, self.gap)
-            t = boundary_tangent(pts[idx, :2], p.position[:2])
-            f_tan = mag_tan * tangential_direction(t, p.heading)
-            force = f_rep + f_tan
-            tangential = vector_length(f_tan)
-        else:
-            force = f_rep + 0.0  # as adding a zero tangential force: −0.0 becomes +0.0
-            tangential = 0.0
-        info = {"nearest": nearest, "particles": float(len(pts)), "tangential": tangential}
-        return BehaviorOutput(force, rep_on or mag_tan > 0.0, info)
+        return out

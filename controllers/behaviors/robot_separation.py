@@ -14,9 +14,8 @@ import numpy as np
 from controllers.behaviors.base import QUIET, BehaviorOutput, PerceptionBehavior
 from controllers.fields import (
     FieldParams,
-    nearest_distances,
     point_distances,
-    summed_force,
+    row_starts,
     summed_forces,
 )
 from mjswarm.types import Perception
@@ -35,43 +34,29 @@ class RobotSeparation(PerceptionBehavior):
     def batch_key(self) -> Hashable:
         return (type(self), self.params, self.rsdsr)
 
-    def respond_alone(self, p: Perception) -> BehaviorOutput:
-        """One robot's repulsion; ``info`` gives the ``nearest`` distance (m) and the
-        ``count`` of robots within RSDSR."""
-        robots = p.robots
-        if not robots:
-            return QUIET
-        diff = p.position - robots.positions  # away from each robot
-        dist = point_distances(diff)
-        dl = dist.tolist()
-        if not all(d <= self.rsdsr for d in dl):  # the detector usually reaches just RSDSR
-            near = dist <= self.rsdsr
-            diff, dist = diff[near], dist[near]
-            dl = dist.tolist()
-            if not dl:
-                return QUIET
-        force, triggered = summed_force(diff, dist, self.params)
-        return BehaviorOutput(force, triggered, {"nearest": min(dl), "count": float(len(dl))})
-
-    def respond_vectorised(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
-        """Every robot's repulsion (as :meth:`respond_alone`) in one pass over all their
-        detections."""
-        n = len(perceptions)
-        counts = np.array([len(p.robots) for p in perceptions], dtype=np.intp)
-        if not counts.any():
-            return [QUIET] * n
-        owner = np.repeat(np.arange(n), counts)
-        seen = [p.robots.positions for p in perceptions if len(p.robots)]
-        own = np.array([p.position for p in perceptions], dtype=float)
-        diff = own[owner] - np.concatenate(seen)  # away from each detected robot
+    def respond_all(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
+        """Every robot's repulsion in one pass over all their detections; ``info`` gives the
+        ``nearest`` distance (m) and the ``count`` of robots within RSDSR (none: QUIET)."""
+        out = [QUIET] * len(perceptions)
+        seeing = [i for i, p in enumerate(perceptions) if len(p.robots)]
+        if not seeing:
+            return out
+        counts = [len(perceptions[i].robots) for i in seeing]
+        own = np.array([perceptions[i].position for i in seeing], dtype=float)
+        seen = np.concatenate([perceptions[i].robots.positions for i in seeing])
+        diff = np.repeat(own, counts, axis=0) - seen  # away from each detected robot
         dist = point_distances(diff)
         near = dist <= self.rsdsr  # the detector usually reaches just RSDSR
         if not near.all():
-            owner, diff, dist = owner[near], diff[near], dist[near]
-            counts = np.bincount(owner, minlength=n)
-        forces, felt = summed_forces(owner, n, diff, dist, self.params)
-        nearest = nearest_distances(dist, counts).tolist()
-        return [
-            BehaviorOutput(forces[i], f, {"nearest": d, "count": float(c)}) if c else QUIET
-            for i, (c, f, d) in enumerate(zip(counts.tolist(), felt.tolist(), nearest, strict=True))
-        ]
+            counts = np.add.reduceat(near, row_starts(counts)).tolist()
+            seeing = [i for i, c in zip(seeing, counts, strict=True) if c]
+            counts = [c for c in counts if c]
+            if not seeing:
+                return out
+            diff, dist = diff[near], dist[near]
+        forces, felt, nearest = summed_forces(row_starts(counts), diff, dist, self.params)
+        for k, (i, c, f, d) in enumerate(
+            zip(seeing, counts, felt.tolist(), nearest.tolist(), strict=True)
+        ):
+            out[i] = BehaviorOutput(forces[k], f, {"nearest": d, "count": float(c)})
+        return out

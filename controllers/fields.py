@@ -202,9 +202,8 @@ def summed_forces(
     added in order, so its answer does not depend on the other robots'.
     """
     mag = _magnitude_array(dist, p)
-    safe = dist > 1e-9
-    weighted = diff * np.where(safe, mag / np.where(safe, dist, 1.0), 0.0)[:, None]
-    forces = np.add.reduceat(weighted, starts, axis=0)
+    scale = np.divide(mag, dist, out=np.zeros(len(dist)), where=dist > 1e-9)
+    forces = np.add.reduceat(diff * scale[:, None], starts, axis=0)
     felt = np.maximum.reduceat(mag, starts) > 0.0
     return forces, felt, np.minimum.reduceat(dist, starts)
 

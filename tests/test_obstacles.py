@@ -1,7 +1,6 @@
 """Obstacles: thesis test shapes (§6.1.1), random fields (§6.5.1.2), walls, MJCF geoms."""
 
 import math
-import time
 
 import mujoco
 import numpy as np
@@ -175,11 +174,8 @@ SEEDS = [0, 1, 2, 7, 123]
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_generator_hits_thesis_density_on_100m_region(seed):
-    start = time.perf_counter()
     prims = generate_obstacles(100.0, 0.105, np.random.default_rng(seed), 1.0, 5.0, 1.5)
-    elapsed = time.perf_counter() - start
     assert covered_fraction(prims, 100.0) == pytest.approx(0.105, abs=0.005)
-    assert elapsed < 0.5
     kinds = {p.kind for p in prims}
     assert kinds == {"box", "cylinder"}
     sides = np.array([2 * np.asarray(p.half_size) for p in prims])

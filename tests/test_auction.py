@@ -23,6 +23,7 @@ from controllers.planner.auction import (
 from mjswarm.comms import Medium
 from mjswarm.messages import (
     Packet,
+    ReleaseCommandPacket,
     ReportStatus,
     TaskAcknowledgePacket,
     TaskReportPacket,
@@ -313,6 +314,24 @@ def test_lock_fault_on_an_allocated_task_is_a_communication_failure_and_is_reall
     assert r1.fitness.terms(r1.now, 0.6).net < 0.0
     assert w.tm.completed.tolist() == [1, 0, 1]
     assert [p.worker_id for _t, _i, p in w.packets(TaskAcknowledgePacket)] == [1, 2]
+
+
+def test_a_lock_faulty_worker_given_a_spare_subtask_reports_that_subtask_and_is_released():
+    # three leaves: the manager takes one and hands robot 1 a spare subtask, not the one its
+    # TRP asked for; robot 1 cannot lock it (§6.5.3.1), and its error report must name the
+    # subtask it was given, so the manager releases the team at once (not after 5 s silence)
+    sync3 = TaskSpec(kind="sync", subtasks=(TaskSpec(count=3, execution_time=5.0),))
+    faulty = {1: lambda t, task_id, allocated: not allocated}
+    w = World([sync_at(50, 50, sync3)], [(45, 50), (50, 58), (51, 58)], lock_ok=faulty)
+    w.run(20.0, until=lambda w: any(p.worker_id == 1 for _t, _i, p in w.packets(TaskReportPacket)))
+    ((t_ack, _, ack),) = [
+        (t, i, p) for t, i, p in w.packets(TaskAcknowledgePacket) if p.worker_id == 1
+    ]
+    ((t_rep, _, rep),) = [(t, i, p) for t, i, p in w.packets(TaskReportPacket) if p.worker_id == 1]
+    assert rep.source_id == ack.source_id and rep.status == int(ReportStatus.ERROR)
+    w.run(3.0)
+    released = [t for t, _i, p in w.packets(ReleaseCommandPacket) if p.worker_id == 1]
+    assert released and released[0] - t_rep < 1.0
 
 
 def test_worker_that_cannot_reach_the_task_in_time_fails_and_is_released():

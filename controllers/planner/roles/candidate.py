@@ -114,7 +114,8 @@ def on_acknowledge(r: AuctionRobot, tap: TaskAcknowledgePacket) -> None:
     if not r.lock_ok(r.now, tap.source_id, True):
         # §6.5.3.1: the robot cannot lock onto the task allocated to it
         r.fitness.communication_failure(r.now)
-        worker.report(r, ReportStatus.ERROR, False)
+        # the subtask it was given (a spare one differs from the one its TRP asked for)
+        worker.report(r, ReportStatus.ERROR, False, tap.source_id)
         r.go_free()
         return
     s, c = r.auction, r.auction.commitment

@@ -25,16 +25,21 @@ from mjswarm.messages import (
 __all__ = ["report", "step", "on_execute", "on_release"]
 
 
-def report(r: AuctionRobot, status: ReportStatus, ready: bool) -> None:
-    """A report to the manager of the answered TRP about this robot's subtask."""
+def report(
+    r: AuctionRobot, status: ReportStatus, ready: bool, source_id: int | None = None
+) -> None:
+    """A report to the manager of the answered TRP about this robot's subtask: ``source_id``,
+    else the locked leaf, else the subtask the TRP asked for."""
     s, c = r.auction, r.auction.commitment
     trp = c.trp
+    if source_id is None:
+        source_id = s.lock.leaf if s.lock is not None else trp.source_id
     r.send(
         TaskReportPacket(
             packet_id=r.next_id(),
             worker_id=r.robot_id,
             manager_id=trp.own_id,
-            source_id=s.lock.leaf if s.lock is not None else trp.source_id,
+            source_id=source_id,
             report_time=r.now,
             status=int(status),
             ready=ready,

@@ -14,6 +14,7 @@ from controllers.behaviors.obstacle_avoidance import (
     ObstacleAvoidance,
     boundary_points,
     boundary_tangent,
+    obstacle_groups,
 )
 from controllers.behaviors.physical_situation import (
     LOCAL_MINIMUM,
@@ -24,7 +25,7 @@ from controllers.behaviors.physical_situation import (
 from controllers.behaviors.robot_separation import RobotSeparation
 from controllers.behaviors.state_evaluation import StateEvaluation
 from controllers.behaviors.target_reaching import TargetReaching, nearest_target
-from controllers.fields import field_force, force_magnitude, table1
+from controllers.fields import force_magnitude, table1
 from mjswarm.scenario import BannedRegion
 from mjswarm.types import Perception, RobotDetections, TargetDetection, TaskKind
 
@@ -136,7 +137,9 @@ def test_tangential_force_turns_along_a_wall_ahead():
     for heading, side in ((30.0, 1.0), (-30.0, -1.0)):
         out = oa.respond(Stimulus(perception(heading_deg=heading, obstacle_points=pts)))
         assert out.triggered
-        repulsive, _ = field_force(np.zeros(3), pts, T1["obstacle_repulsive"], attract=False)
+        # one straight wall, symmetric about the robot: it pushes straight back with eq. (1)
+        # at its nearest point
+        repulsive = [-force_magnitude(1.2, T1["obstacle_repulsive"]), 0.0, 0.0]
         tangential = out.force - repulsive
         # along the wall (y) in the heading's sense, magnitude |F_tan|·sin(30°)
         mag = force_magnitude(1.2, T1["obstacle_tangential"])
@@ -305,8 +308,7 @@ def test_obstacle_avoidance_away_from_the_tangential_reach_is_the_repulsive_fiel
     oa = ObstacleAvoidance(rep, tan)
     pts = wall(5.0, -2.0, 2.0)
     out = oa.respond(Stimulus(perception(heading_deg=30.0, obstacle_points=pts)))
-    expected, dist = field_force(np.zeros(3), pts, rep, attract=False)
-    np.testing.assert_array_equal(out.force, expected)
+    np.testing.assert_allclose(out.force, [-force_magnitude(5.0, rep), 0.0, 0.0], atol=1e-12)
     assert out.triggered and out.info == {
         "nearest": 5.0,
         "particles": float(len(pts)),
@@ -317,12 +319,52 @@ def test_obstacle_avoidance_away_from_the_tangential_reach_is_the_repulsive_fiel
     assert beyond.info["nearest"] == 9.5
 
 
-def test_obstacle_avoidance_fan_weight_scales_the_repulsive_field():
-    pts = wall(3.0, -1.0, 1.0)
-    stim = Stimulus(perception(obstacle_points=pts))
-    ref = ObstacleAvoidance(T1["obstacle_repulsive"], T1["obstacle_tangential"], rays=32)
-    fine = ObstacleAvoidance(T1["obstacle_repulsive"], T1["obstacle_tangential"], rays=64)
-    np.testing.assert_allclose(fine.respond(stim).force, 0.5 * ref.respond(stim).force)
+def test_an_obstacle_pushes_as_hard_however_finely_its_particles_sample_it():
+    oa = ObstacleAvoidance(T1["obstacle_repulsive"], T1["obstacle_tangential"])
+    coarse = oa.respond(Stimulus(perception(obstacle_points=wall(3.0, -1.0, 1.0, step=0.5))))
+    fine = oa.respond(Stimulus(perception(obstacle_points=wall(3.0, -1.0, 1.0, step=0.1))))
+    expected = [-force_magnitude(3.0, T1["obstacle_repulsive"]), 0.0, 0.0]
+    np.testing.assert_allclose(coarse.force, expected, atol=1e-9)
+    np.testing.assert_allclose(fine.force, expected, atol=1e-9)
+
+
+def test_two_obstacles_either_side_of_a_passage_push_as_two():
+    # walls 1.5 m left and right of a robot heading along the passage (+x): their pushes
+    # across it cancel; moved 0.5 m towards the left wall, the net push is the difference of eq. (1) at
+    # 1.0 and 2.0 m, towards the passage's middle
+    rep = T1["obstacle_repulsive"]
+    oa = ObstacleAvoidance(rep, T1["obstacle_tangential"])
+
+    def side(y):  # a wall along x at ordinate y, as the fan meets it (in ray order)
+        x = np.arange(-1.0, 1.01, 0.25) if y < 0 else np.arange(1.0, -1.01, -0.25)
+        return np.stack([x, np.full_like(x, y), np.zeros_like(x)], axis=1)
+
+    both = np.concatenate([side(-1.5), side(1.5)])
+    centred = oa.respond(Stimulus(perception(heading_deg=0.0, obstacle_points=both)))
+    assert centred.force[1] == pytest.approx(0.0, abs=1e-9)  # along x: the tangential push
+    shifted = oa.respond(Stimulus(perception(pos=(0.0, 0.5), obstacle_points=both)))
+    expected = force_magnitude(1.0, rep) - force_magnitude(2.0, rep)
+    # the nearer wall also adds its tangential push along x; across, the difference stands
+    assert shifted.force[1] == pytest.approx(-expected, rel=1e-9)
+
+
+def test_obstacle_groups_split_particles_at_gaps_and_close_the_fan_circle():
+    # one robot: particles in ray order; a 3 m jump starts a second obstacle, and the last
+    # particle lies next to the first (the fan is a full circle)
+    # (robot at the origin, 32 rays: one surface's particles may lie 0.29 m apart per m of
+    # range, at least 1 m)
+    pts = np.array([[2.0, 0.0], [2.0, 0.5], [2.0, 3.5], [2.0, 4.0], [2.0, -0.5]])
+    groups = obstacle_groups(pts, np.zeros(5, dtype=np.intp), np.zeros((1, 2)), 1.0, 32)
+    assert groups.tolist() == [0, 0, 1, 1, 0]
+    # a 1.2 m step between particles 5 m away is one surface; 2 m is two obstacles
+    far = np.array([[5.0, 0.0], [5.0, 1.2], [5.0, 3.2]])
+    groups = obstacle_groups(far, np.zeros(3, dtype=np.intp), np.zeros((1, 2)), 1.0, 32)
+    assert groups.tolist() == [0, 0, 1]
+    # a second robot's particles never join the first robot's obstacles
+    two = obstacle_groups(
+        np.array([[0.0, 0.0], [0.1, 0.0]]), np.array([0, 1]), np.zeros((2, 2)), 1.0, 32
+    )
+    assert two.tolist() == [0, 1]
 
 
 def test_robot_separation_is_quiet_when_every_robot_is_beyond_rsdsr():

@@ -75,7 +75,7 @@ BEHAVIORS = {
         T1["obstacle_repulsive"], T1["obstacle_tangential"], n_points=7, gap=1.0
     ),
     "obstacle_avoidance_16_rays": ObstacleAvoidance(
-        T1["obstacle_repulsive"], T1["obstacle_tangential"], n_points=4, gap=0.5, rays=16
+        T1["obstacle_repulsive"], T1["obstacle_tangential"], n_points=4, gap=0.5
     ),
     "robot_separation": RobotSeparation(T1["robot_separation"], 9.0),
 }

@@ -1,12 +1,15 @@
 """Obstacle avoidance behavior (thesis §3.2.2.2, §3.2.3.2): repulsive plus tangential field.
 
-Repulsive: every detected obstacle particle (``Perception.obstacle_points``) pushes the robot
-away along (P_R − P_O)/|P_R − P_O| with the eq. (1) magnitude at its distance; the behavior's
-repulsive force is their sum ("linear combination of each particle force"), each particle
-weighted by ``REFERENCE_RAYS / rays`` for a sensor fan of ``rays`` rays. The weight keeps the
-field of a given obstacle the same whatever the fan's resolution: more rays sample the
-obstacle more finely instead of pushing harder (thesis-notes); with the default 32-ray fan
-the weight is 1.
+Repulsive, per obstacle (§3.2.2.2: "total obstacle avoidance field is evaluated as a vector sum
+of each obstacle avoidance field of detected objects"; §3.2.3.2: F = f_rep1 |F|rep1 +
+f_rep2 |F|rep2 + f_tan |F|tan). The detected particles (``Perception.obstacle_points``, in the
+order of the sensor fan's rays) are split into obstacles where two successive particles lie
+farther apart than ``gap`` m or than the fan's ray spacing allows (:func:`obstacle_groups`). Each obstacle pushes the robot along the
+normalised linear combination of its particles' forces (P_R − P_O)/|P_R − P_O|·|F|(d), with
+eq. (1)'s magnitude at its nearest particle (:func:`obstacle_repulsion`). So an obstacle
+pushes as hard however many rays hit it, two obstacles either side of a passage push as
+two, not as the dozens of rays that hit them (docs/thesis-notes.md, "Obstacle repulsion is
+per obstacle").
 
 Tangential, the algorithm of §3.2.3.2:
 
@@ -31,17 +34,12 @@ import numpy as np
 from controllers.behaviors.base import QUIET, BehaviorOutput, PerceptionBehavior
 from controllers.fields import (
     FieldParams,
-    field_response,
     force_magnitude,
     nearest_distances,
     point_distances,
-    summed_forces,
     vector_length,
 )
 from mjswarm.types import Perception
-
-#: Obstacle-sensor fan size the repulsive field is calibrated for (one particle per 11.25°).
-REFERENCE_RAYS = 32
 
 
 def boundary_points(points_xy: np.ndarray, nearest: int, n: int, gap: float) -> np.ndarray:
@@ -204,10 +202,86 @@ def tangential_directions(tangents_xy: np.ndarray, headings: np.ndarray) -> np.n
     return np.add.reduce(headings * t, axis=1)[:, None] * t
 
 
+def obstacle_groups(
+    points_xy: np.ndarray, owner: np.ndarray, robots_xy: np.ndarray, gap: float, rays: int
+) -> np.ndarray:
+    """Obstacle index (P,) of every particle: robot ``owner[j]``'s particles ``points_xy``
+    (P, 2) m, in the order of its fan's ``rays`` rays (a full circle), split into obstacles
+    wherever two successive particles lie farther apart than the larger of ``gap`` m and
+    1.5 times the distance between neighbouring rays at the farther particle's range (so a
+    surface met up to ~48° off its normal stays one obstacle whatever the fan's resolution;
+    a ray that passes between two obstacles splits them). The last particle of a fan closes
+    the circle with its first. ``robots_xy`` (n, 2) m. Indices count 0, 1, … over all robots'
+    obstacles in particle order (an obstacle that wraps round the fan's start takes its
+    first index).
+    """
+    count = len(owner)
+    if count == 0:
+        return np.zeros(0, dtype=np.intp)
+    rel = points_xy - robots_xy[owner]
+    rng = np.sqrt(np.add.reduce(rel * rel, axis=1))
+    spacing = 3.0 * math.sin(math.pi / rays)  # 1.5 × the chord between rays, per m of range
+
+    def linked(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        step = points_xy[b] - points_xy[a]
+        apart = np.sqrt(np.add.reduce(step * step, axis=1))
+        return apart <= np.maximum(gap, spacing * np.maximum(rng[a], rng[b]))
+
+    idx = np.arange(count - 1)
+    joined = np.concatenate([[False], linked(idx, idx + 1) & (owner[1:] == owner[:-1])])
+    group = np.cumsum(~joined) - 1
+    first = np.flatnonzero(np.concatenate([[True], owner[1:] != owner[:-1]]))
+    last = np.concatenate([first[1:], [count]]) - 1
+    wraps = (group[last] != group[first]) & linked(last, first)
+    for f, la in zip(first[wraps].tolist(), last[wraps].tolist(), strict=True):
+        group[group == group[la]] = group[f]
+    return group
+
+
+def obstacle_repulsion(
+    owner: np.ndarray,
+    n: int,
+    group: np.ndarray,
+    diff: np.ndarray,
+    dist: np.ndarray,
+    p: FieldParams,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Repulsive force (n, 3) of every robot and whether it feels it (n,) bool, summed over
+    the robot's obstacles (``group``, see :func:`obstacle_groups`): F = f_rep1 |F|rep1 +
+    f_rep2 |F|rep2 + … (§3.2.3.2). An obstacle's direction f_rep is the normalised linear
+    combination of its particles' forces, Σ |F|(d_i) ``diff_i / d_i`` (away from each
+    particle, nearer particles weighing more); its magnitude |F|rep is eq. (1) at its
+    nearest particle, so an obstacle pushes as hard however many rays hit it. ``diff``
+    (P, 3) m from particle to robot, ``dist`` (P,) m its lengths.
+    """
+    groups = int(group.max()) + 1 if len(group) else 0
+    mag = force_magnitude(dist, p)
+    safe = dist > 1e-9
+    weighted = diff * np.where(safe, mag / np.where(safe, dist, 1.0), 0.0)[:, None]
+    direction = np.empty((groups, 3))
+    for k in range(3):
+        direction[:, k] = np.bincount(group, weighted[:, k], minlength=groups)
+    strongest = np.zeros(groups)
+    np.maximum.at(strongest, group, mag)  # |F| falls with distance: the nearest particle's
+    length = np.sqrt(np.add.reduce(direction * direction, axis=1))
+    pushes = length > 1e-12
+    scale = np.where(pushes, strongest / np.where(pushes, length, 1.0), 0.0)
+    per_obstacle = direction * scale[:, None]
+    whose = np.zeros(groups, dtype=np.intp)
+    whose[group] = owner
+    forces = np.empty((n, 3))
+    for k in range(3):
+        forces[:, k] = np.bincount(whose, per_obstacle[:, k], minlength=n)
+    return forces, np.bincount(whose, strongest > 0.0, minlength=n) > 0.0
+
+
 class ObstacleAvoidance(PerceptionBehavior):
     """Repulsive + tangential obstacle avoidance force (Table 1: two parameter sets).
 
-    ``rays`` is the number of rays in the robot's obstacle-sensor fan (``sensors.obstacle_rays``).
+    ``gap`` (m) both splits the particles into obstacles and chains the tangential fit's
+    boundary points; ``n_points`` is the fit's N; ``rays`` is the number of rays in the
+    robot's obstacle-sensor fan (``sensors.obstacle_rays``), which sets how far apart one
+    surface's particles may lie.
     """
 
     name = "obstacle_avoidance"
@@ -218,17 +292,17 @@ class ObstacleAvoidance(PerceptionBehavior):
         tangential: FieldParams,
         n_points: int = 7,
         gap: float = 1.0,
-        rays: int = REFERENCE_RAYS,
+        rays: int = 32,
     ) -> None:
         self.repulsive = repulsive
         self.tangential = tangential
         self.n_points = n_points
         self.gap = gap
-        self.weight = REFERENCE_RAYS / rays
+        self.rays = rays
 
     @property
     def batch_key(self) -> Hashable:
-        return (type(self), self.repulsive, self.tangential, self.n_points, self.gap, self.weight)
+        return (type(self), self.repulsive, self.tangential, self.n_points, self.gap, self.rays)
 
     def respond_vectorised(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
         """Every robot's response in one pass: the repulsive fields of all robots' particles,
@@ -244,9 +318,8 @@ class ObstacleAvoidance(PerceptionBehavior):
         own = np.array([p.position for p in perceptions], dtype=float)
         diff = own[owner] - points  # away from each particle
         dist = point_distances(diff)
-        f_rep, rep_on = summed_forces(owner, n, diff, dist, self.repulsive)
-        if self.weight != 1.0:
-            f_rep = self.weight * f_rep
+        group = obstacle_groups(points[:, :2], owner, own[:, :2], self.gap, self.rays)
+        f_rep, rep_on = obstacle_repulsion(owner, n, group, diff, dist, self.repulsive)
         nearest = nearest_distances(dist, counts)
         mag_tan = force_magnitude(nearest, self.tangential)  # inf (no particle): F3 = 0
         f_tan = np.zeros((n, 3))
@@ -277,24 +350,5 @@ class ObstacleAvoidance(PerceptionBehavior):
         ]
 
     def respond_alone(self, p: Perception) -> BehaviorOutput:
-        """One robot's response (what :meth:`respond_vectorised` gives it, to rounding)."""
-        pts = p.obstacle_points
-        if len(pts) == 0:
-            return QUIET
-        f_rep, dist, rep_on = field_response(p.position, pts, self.repulsive, attract=False)
-        if self.weight != 1.0:
-            f_rep = self.weight * f_rep
-        i = int(dist.argmin())
-        nearest = float(dist[i])
-        mag_tan = self.tangential.at(nearest)
-        if mag_tan > 0.0:
-            idx = boundary_points(pts[:, :2], i, self.n_points, self.gap)
-            t = boundary_tangent(pts[idx, :2], p.position[:2])
-            f_tan = mag_tan * tangential_direction(t, p.heading)
-            force = f_rep + f_tan
-            tangential = vector_length(f_tan)
-        else:
-            force = f_rep + 0.0  # as adding a zero tangential force: −0.0 becomes +0.0
-            tangential = 0.0
-        info = {"nearest": nearest, "particles": float(len(pts)), "tangential": tangential}
-        return BehaviorOutput(force, rep_on or mag_tan > 0.0, info)
+        """One robot's response: a batch of one."""
+        return self.respond_vectorised([p])[0]

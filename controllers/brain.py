@@ -45,9 +45,9 @@ from controllers.behaviors.state_evaluation import StateEvaluation
 from controllers.behaviors.target_reaching import TargetReaching, nearest_target
 from controllers.coordination import CoordinationResult, Coordinator
 from controllers.fields import FieldParams, table1, vector_length, with_overrides
-from controllers.lowlevel import DiffDriveParams, command_from_force
+from controllers.lowlevel import command_from_force
 from controllers.maps import WanderMaps
-from mjswarm.types import ControlOutput, Perception, PlannerOutput, WheelCommand
+from mjswarm.types import ControlOutput, DiffDriveParams, Perception, PlannerOutput, WheelCommand
 
 if TYPE_CHECKING:
     from mjswarm.scenario import Scenario

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.maps import GridSpec
+from mjswarm.grid import GridSpec
 
 
 class CoverageMeter:

@@ -14,33 +14,11 @@ hold, the motors brake at their torque limit and the robot still slides: physics
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from controllers.fields import vector_length
-from mjswarm.types import Perception, WheelCommand
-
-
-@dataclass(frozen=True)
-class DiffDriveParams:
-    """Wheel radius and track width in m, speed limit m/s, turn-rate limit rad/s, and the
-    controller gains: ``heading_gain`` (rad/s per rad of heading error) and
-    ``full_speed_force`` (field magnitude that commands ``max_speed``); ``speed_hold_gain``
-    (m/s of forward-speed command taken off per m/s of measured speed over ``max_speed``)."""
-
-    wheel_radius: float = 0.1
-    track_width: float = 0.5
-    max_speed: float = 2.5
-    max_turn_rate: float = 3.0
-    heading_gain: float = 4.0
-    full_speed_force: float = 20.0
-    speed_hold_gain: float = 4.0
-
-    @property
-    def max_wheel_speed(self) -> float:
-        """Wheel angular speed (rad/s) that gives ``max_speed`` on a straight line."""
-        return self.max_speed / self.wheel_radius
+from mjswarm.types import DiffDriveParams, Perception, WheelCommand
 
 
 def wheels_from_twist(v: float, omega: float, p: DiffDriveParams) -> WheelCommand:

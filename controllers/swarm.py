@@ -28,8 +28,8 @@ import numpy as np
 
 from controllers.behaviors.base import VECTORISE_FROM, BehaviorOutput, PerceptionBehavior
 from controllers.brain import HALT, Brain
-from controllers.lowlevel import DiffDriveParams, commands_from_forces
-from mjswarm.types import ControlOutput, Perception, WheelCommand
+from controllers.lowlevel import commands_from_forces
+from mjswarm.types import ControlOutput, DiffDriveParams, Perception, WheelCommand
 
 
 class Swarm:

@@ -10,8 +10,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.lowlevel import DiffDriveParams, twist_towards, wheels_from_twist
-from mjswarm.types import ControlOutput, Perception, WheelCommand
+from controllers.lowlevel import twist_towards, wheels_from_twist
+from mjswarm.types import ControlOutput, DiffDriveParams, Perception, WheelCommand
 
 
 class WaypointController:

@@ -14,7 +14,6 @@ experiment may stop a run early (``stop_when``, e.g. once no task is left), chec
 
 from __future__ import annotations
 
-import functools
 import itertools
 import json
 import math
@@ -30,8 +29,6 @@ __all__ = [
     "ReportKey",
     "Experiment",
     "Point",
-    "all_experiments",
-    "get_experiment",
     "SCALES",
 ]
 
@@ -229,38 +226,6 @@ class Experiment:
     def overrides_at(self, scale: str) -> tuple[str, ...]:
         """Experiment-wide overrides at ``scale`` (base overrides, then the scale's)."""
         return self.overrides + self.scale(scale).overrides
-
-
-# -- the catalogue ----------------------------------------------------------------------------
-
-
-@functools.cache
-def all_experiments() -> dict[str, Experiment]:
-    """Every registered experiment by name (the studies of thesis chapter 6, and ``smoke``)."""
-    from experiments.studies import allocation, comm_range, coverage, motion, smoke, target_reaching
-
-    exps: list[Experiment] = [
-        smoke.SMOKE,
-        *motion.EXPERIMENTS,
-        *coverage.EXPERIMENTS,
-        *target_reaching.EXPERIMENTS,
-        comm_range.COMM_RANGE,
-        *allocation.EXPERIMENTS,
-    ]
-    out: dict[str, Experiment] = {}
-    for exp in exps:
-        if exp.name in out:
-            raise ValueError(f"experiment {exp.name!r} registered twice")
-        out[exp.name] = exp
-    return out
-
-
-def get_experiment(name: str) -> Experiment:
-    """The experiment called ``name``; KeyError naming the known ones otherwise."""
-    exps = all_experiments()
-    if name not in exps:
-        raise KeyError(f"no experiment {name!r} (known: {', '.join(sorted(exps))})")
-    return exps[name]
 
 
 def finite(x: float) -> bool:

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from experiments.registry import Experiment, ReportKey
+from mjswarm.outputs import write_json_atomic
 
 STATS = ("mean", "std", "min", "max", "median", "count", "all")
 
@@ -318,8 +319,6 @@ def write_report(
     runs: int,
 ) -> dict[str, Any]:
     """Write ``out/report.json``, ``out/report.md`` and ``out/figures/*.png``; returns the JSON object."""
-    from mjswarm.outputs import write_json_atomic
-
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     by_dyn = {d: [r for r in rows if r["dynamics"] == d] for d in dynamics}

@@ -41,10 +41,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from experiments.registry import SCALES, Experiment, Point, all_experiments, get_experiment
+from experiments.catalog import all_experiments, get_experiment
+from experiments.registry import SCALES, Experiment, Point
+from experiments.report import write_report
 from mjswarm.cli_options import add_set_option
-from mjswarm.interrupts import interrupt_on_signals, signals_held
-from mjswarm.outputs import write_text_atomic
+from mjswarm.interrupts import STOP_SIGNALS, die_with_parent, interrupt_on_signals, signals_held
+from mjswarm.outputs import write_json_atomic, write_text_atomic
+from mjswarm.paths import ROOT
+from mjswarm.scenario import load_scenario, parse_override
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 FINAL = ("ok", "unstable", "error")
@@ -81,8 +85,6 @@ def _on_sigint(signum: int, frame: Any) -> None:
 def _worker_init(parent: int | None = None) -> None:
     """A pool worker: SIGINT, SIGTERM and SIGHUP interrupt its run (which returns status
     ``interrupted``, never a row); it dies with its parent (``parent``: the sweep's pid)."""
-    from mjswarm.interrupts import STOP_SIGNALS, die_with_parent
-
     for s in STOP_SIGNALS:
         signal.signal(s, _on_sigint)
     die_with_parent(parent)
@@ -105,15 +107,11 @@ def scenario_overrides(
 def _base_path(base: str | None) -> Path | None:
     if base is None:
         return None
-    from mjswarm.paths import ROOT
-
     return ROOT / base
 
 
 def build_scenario(exp: Experiment, point: Point, seed: int, scale: str, extra: Sequence[str] = ()):
     """The validated Scenario of one run (ScenarioError on a bad override)."""
-    from mjswarm.scenario import load_scenario
-
     return load_scenario(_base_path(point.base), scenario_overrides(exp, point, seed, scale, extra))
 
 
@@ -153,6 +151,8 @@ def run_one(
         }
     _IN_RUN = True
     try:
+        # lazy: mujoco loads with the first run, not with `mjswarm`'s parser (which imports
+        # this module before `--video` picks MUJOCO_GL)
         from mjswarm.sim import Simulation
 
         sim = Simulation(
@@ -449,8 +449,6 @@ def definition_digest(exp: Experiment, points: Sequence[Point], scale: str) -> s
 def _check_manifest(
     out: Path, exp: Experiment, scale: str, extra: Sequence[str], points: Sequence[Point]
 ) -> None:
-    from mjswarm.outputs import write_json_atomic
-
     manifest = {
         "experiment": exp.name,
         "scale": scale,
@@ -472,8 +470,6 @@ def _check_manifest(
 
 
 def _check_extra(exp: Experiment, points: Sequence[Point], extra: Sequence[str]) -> None:
-    from mjswarm.scenario import parse_override
-
     swept = {parse_override(o)[0] for p in points for o in p.overrides}
     for text in extra:
         key = parse_override(text)[0]
@@ -496,8 +492,6 @@ def run_sweep(
 ) -> SweepOutcome:
     """Run (or resume) ``exp`` at ``scale`` into ``out``; see the module docstring.
     ``dynamics`` (default: the experiment's) are the backends swept (``run.dynamics``)."""
-    from mjswarm.scenario import load_scenario
-
     extra = tuple(extra)
     sc = exp.scale(scale)
     runs = sc.runs if runs is None else runs
@@ -550,8 +544,6 @@ def run_sweep(
             results.write()  # also when a row was added but an interrupt cut its write short
     rows = results.typed(points, seeds)
     if report and not interrupted:
-        from experiments.report import write_report
-
         write_report(out, exp, rows, scale=scale, dynamics=dynamics, runs=runs)
     return SweepOutcome(sum(counts.values()), skipped, counts, interrupted, rows)
 

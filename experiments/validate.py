@@ -84,7 +84,7 @@ def command(args: argparse.Namespace) -> int:
         print(f"error: --runs: expected at least 1, got {args.runs}", file=sys.stderr)
         return EXIT_BAD_INPUT
     out = Path(args.out) if args.out else Path("runs") / f"validation-{args.scale}"
-    from experiments.validation_run import run_validation
+    from experiments.validation_run import run_validation  # lazy: scipy, only when validating
 
     try:
         outcome = run_validation(

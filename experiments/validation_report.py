@@ -30,6 +30,7 @@ from experiments.validation_rows import (
     thesis_text,
     tolerance_text,
 )
+from mjswarm.outputs import write_json_atomic
 
 BACKEND_NAMES = {"kinematic": "kinematic", "mujoco": "MuJoCo"}
 
@@ -219,8 +220,6 @@ def markdown(results: Sequence[RowResult], meta: Mapping[str, Any]) -> str:
 
 def write(out: Path, results: Sequence[RowResult], meta: Mapping[str, Any]) -> dict[str, Any]:
     """Write ``out/validation.json`` and ``out/validation.md``; returns the JSON object."""
-    from mjswarm.outputs import write_json_atomic
-
     doc = build_json(results, meta)
     write_json_atomic(out / "validation.json", doc)
     tmp = out / ".validation.md.tmp"

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from experiments import validation_report
-from experiments.registry import get_experiment
+from experiments.catalog import get_experiment
 from experiments.report import status_counts
 from experiments.runner import run_sweep
 from experiments.validation import compare, evaluate

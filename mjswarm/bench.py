@@ -34,16 +34,26 @@ from collections.abc import Sequence
 from functools import cache
 from typing import Any
 
+import mujoco
 import numpy as np
+
+import mjswarm.sim
+from mjswarm.kinematic import KinematicBackend
+from mjswarm.scenario import ObstaclesConfig, ObstacleSpec, default_scenario
+from mjswarm.sim import Simulation
+from mjswarm.sweep_bench import format_sweep, sweep_case
+from mjswarm.world.obstacles import generate_obstacles
 
 BENCH_DENSITY = 0.105  # thesis §6.5.1.2 obstacle density
 BENCH_OBSTACLE_SEED = 7
 DEFAULT_ROBOTS = (5, 50, 200, 1000)
 DEFAULT_DYNAMICS = ("mujoco", "kinematic")
 # The controller every robot runs: "behavior" is the scenario's real brain (controllers/brain.py:
-# behaviors, coordination, auction); "waypoint" drives random waypoints (no brain cost).
+# behaviors, coordination, auction); "waypoint" drives random waypoints (no brain cost: the
+# registered "wander" controller).
 BENCH_CONTROLLER = "behavior"
 CONTROLLERS = ("behavior", "waypoint")
+_REGISTERED = {"behavior": "behavior", "waypoint": "wander"}  # bench name -> controller.name
 PHASES = ("detect", "decide", "deliver", "move", "account")
 _ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -54,9 +64,6 @@ def bench_obstacles(
 ) -> tuple:
     """The benchmark's obstacle field as scenario items (``ObstacleSpec``): boxes and
     cylinders covering ``density`` of the [0, size]² m region (§6.5.1.2), 1–5 m wide."""
-    from mjswarm.scenario import ObstaclesConfig, ObstacleSpec
-    from mjswarm.world.obstacles import generate_obstacles
-
     cfg = ObstaclesConfig()
     prims = generate_obstacles(
         (0.0, 0.0, size, size),
@@ -85,8 +92,6 @@ def bench_scenario(
     the thesis 100 × 100 m region with walls and the fixed 10.5 % obstacle field, ``robots``
     robots at random obstacle-free starts, ``seconds`` s long, every robot running
     ``controller``."""
-    from mjswarm.scenario import default_scenario
-
     sc = default_scenario(
         [
             f"swarm.count={robots}",
@@ -94,21 +99,12 @@ def bench_scenario(
             f"run.duration={seconds}",
             f"run.dynamics='{dynamics}'",
             "run.seed=1",
-            f"controller.name='{controller}'",
+            f"controller.name='{_REGISTERED[controller]}'",
         ]
     )
     items = bench_obstacles(sc.world.size)
     obstacles = dataclasses.replace(sc.world.obstacles, density=0.0, items=items)
     return dataclasses.replace(sc, world=dataclasses.replace(sc.world, obstacles=obstacles))
-
-
-def _wander_factory(robot_id, scenario, drive, rng):
-    """Random waypoints across the region: keeps every robot driving (and bumping) all run."""
-    from controllers.waypoint import WaypointController
-
-    s = scenario.world.size
-    pts = [tuple(p) for p in rng.uniform(5, s - 5, size=(20, 2))]
-    return WaypointController(pts, drive, tolerance=1.0)
 
 
 def _raw_times(sim, seconds: float) -> tuple[float, float]:
@@ -117,8 +113,6 @@ def _raw_times(sim, seconds: float) -> tuple[float, float]:
     m = copy.copy(sim.model)
     wheel = 0.5 * sim.drive.max_wheel_speed
     if sim.scenario.run.dynamics == "kinematic":
-        from mjswarm.kinematic import KinematicBackend
-
         backend = KinematicBackend(sim.world, m)
         backend.set_wheels(np.full((sim.n, 2), wheel))
         ticks = int(round(seconds * sim.scenario.run.control_hz))
@@ -126,8 +120,6 @@ def _raw_times(sim, seconds: float) -> tuple[float, float]:
         for _ in range(ticks):
             backend.advance(sim.substeps)
         return time.perf_counter() - t0, time.process_time() - c0
-    import mujoco
-
     d = mujoco.MjData(m)
     d.qpos[:] = sim.data.qpos
     d.ctrl[sim.backend.act] = wheel
@@ -147,8 +139,6 @@ class _ProcessClock:
 
 
 def _phases_in_cpu_time() -> None:
-    import mjswarm.sim
-
     mjswarm.sim.time = _ProcessClock
 
 
@@ -159,13 +149,10 @@ def _case(
     controller: str = BENCH_CONTROLLER,
     profile: str | None = None,
 ) -> dict[str, Any]:
-    from mjswarm.sim import Simulation
-
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     scenario = bench_scenario(robots, seconds, dynamics, controller)
-    factory = _wander_factory if controller == "waypoint" else None
-    sim = Simulation(scenario, controller_factory=factory, trajectory_stride=10)
+    sim = Simulation(scenario, trajectory_stride=10)
     build_s = time.perf_counter() - t0
     raw_wall, raw_cpu = _raw_times(sim, seconds)
     _phases_in_cpu_time()
@@ -359,8 +346,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     """Run the suite for parsed ``args`` and print the report; returns the exit status."""
     if args.sweep is not None:
-        from mjswarm.sweep_bench import format_sweep, sweep_case
-
         if args.sweep < 1 or args.sweep_workers < 2 or not args.sweep_seconds > 0:
             print(
                 "error: --sweep needs at least 1 run, --sweep-workers at least 2 and "

@@ -10,12 +10,37 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from importlib.metadata import version
 from pathlib import Path
 
+from experiments.runner import EXPERIMENT_HELP
+from experiments.runner import add_arguments as add_experiment_arguments
+from experiments.runner import command as experiment_command
+from experiments.validate import VALIDATE_HELP
+from experiments.validate import add_arguments as add_validate_arguments
+from experiments.validate import command as validate_command
+from mjswarm import __version__
 from mjswarm.cli_options import add_set_option
 from mjswarm.config_schema import ScenarioError
-from mjswarm.record.video import VideoError
-from mjswarm.scenario import DEFAULT_SOURCE, blame_overrides
+from mjswarm.interrupts import ignore_signals_until_exit, signals_held, stop_on_signals
+from mjswarm.outputs import write_text_atomic
+from mjswarm.progress import ProgressBar
+from mjswarm.record.rerun_viewer import parse_address, parse_stride
+from mjswarm.record.run_log import RunLog
+from mjswarm.record.video import (
+    VideoError,
+    VideoRecorder,
+    parse_camera,
+    parse_positive,
+    parse_size,
+    prepare_gl,
+)
+from mjswarm.scenario import DEFAULT_SOURCE, blame_overrides, load_scenario
+from mjswarm.view import command as view_command
+
+# Imported where used, not here: the modules that load mujoco (mjswarm.sim, mjswarm.bench),
+# because `mjswarm run --video` must pick MUJOCO_GL before mujoco is first imported, and the
+# heavy optional recorders (rerun, matplotlib).
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -80,9 +105,6 @@ def _arg_type(parse, name: str):
 
 def _add_record_options(p: argparse.ArgumentParser) -> None:
     """Rerun recording and video options of ``mjswarm run`` (mjswarm.record)."""
-    from mjswarm.record.rerun_viewer import parse_address, parse_stride
-    from mjswarm.record.video import parse_camera, parse_positive, parse_size
-
     g = p.add_argument_group("recording")
     g.add_argument(
         "--rerun", metavar="FILE.rrd", help="write a Rerun recording of the run to FILE.rrd"
@@ -150,11 +172,9 @@ def _add_record_options(p: argparse.ArgumentParser) -> None:
 
 def _recorders(args: argparse.Namespace, out: Path) -> list:
     """The recorders a run attaches: always the run log; Rerun and video when asked for."""
-    from mjswarm.record.run_log import RunLog
-
     recorders: list = [RunLog(out)]
     if args.rerun or args.rerun_spawn or args.rerun_connect:
-        from mjswarm.record.rerun import RerunRecorder
+        from mjswarm.record.rerun import RerunRecorder  # lazy: the Rerun SDK, only when asked
 
         recorders.append(
             RerunRecorder(
@@ -165,8 +185,6 @@ def _recorders(args: argparse.Namespace, out: Path) -> list:
             )
         )
     if args.video:
-        from mjswarm.record.video import VideoRecorder
-
         recorders.append(
             VideoRecorder(
                 args.video,
@@ -180,7 +198,7 @@ def _recorders(args: argparse.Namespace, out: Path) -> list:
 
 
 def _add_bench(sub: argparse._SubParsersAction) -> None:
-    from mjswarm.bench import add_arguments
+    from mjswarm.bench import add_arguments  # lazy: mujoco (see the imports)
 
     p = sub.add_parser(
         "bench",
@@ -196,35 +214,31 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_experiment(sub: argparse._SubParsersAction) -> None:
-    from experiments.runner import EXPERIMENT_HELP, add_arguments, command
-
     p = sub.add_parser(
         "experiment",
         help="run a thesis study (a sweep) and report it beside the thesis",
         description=EXPERIMENT_HELP,
     )
-    add_arguments(p)
-    p.set_defaults(func=command)
+    add_experiment_arguments(p)
+    p.set_defaults(func=experiment_command)
 
 
 def _add_view(sub: argparse._SubParsersAction) -> None:
-    from mjswarm.view.command import DESCRIPTION, add_arguments, command
-
-    p = sub.add_parser("view", help="watch a scenario run live", description=DESCRIPTION)
-    add_arguments(p)
-    p.set_defaults(func=command)
+    p = sub.add_parser(
+        "view", help="watch a scenario run live", description=view_command.DESCRIPTION
+    )
+    view_command.add_arguments(p)
+    p.set_defaults(func=view_command.command)
 
 
 def _add_validate(sub: argparse._SubParsersAction) -> None:
-    from experiments.validate import VALIDATE_HELP, add_arguments, command
-
     p = sub.add_parser(
         "validate",
         help="run the thesis's §6.2-6.5 studies and check every number (validation.md)",
         description=VALIDATE_HELP,
     )
-    add_arguments(p)
-    p.set_defaults(func=command)
+    add_validate_arguments(p)
+    p.set_defaults(func=validate_command)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -242,10 +256,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def version_line() -> str:
     """``mjswarm X.Y.Z (mujoco A.B.C, Python D.E)`` from the installed package metadata."""
-    from importlib.metadata import version
-
-    from mjswarm import __version__
-
     py = ".".join(str(v) for v in sys.version_info[:3])
     return f"mjswarm {__version__} (mujoco {version('mujoco')}, Python {py})"
 
@@ -271,8 +281,6 @@ def final_line(
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from mjswarm.interrupts import stop_on_signals
-
     with stop_on_signals() as stop:
         return _run(args, stop)
 
@@ -281,14 +289,8 @@ def _run(args: argparse.Namespace, stop) -> int:
     """``mjswarm run`` under :func:`mjswarm.interrupts.stop_on_signals` (``stop`` is set by
     SIGINT/SIGTERM/SIGHUP; the run ends after the current tick with status "interrupted")."""
     if args.video:  # choose the offscreen GL backend before mujoco is first imported
-        from mjswarm.record.video import prepare_gl
-
         prepare_gl()
-    from mjswarm.interrupts import ignore_signals_until_exit, signals_held
-    from mjswarm.outputs import write_text_atomic
-    from mjswarm.progress import ProgressBar
-    from mjswarm.scenario import load_scenario
-    from mjswarm.sim import Simulation
+    from mjswarm.sim import Simulation  # lazy: mujoco, after the GL backend is chosen
 
     overrides = list(args.overrides)
     if args.duration is not None:
@@ -356,7 +358,7 @@ def _add_plot(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from mjswarm.record.plots import make_figures
+    from mjswarm.record.plots import make_figures  # lazy: matplotlib, only for plots
 
     report = make_figures(args.run_dir, args.out)
     for note in report.notes:
@@ -367,7 +369,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from mjswarm.bench import main as bench_main
+    from mjswarm.bench import main as bench_main  # lazy: mujoco (see the imports)
 
     return bench_main(args)
 

@@ -4,8 +4,10 @@ Every fault acts through the interfaces normal operation uses: wheel actuator pa
 (motor degradation, ``backend.scale_motor``: gain and torque limit on MuJoCo, the speed-scale
 equivalent on the kinematic backend), sensor health (obstacle-sensor range and dead sector,
 noise; ``mjswarm.sensors.SensorHealth``), the communication unit (``sim.comm_ok``) and the
-planner's target-lock step (the ``lock_ok`` hook). Nothing in the allocation code knows a
-robot is faulty: it only sees the failures that follow (§6.5.3, "the robot does not know").
+target-lock unit (``SensorHealth.target_lock_ok``, which the robot's perception carries: its
+lock onto a task allocated by communication fails). Nothing here touches a controller, and
+nothing in the allocation code knows a robot is faulty: it only sees the failures that follow
+(§6.5.3, "the robot does not know").
 
 The obstacle-avoidance fault is the sensor fault behind Table 17's "33 % speed while obstacle
 avoidance is active" (a shorter range and a dead sector), not a speed limit: the robot really
@@ -24,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from mjswarm.controller_registry import AllocationObserver
 from mjswarm.scenario import FaultSpec
 
 __all__ = ["FaultInjector", "AllocationWatch", "split_by_windows"]
@@ -59,9 +62,8 @@ class FaultInjector:
     """Applies a scenario's fault schedule at the start of each control tick.
 
     ``sim`` is the Simulation: it owns ``backend`` (``scale_motor``), ``sensors.health``,
-    ``comm_ok`` (n,) bool, ``planners`` (each gets this injector's ``lock_ok`` hook) and
-    ``faulty`` (n,) bool (recorders only). Windows actually applied are recorded for the
-    run's output.
+    ``comm_ok`` (n,) bool and ``faulty`` (n,) bool (recorders only). Windows actually applied
+    are recorded for the run's output.
     """
 
     def __init__(self, faults: Sequence[FaultSpec], sim: Any) -> None:
@@ -70,18 +72,6 @@ class FaultInjector:
         for f in faults:
             if f.robot >= sim.n:
                 raise ValueError(f"fault on robot {f.robot}, but the swarm has {sim.n} robots")
-        self._lock_blocked = np.zeros(sim.n, dtype=bool)
-        for i, planner in enumerate(sim.planners):
-            planner.lock_ok = self._lock_predicate(i)
-
-    def _lock_predicate(self, i: int):
-        blocked = self._lock_blocked
-
-        def lock_ok(t: float, task_id: int, allocated: bool) -> bool:
-            # Table 19: the robot cannot lock onto tasks allocated to it by communication.
-            return not (allocated and blocked[i])
-
-        return lock_ok
 
     def apply(self, t: float) -> None:
         """Switch faults on at ``start`` and off at ``stop`` (time ``t`` in s) and set each
@@ -103,7 +93,7 @@ class FaultInjector:
                     self.sim.faulty[f.spec.robot] = True
 
     def _set_robot(self, i: int) -> None:
-        """Robot ``i``'s motors, sensor health, lock and comm unit from its active faults
+        """Robot ``i``'s motors, sensor health, target lock and comm unit from its active faults
         (nominal where none is active); only the channels its faults use are touched."""
         mine = [f for f in self.faults if f.spec.robot == i]
         active = [f.spec for f in mine if f.on]
@@ -130,7 +120,8 @@ class FaultInjector:
             health.noise_scale[i] = math.prod(
                 s.magnitude for s in active if s.kind == "sensor_noise"
             )
-        self._lock_blocked[i] = any(s.kind == "target_lock" for s in active)
+        # Table 19: the robot cannot lock onto tasks allocated to it by communication.
+        self.sim.sensors.health.target_lock_ok[i] = not any(s.kind == "target_lock" for s in active)
         if "comm_unit" in kinds:
             self.sim.comm_ok[i] = not any(s.kind == "comm_unit" for s in active)
 
@@ -172,30 +163,40 @@ class FaultInjector:
 
 class AllocationWatch:
     """Per-robot exclusion from allocation (F_success − F_failure < 0, §4.2.2.7, §6.5.3) and
-    task allocations over time, observed from the planners each tick (times in s, simulation
-    time). An allocation is a task the robot was acknowledged for (worker) or started to
-    manage."""
+    task allocations over time, read from the controller's ``observer`` each tick (times in
+    s, simulation time; none for a controller without one). An allocation is a task the robot
+    was acknowledged for (worker) or started to manage."""
 
-    def __init__(self, planners: Sequence[Any]) -> None:
-        self.planners = planners
-        n = len(planners)
+    def __init__(self, n: int, observer: AllocationObserver | None) -> None:
+        self.observer = observer
+        self.n = n
         self.excluded_since: list[float | None] = [None] * n
         self.excluded_intervals: list[list[list[float]]] = [[] for _ in range(n)]
         self.allocations: list[list[float]] = [[] for _ in range(n)]  # times a robot was allocated
         self._allocated = np.zeros(n, dtype=int)
 
+    def counts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tasks allocated and tasks managed so far per robot, (n,) int each."""
+        if self.observer is None:
+            return np.zeros(self.n, dtype=int), np.zeros(self.n, dtype=int)
+        return self.observer.allocation_counts()
+
     def update(self, t: float) -> None:
-        for i, p in enumerate(self.planners):
-            terms = getattr(p, "terms", None)  # set by the planner's first step
-            if terms is None:
+        if self.observer is None:
+            return
+        net = self.observer.fitness_sums().tolist()
+        allocated, managed = self.observer.allocation_counts()
+        counts = (allocated + managed).tolist()
+        for i in range(self.n):
+            if math.isnan(net[i]):  # the robot's planner has not stepped yet
                 continue
-            excluded = terms.net < 0.0
+            excluded = net[i] < 0.0
             if excluded and self.excluded_since[i] is None:
                 self.excluded_since[i] = t
             elif not excluded and self.excluded_since[i] is not None:
                 self.excluded_intervals[i].append([self.excluded_since[i], t])
                 self.excluded_since[i] = None
-            count = p.stats["allocated"] + p.stats["managed"]
+            count = counts[i]
             if count > self._allocated[i]:
                 self.allocations[i].extend([t] * int(count - self._allocated[i]))
                 self._allocated[i] = count

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from dm_control import mjcf
 
-from controllers.lowlevel import DiffDriveParams
 from mjswarm.paths import ROBOT_XML
+from mjswarm.types import DiffDriveParams
 
 # Colours by primary sensor type (role), cycled.
 ROLE_RGBA = (

@@ -269,12 +269,13 @@ class SensorsConfig:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """``name``: the controller every robot runs — ``behavior`` (the thesis's hybrid
-    behavior-based brain with the auction planner, default) or ``waypoint`` (a simple
-    built-in one that drives through ``waypoints``, m). ``strategy`` picks the behavior
-    coordination (§5.3)."""
+    """``name``: the registered controller every robot runs (``mjswarm.controller_registry``;
+    an unknown name fails when the simulation is built) — ``behavior`` (the thesis's hybrid
+    behavior-based brain with the auction planner, default), ``waypoint`` (a simple built-in
+    one that drives through ``waypoints``, m) or ``wander`` (random waypoints across the
+    region: the benchmark's light load). ``strategy`` picks the behavior coordination (§5.3)."""
 
-    name: Literal["behavior", "waypoint"] = "behavior"
+    name: str = "behavior"
     strategy: Literal["hybrid", "subsumption", "motor_schema"] = "hybrid"
     waypoints: tuple[tuple[float, float], ...] = field(
         default=(), metadata=rng(ge=0, le=MAX_WORLD_SIZE)

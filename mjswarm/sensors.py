@@ -126,7 +126,9 @@ class SensorHealth:
     pair in rad, relative to the heading, whose obstacle rays return nothing (width 0 = none);
     ``noise_scale`` multiplies every Gaussian σ; ``primary_ok``/``obstacle_ok``/``robot_ok``
     disable a sensor entirely. ``tipped`` is the tilt sensor's reading: the robot has tipped
-    over (set by the simulation from ``mjswarm.tipping``).
+    over (set by the simulation from ``mjswarm.tipping``). ``target_lock_ok`` is False while
+    the target-lock unit cannot lock onto tasks allocated by communication (a target-lock
+    fault). ``tipped`` and ``target_lock_ok`` reach the controller in its Perception.
     """
 
     obstacle_range_scale: np.ndarray
@@ -136,6 +138,7 @@ class SensorHealth:
     obstacle_ok: np.ndarray
     robot_ok: np.ndarray
     tipped: np.ndarray
+    target_lock_ok: np.ndarray
 
     @classmethod
     def healthy(cls, n: int) -> SensorHealth:
@@ -147,6 +150,7 @@ class SensorHealth:
             np.ones(n, bool),
             np.ones(n, bool),
             np.zeros(n, bool),
+            np.ones(n, bool),
         )
 
 
@@ -481,6 +485,7 @@ class Sensors:
         types = self.primary_types.tolist()
         comm = self.comm_units.astype(bool).tolist()
         tipped = self.health.tipped.tolist()
+        lock_ok = self.health.target_lock_ok.tolist()
         return [
             Perception(
                 robot_id=i,
@@ -499,6 +504,7 @@ class Sensors:
                 wheel_speeds=state.wheel_speeds[i],
                 chassis_contact=contact[i],
                 tipped=tipped[i],
+                target_lock_ok=lock_ok[i],
             )
             for i in range(self.n)
         ]

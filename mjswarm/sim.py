@@ -18,15 +18,18 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from controllers.lowlevel import DiffDriveParams
-from controllers.planner.auction import TaskAllocator, draw_clock_offsets
-from controllers.swarm import Swarm
-from controllers.waypoint import WaypointController
 from mjswarm.chunks import ChunkedArray
 from mjswarm.comms import Medium
 from mjswarm.config_schema import to_dict
+from mjswarm.controller_registry import (
+    RobotControllerFactory,
+    SwarmController,
+    SwarmSetup,
+    lookup,
+)
 from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
 from mjswarm.faults import AllocationWatch, FaultInjector
+from mjswarm.kinematic import KinematicBackend
 from mjswarm.outputs import write_json_atomic, write_npz
 from mjswarm.robot import CHASSIS_RADIUS, drive_params
 from mjswarm.robot_limits import robot_slope_limits, with_robot_limits
@@ -42,12 +45,6 @@ from mjswarm.world.reachability import reachable_grid, reachable_points
 from mjswarm.world.terrain import Terrain
 
 TASK_HEIGHT = 0.3  # m: task sources sit this high above the terrain (what the primary sensor sees)
-
-
-class Controller(Protocol):
-    """A robot's brain: sees only its Perception and inbox."""
-
-    def step(self, perception: Perception, inbox: Sequence) -> ControlOutput: ...
 
 
 class Recorder(Protocol):
@@ -84,34 +81,34 @@ class RunResult:
     summary: dict[str, Any] = field(default_factory=dict)
 
 
-ControllerFactory = Callable[[int, Scenario, DiffDriveParams, np.random.Generator], Controller]
-
-
 def leaf_count(specs) -> int:
     """How many leaf (sub)tasks the task specs deploy at once (markers needed to show them)."""
     return sum(s.count * (1 if not s.subtasks else leaf_count(s.subtasks)) for s in specs)
 
 
 class Simulation:
-    """One run of a scenario: world, backend, sensors, controllers, accounting."""
+    """One run of a scenario: world, backend, sensors, controllers, accounting.
+
+    The robots run the registered controller ``scenario.controller.name`` names
+    (``mjswarm.controller_registry``), or, given a ``controller_factory``, the caller's own
+    per-robot controllers inside it."""
 
     def __init__(
         self,
         scenario: Scenario,
-        controller_factory: ControllerFactory | None = None,
+        controller_factory: RobotControllerFactory | None = None,
         recorders: Sequence[Recorder] = (),
         trajectory_stride: int = 1,
         terrain: Terrain | None = None,
     ) -> None:
         scenario = with_robot_limits(scenario)  # e.g. the slope limit the robot really has
         self.scenario = scenario
+        make_controller = lookup(scenario)  # an unknown controller.name fails before the build
         self.streams = SeedStreams(scenario.run.seed)
         self.world: World = build_world(
             scenario, self.streams, leaf_count(scenario.tasks.specs), terrain=terrain
         )
         if scenario.run.dynamics == "kinematic":  # the thesis's own model (§5.1)
-            from mjswarm.kinematic import KinematicBackend
-
             self.backend = KinematicBackend(self.world)
         else:
             self.backend = MujocoBackend(self.world)
@@ -128,11 +125,15 @@ class Simulation:
         self.comm_ok = np.ones(n, dtype=bool)  # communication units working (faults clear it)
         self.faulty = np.zeros(n, dtype=bool)  # any injected fault active (for recorders only)
         self.drive = drive_params(scenario.swarm.max_speed, scenario.swarm.max_turn_rate)
-        self.planners = self._make_planners()
-        factory = controller_factory or self.default_controller
-        rngs = self.streams.per_robot("brains", n)
-        self.controllers = [factory(i, scenario, self.drive, rngs[i]) for i in range(n)]
-        self.swarm = Swarm()  # steps them together (stateless behaviors vectorised)
+        setup = SwarmSetup(
+            scenario,
+            tuple(r.primary_type for r in self.world.robots),
+            self.drive,
+            self.streams,
+            controller_factory,
+        )
+        self.team: SwarmController = make_controller(setup)
+        self.controllers = self.team.controllers  # per robot (recorders look into them)
         self.recorders = list(recorders)
         self.dt = 1.0 / scenario.run.control_hz
         self.substeps = scenario.run.substeps
@@ -155,7 +156,7 @@ class Simulation:
         )
         self._update_markers()
         self.faults = FaultInjector(scenario.faults, self)
-        self.watch = AllocationWatch(self.planners)
+        self.watch = AllocationWatch(n, self.team.observer)
         self.distance = np.zeros(n)
         self.trajectory_stride = max(1, trajectory_stride)
         self.trajectory_t = ChunkedArray((), float)  # s, per recorded tick
@@ -168,34 +169,6 @@ class Simulation:
         self._record_pose(self.backend.state())
 
     # -- construction -----------------------------------------------------------------------
-    def _make_planners(self) -> list[TaskAllocator]:
-        """One task allocator (auction + fitness, §4.2) per robot, with unsynchronised clocks."""
-        sc = self.scenario
-        offsets = draw_clock_offsets(sc.allocation, self.n, self.streams.generator("clocks"))
-        rngs = self.streams.per_robot("planners", self.n)
-        return [
-            TaskAllocator(
-                r.robot_id,
-                r.primary_type,
-                sc.allocation,
-                rngs[i],
-                float(offsets[i]),
-                communication_range=sc.comms.range,
-            )
-            for i, r in enumerate(self.world.robots)
-        ]
-
-    def default_controller(
-        self, robot_id: int, scenario: Scenario, drive: DiffDriveParams, rng: np.random.Generator
-    ) -> Controller:
-        """The scenario's controller for one robot."""
-        cfg = scenario.controller
-        if cfg.name == "waypoint":
-            return WaypointController(cfg.waypoints, drive, tolerance=cfg.waypoint_tolerance)
-        from controllers.brain import Brain
-
-        return Brain(robot_id, scenario, drive, rng, planner=self.planners[robot_id])
-
     def _free_point(self, rng: np.random.Generator) -> np.ndarray:
         """A uniform random obstacle-free point on the terrain (x, y, z) m, z at marker height."""
         s = self.scenario.world.size
@@ -279,7 +252,7 @@ class Simulation:
         return self.sensors.sense(self.time, state, self.task_sources())
 
     def decide(self, perceptions: list[Perception]) -> list[ControlOutput]:
-        return self.swarm.step(self.controllers, perceptions, self.inboxes)
+        return self.team.step(perceptions, self.inboxes)
 
     def deliver(self, outputs: list[ControlOutput], state: RobotState) -> None:
         """Communication medium (§5.4): outboxes of this decision → inboxes for the next one."""
@@ -400,6 +373,7 @@ class Simulation:
         """The summary.json content for this run."""
         state = self.backend.state()
         robots = []
+        allocated, managed = self.watch.counts()
         for i, spec in enumerate(self.world.robots):
             x, y, z = (float(v) for v in state.position[i])
             robots.append(
@@ -419,8 +393,8 @@ class Simulation:
                     "bytes_sent": int(self.medium.bytes_sent[i])
                     if len(self.medium.bytes_sent) > i
                     else 0,
-                    "tasks_allocated": int(self.planners[i].stats["allocated"]),
-                    "tasks_managed": int(self.planners[i].stats["managed"]),
+                    "tasks_allocated": int(allocated[i]),
+                    "tasks_managed": int(managed[i]),
                     "excluded_intervals": self.watch.intervals(i, self.time),
                     "allocation_times": self.watch.allocations[i],
                     "allocations_in_fault_window": self.faults.allocations_by_window(

@@ -21,6 +21,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from experiments.catalog import get_experiment
+from experiments.runner import run_sweep
+
 SWEEP_EXPERIMENT = "smoke"
 SWEEP_SECONDS = 60.0  # simulated s per run (the smoke study's full scale)
 
@@ -40,9 +43,6 @@ def sweep_case(
     on ``workers`` workers. Returns ``{"experiment", "runs", "run_seconds", "workers",
     "wall_s_1", "wall_s_n", "ratio", "run_wall_s_mean", "identical_rows", "load_average"}``
     (``ratio`` = wall_s_n / wall_s_1; the issue's target is ≤ 0.55 for 2 workers)."""
-    from experiments.registry import get_experiment
-    from experiments.runner import run_sweep
-
     exp = get_experiment(experiment)
     points = len(exp.points("small"))
     per_point = max(1, math.ceil(runs / points))

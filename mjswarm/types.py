@@ -95,7 +95,9 @@ class Perception:
     measured left/right wheel angular velocities in rad/s. ``chassis_contact`` is True when the
     chassis touches an obstacle, wall or robot this tick (a bump sensor). ``tipped`` is True
     while the robot's tilt sensor reports it tipped over (on its side or upside down: it cannot
-    drive; ``mjswarm.tipping``).
+    drive; ``mjswarm.tipping``). ``target_lock_ok`` is the target-lock unit's health: False
+    while it cannot lock onto a task allocated to the robot by communication (a target-lock
+    fault, thesis Table 19; tasks the robot detected itself it still locks onto).
     """
 
     robot_id: int
@@ -114,6 +116,31 @@ class Perception:
     wheel_speeds: np.ndarray = field(default_factory=lambda: np.zeros(2))
     chassis_contact: bool = False
     tipped: bool = False
+    target_lock_ok: bool = True
+
+
+@dataclass(frozen=True)
+class DiffDriveParams:
+    """The differential drive as the low-level controller (``controllers.lowlevel``) sees it,
+    built by the simulator from the robot model (``mjswarm.robot.drive_params``).
+
+    Wheel radius and track width in m, speed limit m/s, turn-rate limit rad/s, and the
+    controller gains: ``heading_gain`` (rad/s per rad of heading error) and
+    ``full_speed_force`` (field magnitude that commands ``max_speed``); ``speed_hold_gain``
+    (m/s of forward-speed command taken off per m/s of measured speed over ``max_speed``)."""
+
+    wheel_radius: float = 0.1
+    track_width: float = 0.5
+    max_speed: float = 2.5
+    max_turn_rate: float = 3.0
+    heading_gain: float = 4.0
+    full_speed_force: float = 20.0
+    speed_hold_gain: float = 4.0
+
+    @property
+    def max_wheel_speed(self) -> float:
+        """Wheel angular speed (rad/s) that gives ``max_speed`` on a straight line."""
+        return self.max_speed / self.wheel_radius
 
 
 @dataclass(frozen=True)

@@ -60,7 +60,7 @@ class World:
         config=CFG,
         comms=COMMS,
         speed=2.5,
-        lock_ok=None,
+        lock_faulty=(),
         has_unit=None,
         seed=0,
     ):
@@ -77,7 +77,7 @@ class World:
         offsets = np.zeros(n) if offsets is None else offsets
         self.speed = np.full(n, speed) if np.isscalar(speed) else np.asarray(speed, float)
         self.has_unit = np.ones(n, bool) if has_unit is None else np.asarray(has_unit)
-        lock_ok = lock_ok or {}
+        self.lock_faulty = set(lock_faulty)  # robots whose target-lock unit is faulty
         self.robots = [
             TaskAllocator(
                 i,
@@ -86,7 +86,6 @@ class World:
                 np.random.default_rng(seed + 10 + i),
                 offsets[i],
                 communication_range=comms.range,
-                lock_ok=lock_ok.get(i),
             )
             for i in range(n)
         ]
@@ -120,6 +119,7 @@ class World:
                 int(self.types[i]),
                 bool(self.has_unit[i]),
                 targets=seen,
+                target_lock_ok=i not in self.lock_faulty,
             )
             out = planner.step(perception, inboxes[i], coverage=0.6, blocked=i in self.blocked)
             self.outputs.append(out)
@@ -294,10 +294,8 @@ def test_a_busy_swarm_never_commits_a_worker_to_two_managers():
 
 
 def test_lock_fault_on_an_allocated_task_is_a_communication_failure_and_is_reallocated():
-    faulty = {
-        1: lambda t, task_id, allocated: not allocated
-    }  # Table 19: cannot lock allocated tasks
-    w = World([sync_at(50, 50)], [(45, 50), (50, 56), (50, 95)], lock_ok=faulty)
+    # Table 19: robot 1 cannot lock onto tasks allocated to it
+    w = World([sync_at(50, 50)], [(45, 50), (50, 56), (50, 95)], lock_faulty={1})
     assert w.run(200.0, until=lambda w: w.roots_done())
     r1 = w.robots[1]
     assert r1.fitness.communication_failures == 1 and r1.stats["responses"] == 1

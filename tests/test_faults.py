@@ -56,13 +56,13 @@ class Trace:
 
     def on_tick(self, sim, tick):
         self.t.append(tick.time)
-        self.net.append([p.terms.net for p in sim.planners])
-        self.oaf.append([p.terms.oaf for p in sim.planners])
+        self.net.append([p.terms.net for p in sim.team.planners])
+        self.oaf.append([p.terms.oaf for p in sim.team.planners])
         self.contact.append(tick.state.chassis_contact.copy())
-        self.cf.append([p.fitness.communication_failures for p in sim.planners])
-        self.responses.append([p.stats["responses"] for p in sim.planners])
-        self.allocated.append([p.stats["allocated"] for p in sim.planners])
-        self.managed.append([p.stats["managed"] for p in sim.planners])
+        self.cf.append([p.fitness.communication_failures for p in sim.team.planners])
+        self.responses.append([p.stats["responses"] for p in sim.team.planners])
+        self.allocated.append([p.stats["allocated"] for p in sim.team.planners])
+        self.managed.append([p.stats["managed"] for p in sim.team.planners])
         p = tick.perceptions[0]
         rel = p.obstacle_points[:, :2] - p.position[:2]
         bearing = np.angle(np.exp(1j * (np.arctan2(rel[:, 1], rel[:, 0]) - p.yaw)))
@@ -298,7 +298,7 @@ def test_dead_obstacle_sensor_sector_causes_chassis_contacts_that_raise_oaf(blin
     onsets = contact_onsets(trace)
     assert len(onsets) >= 1
     assert onsets.min() > 40.0 and onsets.max() < 125.0
-    assert sim.planners[0].fitness.avoidance_failures == len(onsets)
+    assert sim.team.planners[0].fitness.avoidance_failures == len(onsets)
     # F_oaf jumps to F1 = 50 at each contact onset and pushes the fitness sum below zero
     at = np.searchsorted(trace.t, onsets[0])
     assert trace.oaf[at + 1, 0] == pytest.approx(TABLE6.avoidance_failure.F1, rel=0.01)
@@ -317,7 +317,7 @@ def test_excluded_robot_reenters_once_its_failure_fitness_decays_below_its_succe
     assert intervals and intervals[0][0] == pytest.approx(onsets[0] + sim.dt)
     first, end = intervals[-1]
     assert end < sim.time  # back to F_success − F_failure ≥ 0 before the run ended
-    assert sim.planners[0].can_allocate
+    assert sim.team.planners[0].can_allocate
     # the "confidence interval" (§6.5.3.2) outlasts the fault: F_oaf = 50·2^(−Δt/100) must fall
     # under F_success ≤ 30 (Table 6 bounds), at least 100·log2(50/30) = 74 s after the last failure
     last = onsets[onsets < end].max()

@@ -16,14 +16,8 @@ from pathlib import Path
 import pytest
 
 from experiments import runner
-from experiments.registry import (
-    Experiment,
-    Metric,
-    Part,
-    Scale,
-    all_experiments,
-    get_experiment,
-)
+from experiments.catalog import all_experiments, get_experiment
+from experiments.registry import Experiment, Metric, Part, Scale
 from experiments.runner import SweepError, command, run_sweep
 from experiments.studies.common import robots_mean
 from mjswarm.cli import build_parser

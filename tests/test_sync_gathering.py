@@ -46,6 +46,6 @@ def test_two_healthy_robots_complete_a_sync_task_with_no_failure(x, dynamics):
     summary = sim.tasks.summary()
     assert summary["completed_tasks"] == 1, "the sync task was not completed within 150 s"
     assert summary["per_robot_completed"] == [1, 1]
-    for planner in sim.planners:
+    for planner in sim.team.planners:
         assert planner.fitness.communication_failures == 0
         assert planner.fitness.avoidance_failures == 0

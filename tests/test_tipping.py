@@ -77,8 +77,8 @@ def test_a_tipped_robot_neither_bids_nor_is_acknowledged():
     _turn_over(sim, 180.0, 0.4)
     sim.run(2.0)
     assert sim.sensors.health.tipped.tolist() == [True, False]
-    assert not sim.planners[0].can_allocate
-    assert sim.planners[1].can_allocate
+    assert not sim.team.planners[0].can_allocate
+    assert sim.team.planners[1].can_allocate
 
 
 def test_tip_watch_needs_the_tilt_to_last_and_clears_when_upright_again():

@@ -152,7 +152,7 @@ def test_mujoco_differs_from_kinematic_only_when_the_welch_interval_excludes_zer
 
 
 def test_the_table_reads_only_registered_metrics_and_every_scale_names_every_study():
-    from experiments.registry import get_experiment
+    from experiments.catalog import get_experiment
 
     for row in ROWS:
         for s in samples(row):

@@ -23,14 +23,15 @@ The allocator learns about other robots only from messages.
 
 Failures it observes (fitness, §4.2.2.7): an allocated task it cannot lock onto or does not
 reach before the acknowledge expires is a communication failure (§6.5.3.1, §6.5.3.3); chassis
-contact is an obstacle avoidance failure (``FitnessTracker``). A target-lock fault plugs in as
-the ``lock_ok(time, task_id, allocated)`` predicate, without touching the protocol.
+contact is an obstacle avoidance failure (``FitnessTracker``). A target-lock fault reaches it
+as device health in the perception (``Perception.target_lock_ok``): its lock onto a task
+allocated to it fails, without touching the protocol.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,12 +54,7 @@ from mjswarm.messages import (
 from mjswarm.scenario import AllocationConfig
 from mjswarm.types import Perception, PlannerOutput, TargetDetection, TaskKind
 
-__all__ = ["TaskAllocator", "LockOk", "draw_clock_offsets"]
-
-LockOk = Callable[[float, int, bool], bool]
-"""``lock_ok(time, task_id, allocated) -> bool``: may the robot lock onto this (sub)task now?
-``allocated`` is True for a task given to it by auction (Table 19's fault), False for one it
-detected itself."""
+__all__ = ["TaskAllocator", "draw_clock_offsets"]
 
 _MISSING_TICKS = 2  # a task not sensed for this many ticks while at it is gone (done)
 _DONE_TOLERANCE = 0.5  # s: executing at least Λ − this when the task vanished counts as reached
@@ -127,7 +123,7 @@ class TaskAllocator:
 
     ``robot_id`` and ``primary_type`` identify the robot; ``clock_offset`` s is added to the
     simulation time to give its own clock; ``communication_range`` m is what its TRPs
-    advertise. ``lock_ok`` is the target-lock hook (see :data:`LockOk`).
+    advertise.
     """
 
     def __init__(
@@ -139,7 +135,6 @@ class TaskAllocator:
         clock_offset: float = 0.0,
         *,
         communication_range: float = math.inf,
-        lock_ok: LockOk | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.primary_type = primary_type
@@ -147,7 +142,6 @@ class TaskAllocator:
         self.rng = rng
         self.clock_offset = clock_offset
         self.communication_range = communication_range
-        self.lock_ok: LockOk = lock_ok or (lambda t, task_id, allocated: True)
         self.fitness = FitnessTracker(
             PRESETS[config.fitness], config.terms, config.avoidance_clear_time
         )
@@ -377,8 +371,8 @@ class TaskAllocator:
             return
         trp = self._trp
         self._sync[tap.manager_id] = tap.acknowledge_time - self.now  # Table 5 AcknowledgeTime sync
-        if not self.lock_ok(self.now, tap.source_id, True):
-            # §6.5.3.1: the robot cannot lock onto the task allocated to it
+        if not self.p.target_lock_ok:
+            # §6.5.3.1: the robot cannot lock onto the task allocated to it (Table 19)
             self.fitness.communication_failure(self.now)
             self._report(ReportStatus.ERROR, False)
             self._go_free()
@@ -474,9 +468,7 @@ class TaskAllocator:
                     > self.now - 2 * self.config.trp_expiration
                 ):
                     continue  # another manager is already gathering robots for it
-            if (best is None or d.distance < best.distance) and self.lock_ok(
-                self.now, d.task_id, False
-            ):
+            if best is None or d.distance < best.distance:
                 best = d
         return best
 

@@ -36,6 +36,8 @@ import numpy as np
 
 from experiments.registry import Experiment, Metric, Part, ReportKey, Scale, toml_value
 from experiments.studies.common import BEHAVIOR, DENSE, NAN, completion_log
+from mjswarm.allocation_metrics import convergence_time, cumulative_counts, fairness
+from mjswarm.paths import ROOT
 
 # Table 11 lists an obstacle map timeout of 300 s (TO_obs; the default would be 1.5·TO_cov = 600 s).
 TABLE11_MAPS = ("maps.obstacle_timeout=300.0",)
@@ -45,8 +47,6 @@ TABLE11_MAPS = ("maps.obstacle_timeout=300.0",)
 
 def fairness_metric(summary: dict[str, Any], sim: Any = None) -> float:
     """ρ of ``tasks.per_robot_completed`` (§6.5.1); NaN when no task was completed."""
-    from mjswarm.allocation_metrics import fairness
-
     counts = np.asarray(summary["tasks"]["per_robot_completed"], dtype=float)
     return fairness(counts) if counts.sum() > 0 else NAN
 
@@ -65,8 +65,6 @@ def min_share_of_mean(summary: dict[str, Any], sim: Any = None) -> float:
 
 def convergence(summary: dict[str, Any], sim: Any = None) -> float:
     """Time (s) from which every share stays within 0.05 of 1/N (§6.5.1.1); NaN if never."""
-    from mjswarm.allocation_metrics import convergence_time, cumulative_counts
-
     n = len(summary["robots"])
     times = np.arange(0.0, summary["sim_time_s"] + 1e-9, 10.0)
     t = convergence_time(times, cumulative_counts(completion_log(summary, sim), n, times))
@@ -216,8 +214,6 @@ FAULT_START = {"small": 400.0, "tiny": 0.2}
 def shifted_faults(base: str, start: float, length: float | None = None) -> str:
     """Override: the ``faults`` of scenario file ``base`` moved to begin at ``start`` s (and, if
     ``length`` is given, to last ``length`` s each)."""
-    from mjswarm.paths import ROOT
-
     specs = tomllib.loads((ROOT / base).read_text())["faults"]
     first = min(float(f["start"]) for f in specs)
     moved = []

@@ -54,7 +54,7 @@ def point_means(rows: list[dict[str, Any]]) -> dict[tuple[int, int, float], floa
 def fit_model(rows: list[dict[str, Any]], seed: int = 0):
     """(network, train keys, test keys, means) from finished rows; network None when there are
     fewer than 4 training points."""
-    from experiments.nnmodel import fit_network
+    from experiments.nnmodel import fit_network  # lazy: scipy.optimize, only when fitting
 
     means = point_means(rows)
     train = [k for k in means if k[0] in TRAIN_ROBOTS]

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from controllers.brain import Brain
 from experiments.registry import Axis, Experiment, Metric, Part, ReportKey, Scale
 from experiments.studies.common import (
     BEHAVIOR,
@@ -37,6 +38,7 @@ from experiments.studies.common import (
     robots_sum,
     summary_value,
 )
+from mjswarm.types import PlannerOutput
 
 SHAPES = ("rectangular", "partially_concave", "concave", "strongly_concave")
 FIGURES = {
@@ -67,8 +69,6 @@ class AllocatedTarget:
         self.task_id, self.position, self.arrive = task_id, np.asarray(position, float), arrive
 
     def step(self, perception: Any, inbox: Sequence, coverage: float, blocked: bool = False) -> Any:
-        from mjswarm.types import PlannerOutput
-
         near = float(np.linalg.norm(perception.position[:2] - self.position[:2])) < self.arrive
         return PlannerOutput(
             goal=self.position.copy(),
@@ -82,8 +82,6 @@ class AllocatedTarget:
 def allocated_target_brain(robot_id: int, scenario: Any, drive: Any, rng: np.random.Generator):
     """Controller factory: the behavior brain with the scenario's first (fixed) task, id 1,
     allocated to it."""
-    from controllers.brain import Brain
-
     x, y = scenario.tasks.specs[0].positions[0]
     planner = AllocatedTarget(1, np.array([x, y, 0.3]), scenario.allocation.arrive_distance)
     return Brain(robot_id, scenario, drive, rng, planner=planner)

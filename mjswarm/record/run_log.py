@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from controllers.maps import GridSpec
 from mjswarm.chunks import ChunkedArray, RaggedLog
+from mjswarm.grid import GridSpec
 from mjswarm.outputs import write_json_atomic, write_npz
 
 if TYPE_CHECKING:

@@ -170,9 +170,9 @@ class SceneRenderer:
         hud: bool = True,
         speed: float | None = None,
     ) -> None:
-        import mujoco
+        import mujoco  # only after prepare_gl chose MUJOCO_GL
 
-        from mjswarm.record.overlays import Overlays
+        from mjswarm.record.overlays import Overlays  # lazy: mujoco, after prepare_gl
 
         self._mj = mujoco
         self.hud, self.speed = hud, speed
@@ -266,7 +266,7 @@ class SceneRenderer:
         )
 
     def _tags(self, scn, states: list[str]) -> tuple[RobotTag, ...]:
-        from mjswarm.record.overlays import project, screen_scale
+        from mjswarm.record.overlays import project, screen_scale  # lazy: mujoco (see above)
 
         ov = self.overlays
         centers = ov.marker_center

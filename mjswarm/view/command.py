@@ -16,6 +16,9 @@ import argparse
 import os
 import sys
 
+from mjswarm.cli_options import add_set_option
+from mjswarm.scenario import load_scenario
+
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 DESCRIPTION = (
@@ -43,8 +46,6 @@ def _speed(text: str) -> float:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from mjswarm.cli import add_set_option
-
     p.add_argument(
         "scenario", nargs="?", help="scenario TOML file (default: the embedded Table 11 scenario)"
     )
@@ -62,14 +63,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
+    # lazy: these load mujoco, which `mjswarm` must not import before a subcommand picks MUJOCO_GL
     from mjswarm.view.live import ViewError, run_live, window_problem
 
     problem = window_problem()  # before the scenario is built: the answer comes at once
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    from mjswarm.scenario import load_scenario
-    from mjswarm.sim import Simulation
+    from mjswarm.sim import Simulation  # lazy: mujoco (see above)
 
     scenario = load_scenario(args.scenario, list(args.overrides))
     sim = Simulation(scenario)

@@ -72,7 +72,8 @@ class _TurningSwarm:
 
     def step(self, perceptions, inboxes):
         self.ticks += 1
-        return [c.step(p, box) for c, p, box in zip(self.controllers, perceptions, inboxes)]
+        robots = zip(self.controllers, perceptions, inboxes, strict=True)
+        return [c.step(p, box) for c, p, box in robots]
 
 
 @pytest.fixture

@@ -21,6 +21,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from mjswarm.controller_registry import RobotControllerFactory
+
 __all__ = [
     "Axis",
     "Part",
@@ -154,7 +156,6 @@ class Point:
 DerivedFn = Callable[[list[dict[str, Any]]], dict[str, tuple[float | None, float | None]]]
 FigureFn = Callable[["Experiment", dict[str, list[dict[str, Any]]], Any], list[tuple[str, str]]]
 StopFn = Callable[[Any], bool]  # (Simulation) -> True once the run has what its metrics need
-ControllerFactory = Callable[..., Any]  # (robot id, Scenario, DiffDriveParams, Generator) -> brain
 
 
 @dataclass(frozen=True)
@@ -182,7 +183,7 @@ class Experiment:
     figures: FigureFn | None = None
     stop_when: StopFn | None = None
     stop_check_s: float = 10.0
-    controller: ControllerFactory | None = None
+    controller: RobotControllerFactory | None = None
 
     def scale(self, name: str) -> Scale:
         if name not in self.scales:

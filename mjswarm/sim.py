@@ -132,7 +132,7 @@ class Simulation:
             self.streams,
             controller_factory,
         )
-        self.team: SwarmController = make_controller(setup)
+        self.team: SwarmController = make_controller(setup)  # all robots, stepped together
         self.controllers = self.team.controllers  # per robot (recorders look into them)
         self.recorders = list(recorders)
         self.dt = 1.0 / scenario.run.control_hz

@@ -34,15 +34,14 @@ from collections.abc import Sequence
 from functools import cache
 from typing import Any
 
-import mujoco
 import numpy as np
 
-import mjswarm.sim
-from mjswarm.kinematic import KinematicBackend
 from mjswarm.scenario import ObstaclesConfig, ObstacleSpec, default_scenario
-from mjswarm.sim import Simulation
 from mjswarm.sweep_bench import format_sweep, sweep_case
 from mjswarm.world.obstacles import generate_obstacles
+
+# mujoco and the modules that load it (mjswarm.sim, mjswarm.kinematic) are imported where used:
+# `mjswarm` imports this module to build its parser, before `run --video` picks MUJOCO_GL.
 
 BENCH_DENSITY = 0.105  # thesis §6.5.1.2 obstacle density
 BENCH_OBSTACLE_SEED = 7
@@ -113,6 +112,8 @@ def _raw_times(sim, seconds: float) -> tuple[float, float]:
     m = copy.copy(sim.model)
     wheel = 0.5 * sim.drive.max_wheel_speed
     if sim.scenario.run.dynamics == "kinematic":
+        from mjswarm.kinematic import KinematicBackend  # lazy: mujoco (see the imports)
+
         backend = KinematicBackend(sim.world, m)
         backend.set_wheels(np.full((sim.n, 2), wheel))
         ticks = int(round(seconds * sim.scenario.run.control_hz))
@@ -120,6 +121,8 @@ def _raw_times(sim, seconds: float) -> tuple[float, float]:
         for _ in range(ticks):
             backend.advance(sim.substeps)
         return time.perf_counter() - t0, time.process_time() - c0
+    import mujoco
+
     d = mujoco.MjData(m)
     d.qpos[:] = sim.data.qpos
     d.ctrl[sim.backend.act] = wheel
@@ -139,6 +142,8 @@ class _ProcessClock:
 
 
 def _phases_in_cpu_time() -> None:
+    import mjswarm.sim  # lazy: mujoco (see the imports)
+
     mjswarm.sim.time = _ProcessClock
 
 
@@ -149,6 +154,8 @@ def _case(
     controller: str = BENCH_CONTROLLER,
     profile: str | None = None,
 ) -> dict[str, Any]:
+    from mjswarm.sim import Simulation  # lazy: mujoco (see the imports)
+
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     scenario = bench_scenario(robots, seconds, dynamics, controller)

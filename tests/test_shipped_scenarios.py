@@ -57,7 +57,7 @@ class FaultProbe:
                 "faulty": sim.faulty.copy(),
                 "speed_scale": sim.backend.speed_scale.copy(),
                 "range_scale": sim.sensors.health.obstacle_range_scale.copy(),
-                "lock_blocked": sim.faults._lock_blocked.copy(),
+                "lock_blocked": ~sim.sensors.health.target_lock_ok,
             }
 
     def on_end(self, sim, result) -> None:

@@ -26,8 +26,8 @@ from collections.abc import Sequence
 
 from controllers.behaviors.base import BehaviorOutput, PerceptionBehavior
 from controllers.brain import HALT, Brain
-from controllers.lowlevel import DiffDriveParams, wheel_commands
-from mjswarm.types import ControlOutput, Perception, WheelCommand
+from controllers.lowlevel import wheel_commands
+from mjswarm.types import ControlOutput, DiffDriveParams, Perception, WheelCommand
 
 
 class Swarm:

@@ -14,13 +14,14 @@ experiment may stop a run early (``stop_when``, e.g. once no task is left), chec
 
 from __future__ import annotations
 
-import functools
 import itertools
 import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+from mjswarm.controller_registry import RobotControllerFactory
 
 __all__ = [
     "Axis",
@@ -30,8 +31,6 @@ __all__ = [
     "ReportKey",
     "Experiment",
     "Point",
-    "all_experiments",
-    "get_experiment",
     "SCALES",
 ]
 
@@ -157,7 +156,6 @@ class Point:
 DerivedFn = Callable[[list[dict[str, Any]]], dict[str, tuple[float | None, float | None]]]
 FigureFn = Callable[["Experiment", dict[str, list[dict[str, Any]]], Any], list[tuple[str, str]]]
 StopFn = Callable[[Any], bool]  # (Simulation) -> True once the run has what its metrics need
-ControllerFactory = Callable[..., Any]  # (robot id, Scenario, DiffDriveParams, Generator) -> brain
 
 
 @dataclass(frozen=True)
@@ -185,7 +183,7 @@ class Experiment:
     figures: FigureFn | None = None
     stop_when: StopFn | None = None
     stop_check_s: float = 10.0
-    controller: ControllerFactory | None = None
+    controller: RobotControllerFactory | None = None
 
     def scale(self, name: str) -> Scale:
         if name not in self.scales:
@@ -229,38 +227,6 @@ class Experiment:
     def overrides_at(self, scale: str) -> tuple[str, ...]:
         """Experiment-wide overrides at ``scale`` (base overrides, then the scale's)."""
         return self.overrides + self.scale(scale).overrides
-
-
-# -- the catalogue ----------------------------------------------------------------------------
-
-
-@functools.cache
-def all_experiments() -> dict[str, Experiment]:
-    """Every registered experiment by name (the studies of thesis chapter 6, and ``smoke``)."""
-    from experiments.studies import allocation, comm_range, coverage, motion, smoke, target_reaching
-
-    exps: list[Experiment] = [
-        smoke.SMOKE,
-        *motion.EXPERIMENTS,
-        *coverage.EXPERIMENTS,
-        *target_reaching.EXPERIMENTS,
-        comm_range.COMM_RANGE,
-        *allocation.EXPERIMENTS,
-    ]
-    out: dict[str, Experiment] = {}
-    for exp in exps:
-        if exp.name in out:
-            raise ValueError(f"experiment {exp.name!r} registered twice")
-        out[exp.name] = exp
-    return out
-
-
-def get_experiment(name: str) -> Experiment:
-    """The experiment called ``name``; KeyError naming the known ones otherwise."""
-    exps = all_experiments()
-    if name not in exps:
-        raise KeyError(f"no experiment {name!r} (known: {', '.join(sorted(exps))})")
-    return exps[name]
 
 
 def finite(x: float) -> bool:

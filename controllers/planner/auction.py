@@ -20,8 +20,9 @@ The allocator learns about other robots only from messages.
 
 Failures it observes (fitness, §4.2.2.7): an allocated task it cannot lock onto or does not
 reach before the acknowledge expires is a communication failure (§6.5.3.1, §6.5.3.3); chassis
-contact is an obstacle avoidance failure (``FitnessTracker``). A target-lock fault plugs in as
-the ``lock_ok(time, task_id, allocated)`` predicate, without touching the protocol.
+contact is an obstacle avoidance failure (``FitnessTracker``). A target-lock fault reaches it
+as device health in the perception (``Perception.target_lock_ok``): its lock onto a task
+allocated to it fails, without touching the protocol.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from collections.abc import Callable, Sequence
 from controllers.planner.roles import candidate, free, manager, solo, worker
 from controllers.planner.roles.lock import track
 from controllers.planner.roles.output import planner_output
-from controllers.planner.roles.robot import AuctionRobot, LockOk, draw_clock_offsets
+from controllers.planner.roles.robot import AuctionRobot, draw_clock_offsets
 from controllers.planner.roles.state import Phase, Role
 from mjswarm.messages import (
     ExecuteCommandPacket,
@@ -45,7 +46,7 @@ from mjswarm.messages import (
 )
 from mjswarm.types import Perception, PlannerOutput
 
-__all__ = ["TaskAllocator", "LockOk", "Role", "Phase", "draw_clock_offsets"]
+__all__ = ["TaskAllocator", "Role", "Phase", "draw_clock_offsets"]
 
 _ROBOT_TOUCH = 1.2  # m: a bump with a detected robot this close is a robot contact
 
@@ -91,8 +92,8 @@ class TaskAllocator(AuctionRobot):
     """One robot's task planner: fitness bookkeeping plus the auction of §4.2.2.
 
     Constructed as :class:`~controllers.planner.roles.robot.AuctionRobot` (``robot_id``,
-    ``primary_type``, ``config``, ``rng``, ``clock_offset`` s, ``communication_range`` m,
-    ``lock_ok``); ``stats``, ``terms`` and ``fitness`` are read by the simulator.
+    ``primary_type``, ``config``, ``rng``, ``clock_offset`` s, ``communication_range`` m);
+    ``stats``, ``terms`` and ``fitness`` are read by the simulator's observer.
     """
 
     def step(

@@ -111,7 +111,7 @@ def on_acknowledge(r: AuctionRobot, tap: TaskAcknowledgePacket) -> None:
         return
     # Table 5 AcknowledgeTime sync
     r.auction.market.sync[tap.manager_id] = tap.acknowledge_time - r.now
-    if not r.lock_ok(r.now, tap.source_id, True):
+    if not r.p.target_lock_ok:
         # §6.5.3.1: the robot cannot lock onto the task allocated to it
         r.fitness.communication_failure(r.now)
         # the subtask it was given (a spare one differs from the one its TRP asked for)

@@ -88,6 +88,6 @@ def choose_target(r: AuctionRobot) -> TargetDetection | None:
                 continue
             if market.heard.get(d.root_id, -math.inf) > r.now - 2 * r.config.trp_expiration:
                 continue  # another manager is already gathering robots for it
-        if (best is None or d.distance < best.distance) and r.lock_ok(r.now, d.task_id, False):
+        if best is None or d.distance < best.distance:
             best = d
     return best

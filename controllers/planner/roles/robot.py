@@ -9,7 +9,7 @@ clock conversion, the right to take part in allocation, and the way back to free
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -19,12 +19,7 @@ from mjswarm.messages import Message, Packet, make_message
 from mjswarm.scenario import AllocationConfig
 from mjswarm.types import Perception, PlannerOutput, TargetDetection
 
-__all__ = ["AuctionRobot", "LockOk", "EPS", "SILENCE_REPORTS", "draw_clock_offsets", "dist"]
-
-LockOk = Callable[[float, int, bool], bool]
-"""``lock_ok(time, task_id, allocated) -> bool``: may the robot lock onto this (sub)task now?
-``allocated`` is True for a task given to it by auction (Table 19's fault), False for one it
-detected itself."""
+__all__ = ["AuctionRobot", "EPS", "SILENCE_REPORTS", "draw_clock_offsets", "dist"]
 
 EPS = 1e-6  # s: clock comparisons tolerate float round-off of summed ticks
 SILENCE_REPORTS = 5  # a worker unheard for this many report periods is lost; an orphan gives up
@@ -44,8 +39,8 @@ def dist(a: Sequence[float], b: Sequence[float]) -> float:
 class AuctionRobot:
     """One robot in the auction. ``robot_id`` and ``primary_type`` identify it;
     ``clock_offset`` s is added to the simulation time to give its own clock;
-    ``communication_range`` m is what its TRPs advertise; ``lock_ok`` is the target-lock hook
-    (see :data:`LockOk`). ``stats`` counts tasks managed, allocated (acknowledged as worker),
+    ``communication_range`` m is what its TRPs advertise; a target-lock fault arrives as
+    ``Perception.target_lock_ok``. ``stats`` counts tasks managed, allocated (acknowledged as worker),
     executed, responses sent and releases received.
 
     Per tick (set by the allocator's step): ``now`` (own clock, s), ``p`` the perception,
@@ -62,7 +57,6 @@ class AuctionRobot:
         clock_offset: float = 0.0,
         *,
         communication_range: float = math.inf,
-        lock_ok: LockOk | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.primary_type = primary_type
@@ -70,7 +64,6 @@ class AuctionRobot:
         self.rng = rng
         self.clock_offset = clock_offset
         self.communication_range = communication_range
-        self.lock_ok: LockOk = lock_ok or (lambda t, task_id, allocated: True)
         self.fitness = FitnessTracker(
             PRESETS[config.fitness], config.terms, config.avoidance_clear_time
         )

@@ -40,6 +40,8 @@ BENCH_DENSITY = 0.105  # thesis §6.5.1.2 obstacle density
 BENCH_OBSTACLE_SEED = 7
 DEFAULT_ROBOTS = (5, 50, 200, 1000)
 DEFAULT_DYNAMICS = ("mujoco", "kinematic")
+# --fixed-density: robots per m² of 1,000 robots in the thesis's 100 × 100 m region
+BENCH_ROBOTS_PER_M2 = 0.1
 # The controller every robot runs: "behavior" is the scenario's real brain (controllers/brain.py:
 # behaviors, coordination, auction); "waypoint" drives random waypoints (no brain cost).
 BENCH_CONTROLLER = "behavior"
@@ -78,13 +80,22 @@ def bench_obstacles(
     )
 
 
+def fixed_density_size(robots: int) -> float:
+    """Side (m) of the square region that holds ``robots`` robots at BENCH_ROBOTS_PER_M2."""
+    return math.sqrt(robots / BENCH_ROBOTS_PER_M2)
+
+
 def bench_scenario(
-    robots: int, seconds: float, dynamics: str = "mujoco", controller: str = BENCH_CONTROLLER
+    robots: int,
+    seconds: float,
+    dynamics: str = "mujoco",
+    controller: str = BENCH_CONTROLLER,
+    size: float | None = None,
 ):
     """The benchmark world: the default scenario (Table 11 tasks, allocation, communication) in
-    the thesis 100 × 100 m region with walls and the fixed 10.5 % obstacle field, ``robots``
-    robots at random obstacle-free starts, ``seconds`` s long, every robot running
-    ``controller``."""
+    the thesis 100 × 100 m region (or ``size`` × ``size`` m) with walls and the fixed 10.5 %
+    obstacle field generated for it, ``robots`` robots at random obstacle-free starts,
+    ``seconds`` s long, every robot running ``controller``."""
     from mjswarm.scenario import default_scenario
 
     sc = default_scenario(
@@ -95,6 +106,7 @@ def bench_scenario(
             f"run.dynamics='{dynamics}'",
             "run.seed=1",
             f"controller.name='{controller}'",
+            *([f"world.size={size!r}"] if size is not None else []),
         ]
     )
     items = bench_obstacles(sc.world.size)
@@ -158,15 +170,18 @@ def _case(
     dynamics: str,
     controller: str = BENCH_CONTROLLER,
     profile: str | None = None,
+    fixed_density: bool = False,
 ) -> dict[str, Any]:
     from mjswarm.sim import Simulation
 
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    scenario = bench_scenario(robots, seconds, dynamics, controller)
+    size = fixed_density_size(robots) if fixed_density else None
+    scenario = bench_scenario(robots, seconds, dynamics, controller, size)
     factory = _wander_factory if controller == "waypoint" else None
     sim = Simulation(scenario, controller_factory=factory, trajectory_stride=10)
     build_s = time.perf_counter() - t0
+    build_rss_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     raw_wall, raw_cpu = _raw_times(sim, seconds)
     _phases_in_cpu_time()
     t0, cpu0 = time.perf_counter(), time.process_time()
@@ -203,6 +218,10 @@ def _case(
         "wall_s_per_tick": full_wall / ticks,
         "cpu_s_per_tick": cpu / ticks,
         "build_s": build_s,
+        "world_s": sim.setup_time["world"],
+        "compile_s": sim.setup_time["compile"],
+        "world_size_m": scenario.world.size,
+        "build_peak_rss_mb": build_rss_kb / 1024.0,
         "collisions": int(np.sum(sim.backend.collisions)),
         "peak_rss_mb": rss_kb / 1024.0,
         "load_average": [load0, os.getloadavg()[0]],  # 1-min load at start and end (others' work)
@@ -259,10 +278,12 @@ def run_bench(
     dynamics: Sequence[str] = ("mujoco",),
     profile_dir: str | None = None,
     controller: str = BENCH_CONTROLLER,
+    fixed_density: bool = False,
 ) -> dict[str, Any]:
     """Run every case in its own single-threaded process; returns
     ``{"machine": ..., "cases": [...], "scaling_exponent": {dynamics: slope}}``. With
-    ``profile_dir``, each case's full loop is profiled to ``{dir}/{dynamics}-{robots}.prof``."""
+    ``profile_dir``, each case's full loop is profiled to ``{dir}/{dynamics}-{robots}.prof``;
+    with ``fixed_density``, each case's region grows with its swarm (``fixed_density_size``)."""
     for var in _ONE_THREAD:
         os.environ.setdefault(var, "1")
     ctx = mp.get_context("spawn")
@@ -271,7 +292,7 @@ def run_bench(
         for n in robot_counts:
             prof = os.path.join(profile_dir, f"{dyn}-{n}.prof") if profile_dir else None
             with ctx.Pool(1) as pool:
-                cases.append(pool.apply(_case, (n, seconds, dyn, controller, prof)))
+                cases.append(pool.apply(_case, (n, seconds, dyn, controller, prof, fixed_density)))
     import mujoco
 
     return {
@@ -293,7 +314,8 @@ def format_table(report: dict[str, Any]) -> str:
     robot per tick, wall-clock phases)."""
     head = (
         f"{'robots':>6} {'dyn':>9} {'r-s/wall-s':>10} {'r-s/cpu-s':>9} {'raw/cpu-s':>9} "
-        f"{'full/raw':>8} {'sense':>7} {'decide':>7} {'move':>7} {'RT x':>6} {'RSS MB':>6}"
+        f"{'full/raw':>8} {'sense':>7} {'decide':>7} {'move':>7} {'RT x':>6} {'RSS MB':>6} "
+        f"{'world s':>7} {'comp. s':>7}"
     )
     rows = [head]
     for c in report["cases"]:
@@ -302,7 +324,8 @@ def format_table(report: dict[str, Any]) -> str:
             f"{c['robot_seconds_per_cpu_second'] or 0:>9.0f} "
             f"{c['raw_robot_seconds_per_cpu_second'] or 0:>9.0f} {c['overhead_ratio_cpu'] or 0:>8.2f} "
             f"{c['sense_us_per_robot_tick']:>7.1f} {c['decide_us_per_robot_tick']:>7.1f} "
-            f"{c['move_us_per_robot_tick']:>7.1f} {c['real_time_factor']:>6.2f} {c['peak_rss_mb']:>6.0f}"
+            f"{c['move_us_per_robot_tick']:>7.1f} {c['real_time_factor']:>6.2f} {c['peak_rss_mb']:>6.0f} "
+            f"{c['world_s']:>7.1f} {c['compile_s']:>7.1f}"
         )
         if c.get("mujoco_only_robot_seconds_per_second"):
             calls = c["mujoco_calls_us_per_robot_tick"]
@@ -347,6 +370,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--sweep-seconds", type=float, default=60.0, help="simulated seconds per sweep run"
     )
     p.add_argument("--sweep-workers", type=int, default=2, help="workers of the parallel sweep")
+    p.add_argument(
+        "--fixed-density",
+        action="store_true",
+        help=f"grow each case's region with its swarm: {BENCH_ROBOTS_PER_M2:g} robots per m² "
+        "(1,000 robots in 100 × 100 m), the 10.5 %% obstacle field generated for that size",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument(
         "--profile-dir",
@@ -373,7 +402,14 @@ def main(args: argparse.Namespace) -> int:
         return 0
     if args.profile_dir:
         os.makedirs(args.profile_dir, exist_ok=True)
-    report = run_bench(args.robots, args.seconds, args.dynamics, args.profile_dir, args.controller)
+    report = run_bench(
+        args.robots,
+        args.seconds,
+        args.dynamics,
+        args.profile_dir,
+        args.controller,
+        args.fixed_density,
+    )
     print(json.dumps(report, indent=2) if args.json else format_table(report))
     return 0
 

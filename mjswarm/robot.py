@@ -1,13 +1,21 @@
 """The differential-drive robot model and how it is attached to the arena (thesis §3.1).
 
-Each robot is a copy of ``models/robots/diffdrive.xml`` attached with its own name scope
-``robot{i}/`` and a free joint. Its role is its primary sensor type; it may or may not carry a
+Each robot is a copy of ``models/robots/diffdrive.xml`` with its own name scope ``robot{i}/``
+and a free joint. Its role is its primary sensor type; it may or may not carry a
 communication unit.
+
+The swarm is attached in bulk (``attach_robots``): ``dm_control.mjcf`` scopes the model once
+(``robot_template``) and every robot is that text with its own name, pose and colour. Attaching
+each robot through ``dm_control`` cost ~0.1 s per robot and grew with the swarm (a 2,000-robot
+world took about a minute before MuJoCo saw it, BENCHMARKS.md).
 """
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from dm_control import mjcf
@@ -71,19 +79,106 @@ def robot_mjcf(spec: RobotSpec, max_speed: float) -> mjcf.RootElement:
     return root
 
 
-def attach_robot(
-    arena: mjcf.RootElement, spec: RobotSpec, ground: float, normal: np.ndarray, max_speed: float
-) -> mjcf.Element:
-    """Attach a robot standing on the terrain at (x, y) — ground height ``ground`` m, unit
-    surface normal ``normal`` (3,) — with heading ``yaw`` and a free joint; returns the frame.
-    The chassis z axis is the normal and the axle one wheel radius off the surface (plus 5 mm),
-    so a robot on a slope starts at rest instead of falling onto it."""
-    frame = arena.attach(robot_mjcf(spec, max_speed))
-    quat, _, _ = standing_frames(np.asarray(normal, dtype=float)[None], np.array([spec.yaw]))
-    frame.pos = (spec.x, spec.y, ground + (AXLE_HEIGHT + 0.005) / float(normal[2]))
-    frame.quat = tuple(quat[0])
+# The default classes every robot's elements use (class names are not part of a compiled model,
+# so one set serves the whole swarm; one set per robot made MuJoCo's class lookup grow with it).
+ROBOT_CLASS = "robot/"
+_SCOPE = "robot0"  # the name scope of the template robot, replaced by each robot's own
+
+
+@dataclass(frozen=True)
+class RobotTemplate:
+    """One robot's MJCF as text, scoped by ``dm_control.mjcf`` as an attached ``robot0``:
+    ``defaults`` the default classes (one ``<default class="robot/">`` for the whole swarm),
+    ``body`` the root body with its free joint and ``actuators`` the two wheel actuators, both
+    ``str.format`` templates of ``name`` (the scope, ``robot{i}``), and ``body`` also of ``pos``
+    (x y z m), ``quat`` (w x y z) and ``rgba`` (the chassis colour)."""
+
+    defaults: str
+    body: str
+    actuators: str
+
+
+@lru_cache(maxsize=4)
+def robot_template(max_speed: float) -> RobotTemplate:
+    """The template of a robot whose wheel-speed range is set for ``max_speed`` (m/s)."""
+    arena = mjcf.RootElement(model="robots")
+    frame = arena.attach(robot_mjcf(RobotSpec(0, 0.0, 0.0, 0.0, 0, False), max_speed))
+    frame.pos, frame.quat = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)
     frame.add("freejoint")
-    return frame
+    doc = ET.fromstring(arena.to_xml_string())
+    defaults = doc.find(f"default/default[@class='{_SCOPE}/']")
+    body = doc.find(f"worldbody/body[@name='{_SCOPE}/']")
+    actuators = list(doc.find("actuator"))
+    parts = [defaults, body, *actuators]
+    text = "".join(ET.tostring(e, encoding="unicode") for e in parts)
+    if "{" in text or "}" in text:
+        raise ValueError("the robot model's MJCF has braces; it cannot be a str.format template")
+    for part in parts:
+        for el in part.iter():
+            cls = el.get("class")
+            if cls is not None and cls.startswith(f"{_SCOPE}/"):
+                el.set("class", ROBOT_CLASS + cls[len(_SCOPE) + 1 :])
+    body.set("pos", "{pos}")
+    body.set("quat", "{quat}")
+    body.find(f".//geom[@name='{_SCOPE}/chassis']").set("rgba", "{rgba}")
+
+    def scoped(elements: list[ET.Element]) -> str:
+        text = "".join(ET.tostring(e, encoding="unicode") for e in elements)
+        return text.replace(f"{_SCOPE}/", "{name}/")
+
+    return RobotTemplate(
+        ET.tostring(defaults, encoding="unicode"), scoped([body]), scoped(actuators)
+    )
+
+
+def _numbers(values: np.ndarray) -> str:
+    """MJCF text of a float vector: each value written so that it reads back bit for bit."""
+    return " ".join(repr(v) for v in np.asarray(values, dtype=float).tolist())
+
+
+def attach_robots(
+    doc: ET.Element,
+    robots: Sequence[RobotSpec],
+    ground: np.ndarray,
+    normal: np.ndarray,
+    max_speed: float,
+    at: int,
+) -> None:
+    """Attach ``robots`` to the MJCF document ``doc`` (an ``ET`` tree of a ``<mujoco>`` model),
+    each standing on the terrain at its (x, y) — ground heights ``ground`` (n,) m, unit surface
+    normals ``normal`` (n, 3) — with its heading and a free joint: their bodies go into
+    ``<worldbody>`` at child index ``at``, their actuators at the end of ``<actuator>``, the
+    default classes once into ``<default>``. The chassis z axis is the normal and the axle one
+    wheel radius off the surface (plus 5 mm), so a robot on a slope starts at rest instead of
+    falling onto it."""
+    if not robots:
+        return
+    tpl = robot_template(max_speed)
+    normal = np.asarray(normal, dtype=float).reshape(len(robots), 3)
+    ground = np.asarray(ground, dtype=float).reshape(len(robots))
+    quat, _, _ = standing_frames(normal, np.array([r.yaw for r in robots], dtype=float))
+    z = ground + (AXLE_HEIGHT + 0.005) / normal[:, 2]
+    rgba = [_numbers(c) for c in ROLE_RGBA]
+    bodies = "".join(
+        tpl.body.format(
+            name=r.name,
+            pos=_numbers([r.x, r.y, z[i]]),
+            quat=_numbers(quat[i]),
+            rgba=rgba[r.primary_type % len(ROLE_RGBA)],
+        )
+        for i, r in enumerate(robots)
+    )
+    actuators = "".join(tpl.actuators.format(name=r.name) for r in robots)
+    _child(doc, "default").append(ET.fromstring(tpl.defaults))
+    world = _child(doc, "worldbody")
+    world[at:at] = list(ET.fromstring(f"<worldbody>{bodies}</worldbody>"))
+    _child(doc, "actuator").extend(ET.fromstring(f"<actuator>{actuators}</actuator>"))
+
+
+def _child(doc: ET.Element, tag: str) -> ET.Element:
+    """``doc``'s child element ``tag``, added at the end if it has none."""
+    found = doc.find(tag)
+    return found if found is not None else ET.SubElement(doc, tag)
 
 
 def standing_frames(

@@ -106,15 +106,19 @@ class Simulation:
         scenario = with_robot_limits(scenario)  # e.g. the slope limit the robot really has
         self.scenario = scenario
         self.streams = SeedStreams(scenario.run.seed)
+        t0 = time.perf_counter()
         self.world: World = build_world(
             scenario, self.streams, leaf_count(scenario.tasks.specs), terrain=terrain
         )
+        t1 = time.perf_counter()
         if scenario.run.dynamics == "kinematic":  # the thesis's own model (§5.1)
             from mjswarm.kinematic import KinematicBackend
 
             self.backend = KinematicBackend(self.world)
         else:
             self.backend = MujocoBackend(self.world)
+        # s: building the MJCF world, compiling it (with the backend's set-up)
+        self.setup_time = {"world": t1 - t0, "compile": time.perf_counter() - t1}
         self.model, self.data = self.backend.model, self.backend.data
         n = len(self.world.robots)
         self.n = n

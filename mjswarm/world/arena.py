@@ -5,6 +5,7 @@ walls, robots (each in its own name scope) and task-source markers (mocap, non-c
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 import mujoco
@@ -12,7 +13,7 @@ import numpy as np
 from dm_control import mjcf
 
 from mjswarm.progress import slow_note
-from mjswarm.robot import CHASSIS_RADIUS, RobotSpec, attach_robot
+from mjswarm.robot import CHASSIS_RADIUS, RobotSpec, attach_robots
 from mjswarm.robot_limits import robot_slope_limits
 from mjswarm.scenario import Scenario, ScenarioError
 from mjswarm.scenario_limits import MAX_ELEVATION
@@ -23,6 +24,17 @@ from mjswarm.world.mesh_placement import MeshPlacement
 from mjswarm.world.terrain import Terrain, TerrainError
 
 MARKER_HIDDEN_Z = -50.0  # parked markers sit out of sight under the world
+# MuJoCo's arena (contacts, constraints, scratch stack) per MjData: left to MuJoCo, its size
+# grows with the square of the degrees of freedom (3 GB at 1,000 robots; at 5,000 it could not
+# be allocated). A robot on the ground uses ~MEMORY_USE_PER_ROBOT of it (BENCHMARKS.md).
+MEMORY_BASE_MB = 16
+MEMORY_PER_ROBOT_KB = 64
+
+
+def arena_memory(robots: int) -> str:
+    """MJCF ``<size memory>`` for a world of ``robots`` robots: MEMORY_BASE_MB plus
+    MEMORY_PER_ROBOT_KB per robot."""
+    return f"{MEMORY_BASE_MB * 1024 + MEMORY_PER_ROBOT_KB * robots}K"
 
 
 @dataclass(frozen=True)
@@ -139,24 +151,74 @@ def _start_positions(
             )
         _check_standable(scenario, terrain, pts, "swarm.start")
         return pts
-    # random: uniform, obstacle-free, standable, at least 2 robot radii apart
+    return _random_starts(scenario, rng, prims, terrain)
+
+
+START_BLOCK = 1024  # random start candidates judged at once (obstacle and slope tests)
+
+
+def _random_starts(
+    scenario: Scenario, rng: np.random.Generator, prims: list, terrain: Terrain
+) -> np.ndarray:
+    """``swarm.count`` start points (n, 2) m drawn uniformly in [1, size − 1]², each one
+    obstacle-free (CHASSIS_RADIUS + 0.3 m clear), standable and at least 4 chassis radii from
+    every point taken before it; at most 200 draws per robot.
+
+    Candidates are drawn two numbers each, as one at a time would draw them, and judged in
+    blocks of START_BLOCK; nearby starts are found through a grid of cells one spacing wide, so
+    the cost grows with the swarm, not its square. ``rng`` is left where drawing exactly the
+    candidates used would have left it."""
+    n = scenario.swarm.count
+    s = scenario.world.size
+    draws = 200 * n
     limit = np.radians(robot_slope_limits().climb)
+    gap = 4 * CHASSIS_RADIUS
+    sloped = terrain.zmax > terrain.zmin
+    state = rng.bit_generator.state
+    cells: dict[tuple[int, int], list[int]] = {}
     pts: list[np.ndarray] = []
-    steep = 0
-    for _ in range(200 * n):
-        p = rng.uniform(1.0, s - 1.0, size=2)
-        if prims and obstacle_lib.occupied(prims, p[None], margin=CHASSIS_RADIUS + 0.3)[0]:
-            continue
-        if terrain.zmax > terrain.zmin and terrain.slope(p[0], p[1]) > limit:
-            steep += 1
-            continue
-        if pts and np.min(np.linalg.norm(np.asarray(pts) - p, axis=1)) < 4 * CHASSIS_RADIUS:
-            continue
-        pts.append(p)
-        if len(pts) == n:
-            return np.asarray(pts)
+    used = steep = 0
+    while used < draws and len(pts) < n:
+        cand = rng.uniform(1.0, s - 1.0, size=(min(START_BLOCK, draws - used), 2))
+        free = (
+            ~obstacle_lib.occupied(prims, cand, margin=CHASSIS_RADIUS + 0.3)
+            if prims
+            else np.ones(len(cand), dtype=bool)
+        )
+        steeper = (
+            np.atleast_1d(terrain.slope(cand[:, 0], cand[:, 1])) > limit
+            if sloped
+            else np.zeros(len(cand), dtype=bool)
+        )
+        for j, p in enumerate(cand):
+            used += 1
+            if not free[j]:
+                continue
+            if steeper[j]:
+                steep += 1
+                continue
+            ci, cj = int(p[0] // gap), int(p[1] // gap)
+            near = [
+                k
+                for di in (-1, 0, 1)
+                for dj in (-1, 0, 1)
+                for k in cells.get((ci + di, cj + dj), ())
+            ]
+            if (
+                near
+                and np.min(np.linalg.norm(np.asarray([pts[k] for k in near]) - p, axis=1)) < gap
+            ):
+                continue
+            cells.setdefault((ci, cj), []).append(len(pts))
+            pts.append(p)
+            if len(pts) == n:
+                break
+    rng.bit_generator.state = state
+    rng.uniform(1.0, s - 1.0, size=(used, 2))  # the draws one candidate at a time would take
+    if len(pts) == n:
+        return np.asarray(pts)
     why = (
-        f" ({steep} of {200 * n} draws fell on slopes steeper than the "
+        f" ({steep} of {draws} draws fell on slopes steeper than the "
         f"{np.degrees(limit):.1f}° the robot can stand on)"
         if steep
         else ""
@@ -266,9 +328,8 @@ def build_world(
         if sw.start_yaw is not None
         else deploy.uniform(-math.pi, math.pi, size=sw.count)
     )
-    robots = []
-    for i in range(sw.count):
-        spec = RobotSpec(
+    robots = tuple(
+        RobotSpec(
             i,
             float(starts[i, 0]),
             float(starts[i, 1]),
@@ -276,14 +337,14 @@ def build_world(
             sw.primary_types[i % len(sw.primary_types)],
             sw.comm_units[i % len(sw.comm_units)],
         )
-        attach_robot(
-            root,
-            spec,
-            float(terrain.height(spec.x, spec.y)),
-            terrain.normal(spec.x, spec.y),
-            sw.max_speed,
-        )
-        robots.append(spec)
+        for i in range(sw.count)
+    )
+    root.size.memory = arena_memory(sw.count)
+    scenery = len(root.worldbody.all_children())  # the robots' bodies go after these
     add_markers(root, marker_count)
-    xml, assets = root.to_xml_string(), root.get_assets()
-    return World(scenario, terrain, tuple(prims), tuple(robots), xml, assets, marker_count)
+    doc = ET.fromstring(root.to_xml_string())
+    x, y = starts[:, 0], starts[:, 1]
+    attach_robots(doc, robots, terrain.height(x, y), terrain.normal(x, y), sw.max_speed, scenery)
+    ET.indent(doc)
+    xml, assets = ET.tostring(doc, encoding="unicode"), root.get_assets()
+    return World(scenario, terrain, tuple(prims), robots, xml, assets, marker_count)

@@ -32,6 +32,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mjswarm.world.mujoco_memory import STATIC_MEMORY_KB, arena_memory
+
 # m: tile side. Measured for the 32-ray obstacle fan (reach 6 m) in the 100 × 100 m bench field:
 # 2.5 / 5 / 10 / 20 m tiles cost 7.9 / 8.0 / 8.5 / 11.2 µs per cast (full model: 40 µs) with
 # 730 / 370 / 100 / 25 distinct models of ~0.56 MB each (mostly MjData), so 10 m is within
@@ -167,6 +169,9 @@ class RayTiles:
                 world.extend(
                     b for b, g in zip(self._bodies, self._geom_of_body, strict=True) if g in wanted
                 )
+            elif child.tag == "size":  # an arena for this tile's bodies (mujoco_memory)
+                memory = arena_memory(0, 1 + len(geoms), STATIC_MEMORY_KB)
+                root.append(ET.Element("size", {**child.attrib, "memory": memory}))
             else:
                 root.append(child)
         model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"), self.assets)

@@ -36,6 +36,7 @@ from mjswarm.types import NO_ROBOTS, Perception, RobotDetections, TargetDetectio
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.arena import World
 from mjswarm.world.groups import GROUP_OBSTACLE, group_mask
+from mjswarm.world.mujoco_memory import STATIC_MEMORY_KB, arena_memory
 
 SENSOR_HEIGHT = 0.15  # m above the axle midpoint: where rays start
 STEEP_RADIUS = 4.0  # m: environment-monitor reach (Table 1, x3 of the environment monitor)
@@ -58,8 +59,9 @@ def obstacle_ray_xml(world: World) -> tuple[str, dict]:
     copy (and its tiles, ``mjswarm.ray_tiles``) it costs the same at 5 or 1,000 robots."""
     root = mjcf.RootElement(model="obstacle_rays")
     # Static geoms only, so no contacts: a small arena instead of MuJoCo's default 13 MB per
-    # MjData (this model is cut into up to ~100 tiles, mjswarm.ray_tiles).
-    root.size.memory = "256K"
+    # MjData (this model is cut into up to ~100 tiles, mjswarm.ray_tiles, each sized again for
+    # its own bodies), plus the broad phase's buffer for the world body and one per obstacle.
+    root.size.memory = arena_memory(0, 1 + len(world.obstacles), STATIC_MEMORY_KB)
     if world.obstacles:
         obstacle_lib.add_to(root, world.obstacles, world.terrain.height)
     return root.to_xml_string(), root.get_assets()

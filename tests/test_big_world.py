@@ -15,7 +15,8 @@ from mjswarm.robot import AXLE_HEIGHT, CHASSIS_RADIUS, ROLE_RGBA, WHEEL_RADIUS
 from mjswarm.scenario import default_scenario
 from mjswarm.seeding import SeedStreams
 from mjswarm.world import obstacles as obstacle_lib
-from mjswarm.world.arena import arena_memory, build_world
+from mjswarm.world.arena import build_world
+from mjswarm.world.mujoco_memory import arena_memory
 
 PARTS = ("chassis", "wheel_left", "wheel_right")
 
@@ -111,11 +112,10 @@ def test_mujoco_arena_is_sized_for_the_swarm_and_holds_a_crowd_in_contact():
 def test_arena_holds_mujocos_broad_phase_over_many_bodies():
     """MuJoCo reserves its broad-phase buffer by the pairs of bodies (not by robots): a world
     of many bodies and no robots must still collide within the arena it is given (with only
-    MEMORY_BASE_MB it cannot)."""
-    k = 2500  # 25 MB of pairs, more than MEMORY_BASE_MB
+    MEMORY_BASE_KB it cannot)."""
+    k = 2500  # 25 MB of pairs, more than MEMORY_BASE_KB
     bodies = "".join(
-        f'<body pos="{2 * (i % 50)} {2 * (i // 50)} 1"><geom size="0.1"/></body>'
-        for i in range(k)
+        f'<body pos="{2 * (i % 50)} {2 * (i // 50)} 1"><geom size="0.1"/></body>' for i in range(k)
     )
     xml = (
         f'<mujoco><size memory="{arena_memory(0, k + 1)}"/><worldbody>'

@@ -21,28 +21,10 @@ from mjswarm.seeding import SeedStreams
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.groups import COLLIDE_NONE, GROUP_MARKER
 from mjswarm.world.mesh_placement import MeshPlacement
+from mjswarm.world.mujoco_memory import arena_memory
 from mjswarm.world.terrain import Terrain, TerrainError
 
 MARKER_HIDDEN_Z = -50.0  # parked markers sit out of sight under the world
-# MuJoCo's arena (contacts, constraints, scratch stack) per MjData. Left to MuJoCo, its size
-# grows with the square of the degrees of freedom (200 MB at 200 robots, 3 GB at 1,000; at
-# 5,000 it could not be allocated). What a world needs of it: a robot uses ~15 kB (the most a
-# 200-robot bench run used: 4 contacts and 10 constraint rows per robot; 64 kB per robot leaves
-# room for crowds), and every collision pass reserves a broad-phase buffer of 8 bytes per pair
-# of bodies (measured on MuJoCo 4.0.1; it is reserved, not written, so it costs address space,
-# not resident memory).
-MEMORY_BASE_MB = 16
-MEMORY_PER_ROBOT_KB = 64
-BROADPHASE_BYTES_PER_BODY_PAIR = 8
-
-
-def arena_memory(robots: int, bodies: int) -> str:
-    """MJCF ``<size memory>`` for a world of ``robots`` robots and ``bodies`` bodies (the world
-    body included): MEMORY_BASE_MB, MEMORY_PER_ROBOT_KB per robot and the broad phase's
-    BROADPHASE_BYTES_PER_BODY_PAIR per pair of bodies."""
-    pairs = bodies * (bodies - 1) // 2
-    kb = MEMORY_BASE_MB * 1024 + MEMORY_PER_ROBOT_KB * robots
-    return f"{kb + math.ceil(BROADPHASE_BYTES_PER_BODY_PAIR * pairs / 1024)}K"
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,9 @@ CASE_FIELDS = {
     "overhead_ratio": float,
     "sense_us_per_robot_tick": float,
     "peak_rss_mb": float,
+    "world_s": float,
+    "compile_s": float,
+    "build_peak_rss_mb": float,
 }
 
 

@@ -6,8 +6,8 @@ communication unit.
 
 The swarm is attached in bulk (``attach_robots``): ``dm_control.mjcf`` scopes the model once
 (``robot_template``) and every robot is that text with its own name, pose and colour. Attaching
-each robot through ``dm_control`` cost ~0.1 s per robot and grew with the swarm (a 2,000-robot
-world took about a minute before MuJoCo saw it, BENCHMARKS.md).
+each robot through ``dm_control`` cost ~0.1 s per robot, more as the swarm grew (23 s for 200
+robots, 65 s for 500 on the shared 2-core machine; now 1.7 and 4.1 s, BENCHMARKS.md).
 """
 
 from __future__ import annotations

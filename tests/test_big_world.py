@@ -12,7 +12,7 @@ import pytest
 from mjswarm.bench import BENCH_ROBOTS_PER_M2, fixed_density_size
 from mjswarm.paths import ROBOT_XML
 from mjswarm.robot import AXLE_HEIGHT, CHASSIS_RADIUS, ROLE_RGBA, WHEEL_RADIUS
-from mjswarm.scenario import default_scenario
+from mjswarm.scenario import ScenarioError, default_scenario
 from mjswarm.seeding import SeedStreams
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.arena import build_world
@@ -155,3 +155,11 @@ def test_fixed_density_region_holds_the_benchmark_density():
     assert fixed_density_size(1000) == pytest.approx(100.0)
     for n in (200, 5000):
         assert n / fixed_density_size(n) ** 2 == pytest.approx(BENCH_ROBOTS_PER_M2)
+
+
+def test_a_swarm_that_cannot_be_placed_at_random_is_refused_naming_its_count():
+    scenario = default_scenario(["swarm.count=600", "swarm.start='random'", "world.size=30"])
+    with pytest.raises(ScenarioError) as err:
+        build_world(scenario, SeedStreams(0))
+    assert err.value.key == "swarm.count"
+    assert "cannot place 600 robots" in str(err.value)

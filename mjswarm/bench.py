@@ -15,6 +15,11 @@ Rates are robot-seconds simulated per wall-second on one core (each case is one
 single-threaded process); the ``*_cpu_*`` fields are the same per CPU second of the process,
 and the per-phase costs (``sense_us_per_robot_tick`` …) are CPU time, so that other work on a
 shared machine inflates neither (``load_average`` records how busy it was).
+
+``--fixed-density`` grows each case's region with its swarm, so that large swarms fit (the
+world build and compile times, ``world_s`` and ``compile_s``, are what it measures best). The
+module is ~420 lines: the case, its fields, the table and the options are one job; the sweep
+lives in ``mjswarm.sweep_bench``.
 """
 
 from __future__ import annotations

@@ -105,13 +105,17 @@ class Simulation:
         self.scenario = scenario
         make_controller = lookup(scenario)  # an unknown controller.name fails before the build
         self.streams = SeedStreams(scenario.run.seed)
+        t0 = time.perf_counter()
         self.world: World = build_world(
             scenario, self.streams, leaf_count(scenario.tasks.specs), terrain=terrain
         )
+        t1 = time.perf_counter()
         if scenario.run.dynamics == "kinematic":  # the thesis's own model (§5.1)
             self.backend = KinematicBackend(self.world)
         else:
             self.backend = MujocoBackend(self.world)
+        # s: building the MJCF world, compiling it (with the backend's set-up)
+        self.setup_time = {"world": t1 - t0, "compile": time.perf_counter() - t1}
         self.model, self.data = self.backend.model, self.backend.data
         n = len(self.world.robots)
         self.n = n

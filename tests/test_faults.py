@@ -358,7 +358,7 @@ def small_target_lock_run(seed: int = 0):
 
 @pytest.fixture(scope="module")
 def target_lock_run():
-    return small_target_lock_run()
+    return small_target_lock_run(seed=1)  # seed 1: robot 0 is allocated as a worker at 222 s
 
 
 def _first_lock_failure(sim: Simulation, trace: Trace) -> int:

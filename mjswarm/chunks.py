@@ -6,6 +6,13 @@ A :class:`ChunkedArray` holds rows of one shape and dtype. Rows fill a block of 
 file in the output folder: it has no name, so nothing is left behind even by ``SIGKILL``), else
 it stays in memory as one compact array. When the spill file cannot be written (a full disk)
 the block stays in memory and the run goes on; ``spill_error`` keeps the first error.
+
+A spilled record holds one block in memory (``memory_bytes``), and that block's pages become
+resident only as rows fill it. Blocks are therefore small: a 5-robot run records 37 arrays (the
+trajectory, every run-log column, one per fitness term and behavior), most of them 8 to 40
+bytes per simulated second, so 1 MB blocks took up to days to fill and showed as RSS growing
+linearly for that long (about 4.7 MB per simulated hour, towards 37 MB); 64 KiB blocks bound
+it at 2.4 MB, most of it filled within half an hour and all within four simulated hours.
 """
 
 from __future__ import annotations
@@ -18,7 +25,8 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-BLOCK_BYTES = 1 << 20  # bytes per block (rows are never split between blocks)
+BLOCK_BYTES = 1 << 16  # bytes per block (rows are never split between blocks; a row larger
+# than a block is a block of its own)
 
 
 class ChunkedArray:
@@ -44,6 +52,12 @@ class ChunkedArray:
     @property
     def shape(self) -> tuple[int, ...]:
         return (len(self), *self.row_shape)
+
+    @property
+    def memory_bytes(self) -> int:
+        """Bytes of rows held in memory: the block being filled and any full blocks not
+        spilled (one block, whatever the length, while spilling works)."""
+        return self._buf.nbytes + sum(b.nbytes for b in self._blocks)
 
     def __len__(self) -> int:
         return self._spilled + self._block_rows * len(self._blocks) + self._fill
@@ -146,6 +160,11 @@ class RaggedLog:
     @property
     def shape(self) -> tuple[int, int, int]:
         return (self._samples, self.n, len(self.names))
+
+    @property
+    def memory_bytes(self) -> int:
+        """Bytes held in memory by all names' columns (see :attr:`ChunkedArray.memory_bytes`)."""
+        return sum(col.memory_bytes for col in self._cols)
 
     def append(self, per_robot: Sequence[dict[str, float]]) -> None:
         """One sample: a dict of name → value for each robot."""

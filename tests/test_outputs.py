@@ -17,6 +17,9 @@ import pytest
 from mjswarm import chunks
 from mjswarm.chunks import ChunkedArray, RaggedLog
 from mjswarm.outputs import write_json_atomic, write_npz
+from mjswarm.record.run_log import RunLog
+from mjswarm.scenario import load_scenario
+from mjswarm.sim import Simulation
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -83,6 +86,35 @@ def test_a_failing_spill_keeps_the_rows_in_memory(tmp_path, small_blocks, monkey
     arr.extend(ref[50:])
     assert arr.spill_error is not None and arr.spill_error.errno == errno.ENOSPC
     np.testing.assert_array_equal(arr.array(), ref)
+
+
+def test_a_spilled_record_holds_one_block_in_memory_whatever_its_length(tmp_path, small_blocks):
+    spilled, kept = ChunkedArray((3,), float), ChunkedArray((3,), float)
+    spilled.spill_to(tmp_path)
+    rows = np.arange(3000.0).reshape(-1, 3)
+    spilled.extend(rows[:5])
+    early = spilled.memory_bytes
+    spilled.extend(rows[5:])
+    kept.extend(rows)
+    assert spilled.memory_bytes == early <= chunks.BLOCK_BYTES
+    assert kept.memory_bytes >= rows.nbytes  # without a spill file every block stays
+    log = RaggedLog(2)
+    log.spill_to(tmp_path)
+    for k in range(500):
+        log.append([{"a": float(k), "b": 1.0}, {"c": 2.0}])
+    assert log.memory_bytes <= 3 * chunks.BLOCK_BYTES  # one block per name
+
+
+def test_a_recorded_run_keeps_a_few_megabytes_of_samples_in_memory(tmp_path):
+    """What ``mjswarm run`` records (trajectory, run log), spilled, holds one block per record:
+    the same for a 10 s run as for a simulated day, and a tenth of the soak's +50 MB budget."""
+    log = RunLog(tmp_path)
+    sim = Simulation(load_scenario(None, ['run.dynamics="kinematic"']), recorders=[log])
+    sim.spill_to(tmp_path)
+    sim.run(duration=10.0)
+    own = sum(r.memory_bytes for r in (sim.trajectory_t, sim.trajectory, sim.orientation))
+    assert len(log._fitness.names) > 0 and len(log._activity.names) > 0
+    assert own + log.memory_bytes <= 5e6
 
 
 def test_ragged_log_is_names_in_first_seen_order_with_nan_where_absent(tmp_path, small_blocks):

@@ -231,6 +231,12 @@ class RunLog:
             self._task_rows,
         ]
 
+    @property
+    def memory_bytes(self) -> int:
+        """Bytes of samples held in memory (spilled: one block per record, whatever the run's
+        length; see :mod:`mjswarm.chunks`)."""
+        return sum(rec.memory_bytes for rec in self._records())
+
     def on_tick(self, sim: Simulation, tick: TickRecord) -> None:
         self._visits.update(tick.tick, tick.state.position)
         self._last = tick

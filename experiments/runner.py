@@ -34,6 +34,7 @@ import math
 import os
 import signal
 import sys
+import tempfile
 import time
 import traceback
 from collections.abc import Iterable, Iterator, Sequence
@@ -158,6 +159,7 @@ def run_one(
         sim = Simulation(
             build_scenario(exp, point, seed, scale, extra), controller_factory=exp.controller
         )
+        sim.spill_to(tempfile.gettempdir())  # the trajectory on disk: memory flat in run length
         result = simulate(exp, sim)
         status, reason = result.status, result.reason or ""
         if status == "ok":

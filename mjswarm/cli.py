@@ -35,7 +35,9 @@ from mjswarm.record.video import (
     parse_size,
     prepare_gl,
 )
-from mjswarm.scenario import DEFAULT_SOURCE, blame_overrides, load_scenario
+from mjswarm.scenario import load_scenario
+from mjswarm.scenario_files import DEFAULT_SOURCE
+from mjswarm.scenario_overrides import blame_overrides
 from mjswarm.view import command as view_command
 
 # Imported where used, not here: the modules that load mujoco (mjswarm.sim, mjswarm.bench),

@@ -9,7 +9,8 @@ disabled flags): the same code path as normal operation.
 
 Speed (same readings, bit for bit): every sensor works on all robots at once; obstacle fans
 and line-of-sight rays are cast against small per-tile copies of the obstacle model, and
-segments that cross no obstacle footprint need no ray (``mjswarm.ray_tiles``). Each robot's
+segments that cross no obstacle footprint need no ray (``mjswarm.obstacle_rays``,
+``mjswarm.ray_tiles``); pairs and lengths are ``mjswarm.sensor_geometry``'s. Each robot's
 random draws keep their order: primary-sensor ranges, then obstacle ranges, then hit noise.
 """
 
@@ -20,104 +21,19 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from dm_control import mjcf
 from scipy.spatial import cKDTree
 
 from mjswarm.dynamics import RobotState
-from mjswarm.ray_tiles import (
-    SEGMENT_TILE_SIZE,
-    TILE_SIZE,
-    FootprintGrid,
-    RayTiles,
-    geom_footprints,
-)
+from mjswarm.obstacle_rays import ObstacleRays
+from mjswarm.ray_tiles import SEGMENT_TILE_SIZE, TILE_SIZE
 from mjswarm.scenario import SensorsConfig
+from mjswarm.sensor_geometry import last_axis_norms, pairs_within, row_norms
 from mjswarm.types import NO_ROBOTS, Perception, RobotDetections, TargetDetection, TaskKind
-from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.arena import World
-from mjswarm.world.groups import GROUP_OBSTACLE, group_mask
-from mjswarm.world.mujoco_memory import STATIC_MEMORY_KB, arena_memory
 
 SENSOR_HEIGHT = 0.15  # m above the axle midpoint: where rays start
 STEEP_RADIUS = 4.0  # m: environment-monitor reach (Table 1, x3 of the environment monitor)
-_OBSTACLE_MASK = np.array(group_mask(GROUP_OBSTACLE), dtype=np.uint8)
-# Segments per call from which footprint culling pays: it costs ~55 µs per call and saves ~1.5 µs
-# per segment (measured: 3/4 of the segments need no mj_ray, one costs ~2 µs with its loop).
-_CULL_FROM = 40
-# Robots up to which the robot detector pairs them in Python floats (~0.15 µs a pair) rather
-# than through a cKDTree (~11-20 µs to build and query at 5 robots; even at ~12).
-_PAIRS_BY_HAND_UP_TO = 12
 _NOTHING = np.zeros((0, 3))  # no points sensed: shared, it has no element to write
-
-
-def obstacle_ray_xml(world: World) -> tuple[str, dict]:
-    """MJCF text and assets of a model holding only the world's obstacles and walls, each a
-    static body with one geom (``mjswarm.world.obstacles.add_to``).
-
-    ``mj_ray``/``mj_multiRay`` test every geom of a model, masked ones included, so casting the
-    obstacle sensor against the full world costs more with every robot; against this static
-    copy (and its tiles, ``mjswarm.ray_tiles``) it costs the same at 5 or 1,000 robots."""
-    root = mjcf.RootElement(model="obstacle_rays")
-    # Static geoms only, so no contacts: a small arena instead of MuJoCo's default 13 MB per
-    # MjData (this model is cut into up to ~100 tiles, mjswarm.ray_tiles, each sized again for
-    # its own bodies), plus the broad phase's buffer for the world body and one per obstacle.
-    root.size.memory = arena_memory(0, 1 + len(world.obstacles), STATIC_MEMORY_KB)
-    if world.obstacles:
-        obstacle_lib.add_to(root, world.obstacles, world.terrain.height)
-    return root.to_xml_string(), root.get_assets()
-
-
-def _compiled(xml: str, assets: dict) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    model = mujoco.MjModel.from_xml_string(xml, assets)
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    return model, data
-
-
-def _row_norms(v: np.ndarray) -> np.ndarray:
-    """Euclidean length of each row of ``v`` (m, 3), bit for bit ``np.linalg.norm(v[j])``.
-
-    A 1-D ``norm`` is the square root of the BLAS dot product of the row with itself, whose
-    rounding differs from a plain sum of squares; a stacked (1×3)·(3×1) matmul calls that same
-    dot once per row."""
-    v = np.ascontiguousarray(v, dtype=float)
-    return np.sqrt(np.matmul(v[:, None, :], v[:, :, None])[:, 0, 0])
-
-
-def _last_axis_norms(v: np.ndarray) -> np.ndarray:
-    """Euclidean length along the last axis of ``v`` (..., 3): ``np.linalg.norm(v, axis=-1)``
-    without its argument handling, the same square root of the same ``add.reduce``."""
-    return np.sqrt(np.add.reduce(v * v, axis=-1))
-
-
-def _pairs_within(xy: np.ndarray, r: float) -> np.ndarray:
-    """(p, 2) index pairs i < j of the points ``xy`` (n, 2) m at most ``r`` m apart: those of
-    ``cKDTree(xy).query_pairs(r)``, in row-major order rather than the tree's (callers sort).
-
-    Up to ``_PAIRS_BY_HAND_UP_TO`` points are paired in Python floats; the tree decides when
-    any squared distance is within 1e-9 (relative) of r² or not finite, where its own rounding
-    could decide otherwise."""
-    if len(xy) <= _PAIRS_BY_HAND_UP_TO:
-        pairs = _pairs_by_hand(xy.tolist(), r * r)
-        if pairs is not None:
-            return pairs
-    return cKDTree(xy).query_pairs(r, output_type="ndarray")
-
-
-def _pairs_by_hand(xy: list[list[float]], r2: float) -> np.ndarray | None:
-    """(p, 2) pairs i < j of the points ``xy`` (n lists [x, y], m) less than √``r2`` m apart;
-    None where a squared distance is not clearly on one side of ``r2`` (m²)."""
-    band = 1e-9 * r2
-    found = []
-    for i, (xi, yi) in enumerate(xy):
-        for j in range(i + 1, len(xy)):
-            dx, dy = xy[j][0] - xi, xy[j][1] - yi
-            d2 = dx * dx + dy * dy
-            if not abs(d2 - r2) > band:  # also NaN
-                return None
-            if d2 < r2:
-                found.append((i, j))
-    return np.array(found, dtype=np.intp).reshape(-1, 2)
 
 
 @dataclass
@@ -198,23 +114,13 @@ class Sensors:
             [np.cos(self.ray_angles), np.sin(self.ray_angles), np.zeros(k)], axis=1
         )
         self._body_root = np.array([model.body(f"{r.name}/chassis").id for r in world.robots])
-        xml, assets = obstacle_ray_xml(world)
-        self._ray_model, self._ray_data = _compiled(xml, assets)
         # Farthest obstacle hit that can count under nominal noise (a noisy range beyond 4σ
         # is cast against the whole model instead): what an obstacle-ray tile must hold.
-        self._tile_reach = config.odsr * (1 + 4 * config.noise) + 1e-6
+        tile_reach = config.odsr * (1 + 4 * config.noise) + 1e-6
         # Longest line-of-sight segment of the primary sensor and the robot detector (a
         # longer one is tested against the whole model): what a segment tile must hold.
-        self._segment_reach = max(config.rsdsr, config.psr * (1 + 4 * config.noise)) + 1e-6
-        ray = (xml, assets, self._ray_model, self._ray_data, self.terrain.region)
-        self.tiles = self.segment_tiles = self.footprints = None
-        if tile_size is not None:
-            self.tiles = RayTiles(*ray, self._tile_reach, tile_size)
-        if segment_tile_size is not None:
-            self.segment_tiles = RayTiles(*ray, self._segment_reach, segment_tile_size)
-            self.footprints = FootprintGrid(
-                geom_footprints(self._ray_model, self._ray_data), self.terrain.region
-            )
+        segment_reach = max(config.rsdsr, config.psr * (1 + 4 * config.noise)) + 1e-6
+        self.rays = ObstacleRays(world, tile_reach, segment_reach, tile_size, segment_tile_size)
         # _source_groups' cache: the sources' (sensor type, root id) list it was computed for
         self._groups_key: list[tuple[int, int]] | None = None
         self._groups_types: np.ndarray | None = None
@@ -254,7 +160,7 @@ class Sensors:
         for i in on:
             gauss[i] = self.rngs[i].standard_normal(k)
         eff = reach[:, None] * (1.0 + sigma[:, None] * gauss)  # §5.5 noisy range per direction
-        geomid, dist = self._cast(origins, vec, reach * (1 + 4 * sigma) + 1e-6, eff, on)
+        geomid, dist = self.rays.cast(origins, vec, reach * (1 + 4 * sigma) + 1e-6, eff, on)
         hit = (geomid >= 0) & (dist >= 0) & (dist < eff)
         dead = np.flatnonzero(h.dead_sector[:, 1] > 0)
         if dead.size:
@@ -275,85 +181,6 @@ class Sensors:
             pts[e - c : e] if c else _NOTHING for e, c in zip(ends, counts.tolist(), strict=True)
         ]
 
-    def _cast(
-        self,
-        origins: np.ndarray,
-        vec: np.ndarray,
-        cutoff: np.ndarray,
-        eff: np.ndarray,
-        robots: list[int],
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Nearest geom (−1: none) and distance (m, −1: none) along each ray (n, k) of the
-        ``robots`` listed, cast with per-robot ``cutoff`` (n,) m. A robot's tile model is used
-        when no noisy range ``eff`` (n, k) m of its rays exceeds the tile reach; a tile with
-        nothing in reach needs no cast at all."""
-        n, k = vec.shape[:2]
-        geomid = np.full((n, k), -1, dtype=np.int32)
-        dist = np.full((n, k), -1.0)
-        full = (self._ray_model, self._ray_data)
-        if self.tiles is None:
-            models = [full] * n
-        else:
-            models = self.tiles.models_at(origins[:, :2], eff.max(axis=1) > self._tile_reach)
-        flat = vec.reshape(n, 3 * k)
-        cut = cutoff.tolist()
-        for i in robots:
-            md = models[i]
-            if md is None:
-                continue
-            mujoco.mj_multiRay(
-                md[0],
-                md[1],
-                origins[i],
-                flat[i],
-                _OBSTACLE_MASK,
-                1,
-                -1,
-                geomid[i],
-                dist[i],
-                None,
-                k,
-                cut[i],
-            )
-        return geomid, dist
-
-    def _segment_clear(self, p0: np.ndarray, p1: np.ndarray, obstacles: bool = True) -> np.ndarray:
-        """(m,3),(m,3) → bool (m,): nothing (terrain, or obstacles too when ``obstacles``)
-        blocks the segment.
-
-        A segment that may cross an obstacle footprint (FootprintGrid) is tested with one
-        mj_ray, against the segment tile of its start where it is short enough for the tile
-        (RayTiles), else against the whole obstacle model; the others are clear."""
-        if len(p0) == 0:
-            return np.zeros(0, bool)
-        clear = np.asarray(self.terrain.line_of_sight(p0, p1), dtype=bool)
-        if not obstacles:
-            return clear
-        todo = np.flatnonzero(clear)
-        if self.footprints is not None and len(todo) >= _CULL_FROM:
-            todo = todo[self.footprints.may_cross(p0[todo, :2], p1[todo, :2])]
-        start = np.ascontiguousarray(p0) if len(todo) == len(p0) else p0[todo]  # all: no copy
-        v = (p1 if len(todo) == len(p1) else p1[todo]) - start
-        length = _row_norms(v)
-        real = length >= 1e-9
-        if not real.all():
-            todo, v, length, start = todo[real], v[real], length[real], start[real]
-        full = (self._ray_model, self._ray_data)
-        if self.segment_tiles is None:
-            models = [full] * len(todo)
-        else:
-            long = np.hypot(v[:, 0], v[:, 1]) > self._segment_reach
-            models = self.segment_tiles.models_at(start[:, :2], long)
-        gid = np.zeros(1, dtype=np.int32)
-        unit, far, which = v / length[:, None], length.tolist(), todo.tolist()
-        for k, md in enumerate(models):
-            if md is None:
-                continue
-            hit = mujoco.mj_ray(md[0], md[1], start[k], unit[k], _OBSTACLE_MASK, 1, -1, gid)
-            if 0 <= hit < far[k]:
-                clear[which[k]] = False
-        return clear
-
     def targets(
         self, origins: np.ndarray, sources: TaskSourceView
     ) -> list[tuple[TargetDetection, ...]]:
@@ -365,7 +192,7 @@ class Sensors:
             return out
         sigma = self.cfg.noise * self.health.noise_scale
         serves, same_task = self._source_groups(sources.detections)
-        dist = _last_axis_norms(sources.positions[None, :, :] - origins[:, None, :])
+        dist = last_axis_norms(sources.positions[None, :, :] - origins[:, None, :])
         near = serves & (dist < (self.cfg.psr * (1 + 4 * sigma))[:, None])
         near &= self.health.primary_ok[:, None]
         counts = near.sum(axis=1)
@@ -378,7 +205,7 @@ class Sensors:
         eff = self.cfg.psr * (1.0 + sigma[who] * np.concatenate(draws))  # §5.5 noisy range
         inside = dist[who, src] < eff
         who, src = who[inside], src[inside]
-        clear = self._segment_clear(
+        clear = self.rays.segment_clear(
             origins[who], sources.positions[src], self.cfg.primary_los != "terrain"
         )
         seen = np.zeros(near.shape, bool)
@@ -440,12 +267,12 @@ class Sensors:
     def robots(self, origins: np.ndarray) -> list[RobotDetections]:
         """Robot detector for all robots at ``origins`` (n, 3) m: neighbours within RSDSR
         (horizontally) with line of sight, ordered by robot id."""
-        pairs = _pairs_within(origins[:, :2], self.cfg.rsdsr)
+        pairs = pairs_within(origins[:, :2], self.cfg.rsdsr)
         if len(pairs) == 0:
             return [NO_ROBOTS] * self.n
-        pairs = pairs[self._segment_clear(origins[pairs[:, 0]], origins[pairs[:, 1]])]
+        pairs = pairs[self.rays.segment_clear(origins[pairs[:, 0]], origins[pairs[:, 1]])]
         a, b = pairs[:, 0], pairs[:, 1]
-        dist = _row_norms(origins[a] - origins[b])
+        dist = row_norms(origins[a] - origins[b])
         ok = self.health.robot_ok
         seer = np.concatenate([a[ok[a]], b[ok[b]]])
         seen = np.concatenate([b[ok[a]], a[ok[b]]])

@@ -203,7 +203,7 @@ class Simulation:
     def _comm_blocked(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
         """Communication blocking by obstacles and terrain (comms.blocking)."""
         lift = np.array([0.0, 0.0, SENSOR_HEIGHT])
-        return ~self.sensors._segment_clear(np.atleast_2d(p0) + lift, np.atleast_2d(p1) + lift)
+        return ~self.sensors.rays.segment_clear(np.atleast_2d(p0) + lift, np.atleast_2d(p1) + lift)
 
     def _update_markers(self) -> None:
         """Move the task-source marker bodies to the sources (parked out of sight otherwise)."""

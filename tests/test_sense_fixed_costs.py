@@ -1,11 +1,11 @@
 """The small-swarm paths of the sensors give what the general ones give, bit for bit.
 
 At 5-20 robots a tick's sensing is mostly fixed per-call cost, so a few steps take shortcuts
-(BENCHMARKS.md): the robot detector pairs up to ``_PAIRS_BY_HAND_UP_TO`` robots in Python
+(BENCHMARKS.md): the robot detector pairs up to ``PAIRS_BY_HAND_UP_TO`` robots in Python
 floats instead of a cKDTree, ``RayTiles.models_at`` finds the tiles of up to
 ``_PER_POINT_UP_TO`` points in Python floats, the task sources' type and task groups are kept
 while the sources are the same, level terrain fills its normals directly, and
-``_segment_clear`` skips copies when every segment needs a cast. Each is checked here against
+``ObstacleRays.segment_clear`` skips copies when every segment needs a cast. Each is checked here against
 the general path on random and boundary inputs.
 """
 
@@ -16,9 +16,10 @@ import pytest
 from scipy.spatial import cKDTree
 
 import mjswarm.ray_tiles as ray_tiles
-import mjswarm.sensors as sensors
+import mjswarm.sensor_geometry as sensor_geometry
 from mjswarm.scenario import default_scenario
-from mjswarm.sensors import SENSOR_HEIGHT, TaskSourceView, _pairs_by_hand, _pairs_within
+from mjswarm.sensor_geometry import pairs_by_hand, pairs_within
+from mjswarm.sensors import SENSOR_HEIGHT, TaskSourceView
 from mjswarm.sim import Simulation
 from mjswarm.types import TargetDetection, TaskKind
 from mjswarm.world.terrain import Terrain
@@ -46,11 +47,11 @@ def _tree_pairs(xy: np.ndarray, r: float) -> set[tuple[int, int]]:
 def test_pairs_by_hand_are_the_trees_pairs() -> None:
     rng = np.random.default_rng(0)
     for trial in range(300):
-        n = int(rng.integers(1, sensors._PAIRS_BY_HAND_UP_TO + 1))
+        n = int(rng.integers(1, sensor_geometry.PAIRS_BY_HAND_UP_TO + 1))
         xy = rng.uniform(0, rng.choice([5.0, 20.0, 60.0]), (n, 2))
         if trial % 4 == 0 and n > 1:
             xy[1] = xy[0]  # coincident robots
-        pairs = _pairs_within(xy, 8.0)
+        pairs = pairs_within(xy, 8.0)
         assert pairs.dtype == np.intp and pairs.shape[1:] == (2,)
         assert np.all(pairs[:, 0] < pairs[:, 1])
         assert set(map(tuple, pairs.tolist())) == _tree_pairs(xy, 8.0)
@@ -59,19 +60,19 @@ def test_pairs_by_hand_are_the_trees_pairs() -> None:
 def test_pairs_near_the_range_or_not_finite_are_left_to_the_tree() -> None:
     r = 8.0
     on_edge = np.array([[0.0, 0.0], [r, 0.0], [30.0, 30.0]])
-    assert _pairs_by_hand(on_edge.tolist(), r * r) is None
-    assert set(map(tuple, _pairs_within(on_edge, r).tolist())) == _tree_pairs(on_edge, r)
+    assert pairs_by_hand(on_edge.tolist(), r * r) is None
+    assert set(map(tuple, pairs_within(on_edge, r).tolist())) == _tree_pairs(on_edge, r)
     nan = np.array([[0.0, 0.0], [np.nan, 1.0], [1.0, 1.0]])
-    assert _pairs_by_hand(nan.tolist(), r * r) is None
-    many = np.random.default_rng(1).uniform(0, 30, (sensors._PAIRS_BY_HAND_UP_TO + 5, 2))
-    assert set(map(tuple, _pairs_within(many, r).tolist())) == _tree_pairs(many, r)
-    assert _pairs_within(np.zeros((1, 2)), r).shape == (0, 2)
+    assert pairs_by_hand(nan.tolist(), r * r) is None
+    many = np.random.default_rng(1).uniform(0, 30, (sensor_geometry.PAIRS_BY_HAND_UP_TO + 5, 2))
+    assert set(map(tuple, pairs_within(many, r).tolist())) == _tree_pairs(many, r)
+    assert pairs_within(np.zeros((1, 2)), r).shape == (0, 2)
 
 
 def test_models_at_in_python_floats_equals_the_numpy_index(small_sim, monkeypatch) -> None:
     s = small_sim.sensors
     rng = np.random.default_rng(2)
-    for tiles in (s.tiles, s.segment_tiles):
+    for tiles in (s.rays.tiles, s.rays.segment_tiles):
         x0, y0 = tiles.x0, tiles.y0
         x1, y1 = x0 + tiles.nx * tiles.size, y0 + tiles.ny * tiles.size
         edges = [x0, x1, np.nextafter(x1, -np.inf), np.nextafter(x0, -np.inf), -0.0]
@@ -159,8 +160,8 @@ def test_segment_clear_with_zero_length_and_culled_segments(small_sim) -> None:
         p0 = np.column_stack([rng.uniform(0, 100, (m, 2)), np.full(m, 0.3)])
         p1 = p0 + np.column_stack([rng.normal(0, 6, (m, 2)), np.zeros(m)])
         p1[::3] = p0[::3]  # zero length: clear
-        clear = s._segment_clear(p0, p1)
-        one_by_one = [s._segment_clear(p0[j : j + 1], p1[j : j + 1])[0] for j in range(m)]
+        clear = s.rays.segment_clear(p0, p1)
+        one_by_one = [s.rays.segment_clear(p0[j : j + 1], p1[j : j + 1])[0] for j in range(m)]
         assert clear.tolist() == one_by_one
         assert clear[::3].all()
 

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from mjswarm.obstacle_rays import OBSTACLE_MASK, obstacle_ray_xml
 from mjswarm.ray_tiles import (
     SEGMENT_TILE_SIZE,
     TILE_SIZE,
@@ -25,14 +26,8 @@ from mjswarm.ray_tiles import (
     geom_footprints,
 )
 from mjswarm.scenario import default_scenario
-from mjswarm.sensors import (
-    _OBSTACLE_MASK,
-    SENSOR_HEIGHT,
-    SensorHealth,
-    Sensors,
-    _row_norms,
-    obstacle_ray_xml,
-)
+from mjswarm.sensor_geometry import row_norms
+from mjswarm.sensors import SENSOR_HEIGHT, SensorHealth, Sensors
 from mjswarm.sim import Simulation
 from tests.helpers import ConstantWheels
 
@@ -115,7 +110,7 @@ def test_tiled_obstacle_scan_equals_full_model_scan_for_random_poses(field_sim, 
     assert hits > 2000  # the poses really see obstacles and walls
     for ra, rb in zip(tiled.rngs, plain.rngs, strict=True):
         assert ra.bit_generator.state == rb.bit_generator.state
-    assert tiled.tiles.fallbacks == 0
+    assert tiled.rays.tiles.fallbacks == 0
 
 
 @pytest.mark.parametrize("which", ["tiles", "segment_tiles"])
@@ -123,7 +118,7 @@ def test_tile_models_give_the_full_models_hits_within_reach(field_sim, which):
     """From inside a tile, every ray hit nearer than the tile reach is the full model's hit (same
     distance), and the tile invents none; hits farther away may differ."""
     s = _sensors(field_sim, 0)
-    tiles = getattr(s, which)
+    tiles = getattr(s.rays, which)
     rng = np.random.default_rng(8)
     origins, _ = _random_poses(rng, 600, field_sim.scenario.world.size, tiles.size, s.terrain)
     models = tiles.models_at(origins[:, :2], np.zeros(len(origins), bool))
@@ -135,8 +130,8 @@ def test_tile_models_give_the_full_models_hits_within_reach(field_sim, which):
     for p, md in zip(origins, models, strict=True):
         vec = np.stack([np.cos(ang), np.sin(ang), rng.uniform(-0.2, 0.2, k)], axis=1).ravel()
         cut = 3 * tiles.reach  # the tile may miss hits beyond its reach
-        args = (p, vec, _OBSTACLE_MASK, 1, -1)
-        mujoco.mj_multiRay(s._ray_model, s._ray_data, *args, gid_f, dist_f, None, k, cut)
+        args = (p, vec, OBSTACLE_MASK, 1, -1)
+        mujoco.mj_multiRay(s.rays.model, s.rays.data, *args, gid_f, dist_f, None, k, cut)
         if md is None:
             gid[:], dist[:] = -1, -1.0
         else:
@@ -153,14 +148,14 @@ def test_tile_models_are_compiled_bit_identical_and_shared(field_sim):
     """Every tile model holds the full model's geoms exactly (no fallback to the full model),
     identical tiles share a model, and a region's tiles need no more models than tiles."""
     s = _sensors(field_sim, 0)
-    for tiles in (s.tiles, s.segment_tiles):
+    for tiles in (s.rays.tiles, s.rays.segment_tiles):
         assert tiles.fallbacks == 0
         assert 0 < tiles.built_models <= tiles.nx * tiles.ny
         for t, md in enumerate(tiles.models):
             want = tiles.geoms_in_reach(t)
             assert (md is None) == (len(want) == 0)
             if md is not None:
-                assert md[0].ngeom == len(want) < s._ray_model.ngeom
+                assert md[0].ngeom == len(want) < s.rays.model.ngeom
 
 
 def _random_segments(rng: np.random.Generator, m: int, size: float, terrain):
@@ -184,11 +179,11 @@ def test_segment_culling_and_tiles_give_the_full_models_line_of_sight(field_sim,
     plain = _sensors(field_sim, 0, tile_size=None, segment_tile_size=None)
     rng = np.random.default_rng(2)
     p0, p1 = _random_segments(rng, 20000, field_sim.scenario.world.size, s.terrain)
-    clear = s._segment_clear(p0, p1)
-    assert np.array_equal(clear, plain._segment_clear(p0, p1))
+    clear = s.rays.segment_clear(p0, p1)
+    assert np.array_equal(clear, plain.rays.segment_clear(p0, p1))
     for lo in range(0, 300, 7):  # batches below the culling threshold
         assert np.array_equal(
-            s._segment_clear(p0[lo : lo + 7], p1[lo : lo + 7]), clear[lo : lo + 7]
+            s.rays.segment_clear(p0[lo : lo + 7], p1[lo : lo + 7]), clear[lo : lo + 7]
         )
     assert 0.05 < clear.mean() < 0.95
 
@@ -199,14 +194,14 @@ def test_footprint_grid_never_culls_a_segment_that_an_obstacle_blocks(field_sim)
     s = field_sim.sensors
     rng = np.random.default_rng(4)
     p0, p1 = _random_segments(rng, 4000, field_sim.scenario.world.size, s.terrain)
-    fp = geom_footprints(s._ray_model, s._ray_data)
+    fp = geom_footprints(s.rays.model, s.rays.data)
     gid = np.zeros(1, np.int32)
     blocked = np.zeros(len(p0), bool)
     for j, (a, b) in enumerate(zip(p0, p1, strict=True)):
         v = b - a
         length = float(np.linalg.norm(v))
         if length > 1e-9:
-            d = mujoco.mj_ray(s._ray_model, s._ray_data, a, v / length, _OBSTACLE_MASK, 1, -1, gid)
+            d = mujoco.mj_ray(s.rays.model, s.rays.data, a, v / length, OBSTACLE_MASK, 1, -1, gid)
             blocked[j] = 0 <= d < length
     assert blocked.sum() > 300
     for cell, piece in [(0.25, 4.0), (1.0, 0.5), (0.1, 10.0)]:
@@ -220,7 +215,7 @@ def test_row_norms_equal_numpy_norm_bit_for_bit():
     """The batched segment length equals np.linalg.norm of each row exactly (BLAS dot)."""
     rng = np.random.default_rng(0)
     v = rng.normal(size=(20000, 3)) * rng.uniform(1e-3, 50.0, (20000, 1))
-    assert np.array_equal(_row_norms(v), np.array([np.linalg.norm(x) for x in v]))
+    assert np.array_equal(row_norms(v), np.array([np.linalg.norm(x) for x in v]))
 
 
 def _same(a, b) -> bool:
@@ -280,6 +275,8 @@ def test_ray_tiles_cover_the_region_and_reject_a_bad_tile_size(field_sim):
     s = field_sim.sensors
     xml, assets = obstacle_ray_xml(field_sim.world)
     with pytest.raises(ValueError, match="tile_size"):
-        RayTiles(xml, assets, s._ray_model, s._ray_data, s.terrain.region, 6.0, 0.0)
-    idx = s.tiles.index(np.array([[0.0, 0.0], [99.999, 99.999], [-0.1, 5.0], [50.0, 100.5]]))
-    assert idx[0] == 0 and idx[1] == s.tiles.nx * s.tiles.ny - 1 and idx[2] == idx[3] == -1
+        RayTiles(xml, assets, s.rays.model, s.rays.data, s.terrain.region, 6.0, 0.0)
+    idx = s.rays.tiles.index(np.array([[0.0, 0.0], [99.999, 99.999], [-0.1, 5.0], [50.0, 100.5]]))
+    assert (
+        idx[0] == 0 and idx[1] == s.rays.tiles.nx * s.rays.tiles.ny - 1 and idx[2] == idx[3] == -1
+    )

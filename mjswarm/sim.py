@@ -5,6 +5,10 @@ detect (sensors → Perceptions) · deliver (communication medium → inboxes) �
 controllers (maps, fitness, auction) · actuate (wheel commands, faults) · move (dynamics
 backend, several physics steps per control tick) · account (tasks, metrics) · render
 (recorders, only when asked for).
+
+What a tick hands its recorders and a run returns is ``mjswarm.run_records``; the summary a
+run ends with, ``mjswarm.run_summary``; where task sources are put and how the sensors see
+them, ``mjswarm.task_sources``.
 """
 
 from __future__ import annotations
@@ -12,9 +16,8 @@ from __future__ import annotations
 import gc
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
@@ -31,59 +34,19 @@ from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
 from mjswarm.faults import AllocationWatch, FaultInjector
 from mjswarm.kinematic import KinematicBackend
 from mjswarm.outputs import write_json_atomic, write_npz
-from mjswarm.robot import CHASSIS_RADIUS, drive_params
+from mjswarm.robot import drive_params
 from mjswarm.robot_limits import robot_slope_limits, with_robot_limits
+from mjswarm.run_records import Recorder, RunResult, TickRecord
+from mjswarm.run_summary import run_summary, terrain_summary, unreachable_tasks
 from mjswarm.scenario import Scenario, ScenarioError
 from mjswarm.seeding import SeedStreams
 from mjswarm.sensors import SENSOR_HEIGHT, Sensors, TaskSourceView
+from mjswarm.task_sources import TASK_HEIGHT, free_point, leaf_count, task_source_view
 from mjswarm.tasks import TaskManager
 from mjswarm.tipping import TipWatch
-from mjswarm.types import ControlOutput, Perception, TargetDetection
-from mjswarm.world import obstacles as obstacle_lib
+from mjswarm.types import ControlOutput, Perception
 from mjswarm.world.arena import MARKER_HIDDEN_Z, World, build_world
-from mjswarm.world.reachability import reachable_grid, reachable_points
 from mjswarm.world.terrain import Terrain
-
-TASK_HEIGHT = 0.3  # m: task sources sit this high above the terrain (what the primary sensor sees)
-
-
-class Recorder(Protocol):
-    """Something that watches a run (Rerun, video, metrics): called after every tick."""
-
-    def on_start(self, sim: Simulation) -> None: ...
-
-    def on_tick(self, sim: Simulation, tick: TickRecord) -> None: ...
-
-    def on_end(self, sim: Simulation, result: RunResult) -> None: ...
-
-
-@dataclass
-class TickRecord:
-    """What happened in one control tick (for recorders)."""
-
-    tick: int
-    time: float
-    state: RobotState
-    perceptions: list[Perception]
-    outputs: list[ControlOutput]
-
-
-@dataclass
-class RunResult:
-    """Outcome of a run: status ("ok", "unstable", "interrupted", "tipped" with
-    ``run.stop_on_tip``), ``reason`` when not ok,
-    simulated and wall time (s), and the summary dict written to summary.json."""
-
-    status: str
-    reason: str | None
-    sim_time: float
-    wall_time: float
-    summary: dict[str, Any] = field(default_factory=dict)
-
-
-def leaf_count(specs) -> int:
-    """How many leaf (sub)tasks the task specs deploy at once (markers needed to show them)."""
-    return sum(s.count * (1 if not s.subtasks else leaf_count(s.subtasks)) for s in specs)
 
 
 class Simulation:
@@ -175,15 +138,7 @@ class Simulation:
     # -- construction -----------------------------------------------------------------------
     def _free_point(self, rng: np.random.Generator) -> np.ndarray:
         """A uniform random obstacle-free point on the terrain (x, y, z) m, z at marker height."""
-        s = self.scenario.world.size
-        prims = [p for p in self.world.obstacles]
-        for _ in range(10_000):
-            xy = rng.uniform(1.0, s - 1.0, size=2)
-            if not prims or not obstacle_lib.occupied(prims, xy[None], margin=1.5)[0]:
-                return np.array(
-                    [xy[0], xy[1], float(self.world.terrain.height(xy[0], xy[1])) + TASK_HEIGHT]
-                )
-        raise RuntimeError("no obstacle-free point found for a task")
+        return free_point(self.world, self.scenario.world.size, rng)
 
     def _make_tasks(self) -> TaskManager:
         terrain = self.world.terrain
@@ -230,27 +185,7 @@ class Simulation:
     def _build_task_sources(self) -> TaskSourceView:
         """The TaskSourceView of ``tasks.sources()``: positions (k, 3) m and detection
         templates (distance 0)."""
-        sources = self.tasks.sources()
-        if not sources:
-            return TaskSourceView(np.zeros((0, 3)), ())
-        positions = np.array([s.position for s in sources], dtype=float)
-        positions.flags.writeable = False  # shared by every tick until the tasks change
-        dets = tuple(
-            TargetDetection(
-                s.task_id,
-                s.root_id,
-                s.kind,
-                s.sensor_type,
-                s.kappa,
-                s.execution_time,
-                s.order,
-                s.ready,
-                s.position,
-                0.0,
-            )
-            for s in sources
-        )
-        return TaskSourceView(positions, dets)
+        return task_source_view(self.tasks.sources())
 
     def detect(self, state: RobotState) -> list[Perception]:
         return self.sensors.sense(self.time, state, self.task_sources())
@@ -374,99 +309,17 @@ class Simulation:
         return result
 
     def summary(self, result: RunResult) -> dict[str, Any]:
-        """The summary.json content for this run."""
-        state = self.backend.state()
-        robots = []
-        allocated, managed = self.watch.counts()
-        for i, spec in enumerate(self.world.robots):
-            x, y, z = (float(v) for v in state.position[i])
-            robots.append(
-                {
-                    "id": spec.robot_id,
-                    "primary_type": spec.primary_type,
-                    "comm_unit": spec.comm_unit,
-                    "distance_m": float(self.distance[i]),
-                    "energy_j": float(self.backend.energy[i]),
-                    "collisions": int(self.backend.collisions[i]),
-                    "tasks_completed": int(self.tasks.completed[i])
-                    if len(self.tasks.completed) > i
-                    else 0,
-                    "messages_sent": int(self.medium.messages_sent[i])
-                    if len(self.medium.messages_sent) > i
-                    else 0,
-                    "bytes_sent": int(self.medium.bytes_sent[i])
-                    if len(self.medium.bytes_sent) > i
-                    else 0,
-                    "tasks_allocated": int(allocated[i]),
-                    "tasks_managed": int(managed[i]),
-                    "excluded_intervals": self.watch.intervals(i, self.time),
-                    "allocation_times": self.watch.allocations[i],
-                    "allocations_in_fault_window": self.faults.allocations_by_window(
-                        i, self.watch.allocations[i], self.time
-                    ),
-                    "final_pose": [x, y, z, float(state.yaw[i])],
-                    "tipped_s": None
-                    if np.isnan(self.tipping.first_tipped[i])
-                    else float(self.tipping.first_tipped[i]),
-                    "final_up_z": float(state.up_z[i]),
-                }
-            )
-        return {
-            "scenario": self.scenario.name,
-            "status": result.status,
-            "reason": result.reason,
-            "sim_time_s": float(result.sim_time),
-            "wall_time_s": float(result.wall_time),
-            "real_time_factor": float(result.sim_time / result.wall_time)
-            if result.wall_time > 0
-            else None,
-            "dynamics": self.scenario.run.dynamics,
-            "seed": self.scenario.run.seed,
-            "control_hz": self.scenario.run.control_hz,
-            "physics_dt": self.scenario.run.physics_dt,
-            "robots": robots,
-            "tipped": self.tipping.ever(),
-            "terrain": self.terrain_summary(),
-            "tasks": {**self.tasks.summary(), "unreachable": self.unreachable_tasks(state)},
-            "fairness": self.tasks.summary().get("fairness"),
-            "comms": self.medium.summary(),
-            "faults": self.faults.windows(),
-        }
+        """The summary.json content for this run (``mjswarm.run_summary``)."""
+        return run_summary(self, result)
 
     def unreachable_tasks(self, state: RobotState) -> list[dict[str, Any]]:
-        """The open task sources no upright robot can reach now: no ground within the task's
-        arrival radius that is passable (no steeper than the robot climbs, off obstacles) and
-        connected to a robot (``mjswarm.world.reachability``); their ids and positions (m)."""
-        sources = self.tasks.sources()
-        if not sources:
-            return []
-        upright = ~self.tipping.tipped & np.isfinite(state.position).all(axis=1)
-        grid = reachable_grid(
-            self.world.terrain,
-            robot_slope_limits().climb,
-            list(self.world.obstacles),
-            state.position[upright, :2],
-            CHASSIS_RADIUS,
-        )
-        where = np.array([s.position[:2] for s in sources], dtype=float)
-        ok = reachable_points(self.world.terrain, grid, where, self.scenario.tasks.arrival_radius)
-        return [
-            {"task_id": int(s.task_id), "position": [float(v) for v in s.position]}
-            for s, reach in zip(sources, ok.tolist(), strict=True)
-            if not reach
-        ]
+        """The open task sources no upright robot can reach now (``mjswarm.run_summary``)."""
+        return unreachable_tasks(self, state)
 
     def terrain_summary(self) -> dict[str, Any]:
         """The terrain's kind, hfield shape and, for a mesh, how far the hfield is from it
         (RMS and max height error at the cell centres, m)."""
-        terrain = self.world.terrain
-        error = terrain.mesh_error
-        return {
-            "kind": self.scenario.world.terrain.kind,
-            "hfield_shape": list(terrain.heights.shape),
-            "hfield_rms_error_m": None if error is None else error[0],
-            "hfield_max_error_m": None if error is None else error[1],
-        }
+        return terrain_summary(self)
 
     def save_outputs(self, out: Path, result: RunResult) -> None:
         """Write ``trajectory.npz`` (``time``, ``poses`` x, y, z, yaw and ``quat`` w, x, y, z, the

@@ -96,7 +96,7 @@ def test_final_line_names_every_file_the_run_wrote(tmp_path):
     from argparse import Namespace
 
     from mjswarm.cli import final_line
-    from mjswarm.sim import RunResult
+    from mjswarm.run_records import RunResult
 
     out = tmp_path / "run"
     out.mkdir()

@@ -21,7 +21,7 @@ from mjswarm.bench import bench_scenario
 from mjswarm.dynamics import _WARNINGS, MujocoBackend, Unstable
 from mjswarm.scenario import TasksConfig, TaskSpec
 from mjswarm.seeding import SeedStreams
-from mjswarm.sim import leaf_count
+from mjswarm.task_sources import leaf_count
 from mjswarm.tasks import TaskManager
 from mjswarm.world.arena import build_world
 from tests.helpers import one_robot

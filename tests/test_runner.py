@@ -21,7 +21,8 @@ from experiments.registry import Experiment, Metric, Part, Scale
 from experiments.runner import SweepError, command, run_sweep
 from experiments.studies.common import robots_mean
 from mjswarm.cli import build_parser
-from mjswarm.sim import RunResult, Simulation
+from mjswarm.run_records import RunResult
+from mjswarm.sim import Simulation
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -60,7 +60,8 @@ from mjswarm.record.run_log import (
 from mjswarm.robot import CHASSIS_HALF_EXTENTS
 
 if TYPE_CHECKING:
-    from mjswarm.sim import RunResult, Simulation, TickRecord
+    from mjswarm.run_records import RunResult, TickRecord
+    from mjswarm.sim import Simulation
 
 __all__ = ["RerunRecorder", "describe_message", "recording_id", "viewer_available"]
 

@@ -27,7 +27,8 @@ from mjswarm.grid import GridSpec
 from mjswarm.outputs import write_json_atomic, write_npz
 
 if TYPE_CHECKING:
-    from mjswarm.sim import RunResult, Simulation, TickRecord
+    from mjswarm.run_records import RunResult, TickRecord
+    from mjswarm.sim import Simulation
 
 # Robot allocation states (§4.2: free, manager, worker) plus faulty (§6.5.3), as codes in the npz.
 ROBOT_STATES = ("free", "manager", "worker", "faulty")

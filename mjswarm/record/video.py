@@ -34,7 +34,8 @@ from mjswarm.record.hud import HudInfo, RobotTag, draw_hud
 from mjswarm.record.run_log import robot_states
 
 if TYPE_CHECKING:
-    from mjswarm.sim import RunResult, Simulation, TickRecord
+    from mjswarm.run_records import RunResult, TickRecord
+    from mjswarm.sim import Simulation
 
 GL_BACKENDS = ("egl", "osmesa")
 ORBIT_PERIOD = 20.0  # s of video per revolution of the orbit camera

@@ -12,7 +12,8 @@ from mjswarm.scenario import ScenarioError, default_scenario, load_scenario
 from mjswarm.seeding import SeedStreams
 from mjswarm.world.arena import make_terrain
 from mjswarm.world.mesh_placement import MeshPlacement
-from mjswarm.world.terrain import Terrain, TerrainError
+from mjswarm.world.mesh_sampling import TerrainError
+from mjswarm.world.terrain import Terrain
 
 
 def _grid(path, x0, x1, y0, y1, height, n=41):

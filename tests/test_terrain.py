@@ -9,7 +9,8 @@ import trimesh
 from dm_control import mjcf
 
 from mjswarm.world.groups import COLLIDE_TERRAIN, COLLIDE_WHEEL, GROUP_TERRAIN, group_mask
-from mjswarm.world.terrain import TERRAIN_FRICTION, Terrain, TerrainError
+from mjswarm.world.mesh_sampling import TerrainError
+from mjswarm.world.terrain import TERRAIN_FRICTION, Terrain
 
 TERRAINS = Path(__file__).resolve().parents[1] / "models" / "terrains"
 SQUARE = (0.0, 0.0, 100.0, 100.0)
@@ -281,10 +282,10 @@ def test_shipped_example_meshes_cover_the_thesis_region_with_few_triangles():
 
 
 def test_rasterising_in_small_chunks_gives_the_same_grid(monkeypatch):
-    import mjswarm.world.terrain as terrain_module
+    import mjswarm.world.mesh_sampling as mesh_sampling
 
     whole = Terrain.from_mesh(TERRAINS / "hills.stl", SQUARE, 2.0)
-    monkeypatch.setattr(terrain_module, "_MAX_CANDIDATES", 997)
+    monkeypatch.setattr(mesh_sampling, "MAX_CANDIDATES", 997)
     chunked = Terrain.from_mesh(TERRAINS / "hills.stl", SQUARE, 2.0)
     np.testing.assert_array_equal(chunked.heights, whole.heights)
 

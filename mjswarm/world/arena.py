@@ -21,8 +21,9 @@ from mjswarm.seeding import SeedStreams
 from mjswarm.world import obstacles as obstacle_lib
 from mjswarm.world.groups import COLLIDE_NONE, GROUP_MARKER
 from mjswarm.world.mesh_placement import MeshPlacement
+from mjswarm.world.mesh_sampling import TerrainError
 from mjswarm.world.mujoco_memory import arena_memory
-from mjswarm.world.terrain import Terrain, TerrainError
+from mjswarm.world.terrain import Terrain
 
 MARKER_HIDDEN_Z = -50.0  # parked markers sit out of sight under the world
 

@@ -17,7 +17,7 @@ from scipy.interpolate import RegularGridInterpolator
 from mjswarm.robot import WHEEL_RADIUS
 from mjswarm.scenario import Scenario
 from mjswarm.world.mesh_placement import MeshPlacement, place
-from mjswarm.world.terrain import load_triangles, rasterise_highest
+from mjswarm.world.mesh_sampling import load_triangles, rasterise_highest
 
 SAMPLE_STEP = 0.05  # m: the mesh is sampled this finely around the poses, then interpolated
 

@@ -3,7 +3,8 @@
 MuJoCo collides a mesh geom as its convex hull (docs/thesis-notes.md), so a terrain mesh (OBJ, STL, PLY, GLB, DAE) is
 sampled straight down into a grid and becomes an ``hfield``. By default the terrain keeps the
 mesh's own coordinates: a point (x, y, z) m on the mesh is at (x, y, z) in the MuJoCo world;
-``mjswarm.world.mesh_placement`` moves, scales and crops it first when asked.
+``mjswarm.world.mesh_placement`` moves, scales and crops it first when asked, and
+``mjswarm.world.mesh_sampling`` samples it.
 
 MuJoCo hfield facts this module relies on (measured with mujoco 4.0.1, see
 tests/test_terrain.py): ``size = (rx, ry, z_top, base_z)``; x spans ``geom_x ± rx``, y spans
@@ -24,7 +25,7 @@ import numpy as np
 from mjswarm.progress import slow_note
 from mjswarm.world.groups import COLLIDE_TERRAIN, GROUP_TERRAIN
 from mjswarm.world.mesh_placement import MeshPlacement
-from mjswarm.world.mesh_placement import place as place_mesh
+from mjswarm.world.mesh_sampling import covered_heights, placed_triangles, rasterise_highest
 
 if TYPE_CHECKING:
     from dm_control import mjcf
@@ -33,12 +34,6 @@ if TYPE_CHECKING:
 TERRAIN_FRICTION = (0.9, 0.005, 0.0001)
 TERRAIN_RGBA = (0.42, 0.50, 0.32, 1.0)
 BASE_DEPTH = 1.0  # m, thickness of the hfield's solid base below its lowest point
-_MAX_CANDIDATES = 2_000_000  # (triangle, grid sample) pairs rasterised per chunk
-_EPS = 1e-9
-
-
-class TerrainError(ValueError):
-    """A terrain that cannot be built; the message names the mesh file and what is wrong."""
 
 
 _LEVEL_NORMAL = np.array([-0.0, -0.0, 1.0])  # what the general formula gives on level ground
@@ -154,47 +149,17 @@ class Terrain:
         coordinates). Grid samples the mesh misses by at most one cell (a mesh edge a little
         short of the region's, a jagged border) take the mean of their covered neighbours.
         ``mesh_error`` is then the hfield's (RMS, max) height error (m) against the mesh at the
-        cell centres. Raises :class:`TerrainError` if the file cannot be read, holds no
+        cell centres. Raises :class:`~mjswarm.world.mesh_sampling.TerrainError` if the file cannot be read, holds no
         triangles, has no extent in x or y, or leaves samples uncovered further in."""
         path = Path(path)
         placement = placement or MeshPlacement()
-        vertices, faces = load_triangles(path)
-        lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-        if np.any(hi[:2] - lo[:2] <= _EPS * np.maximum(1.0, np.abs(lo[:2]))):
-            raise TerrainError(
-                f"terrain mesh {str(path)!r} has no extent in x or y (bounds {lo} to {hi} m)"
-            )
-        vertices, faces = place_mesh(vertices, faces, placement, region)
-        if len(faces) == 0:
-            raise TerrainError(
-                f"terrain mesh {str(path)!r}: no triangle is left after placement "
-                f"({placement.describe()}); the mesh's own bounds are {_bounds(lo, hi)}"
-            )
+        vertices, faces = placed_triangles(path, placement, region)
         nrow, ncol = _grid_shape(region, resolution)
         xs = np.linspace(region[0], region[2], ncol)
         ys = np.linspace(region[1], region[3], nrow)
         tris = vertices[faces]
         with slow_note(f"terrain: sampling {path.name} ({len(faces):,} triangles)", nrow * ncol):
-            heights = _fill_one_cell(rasterise_highest(tris, xs, ys))
-            missing = ~np.isfinite(heights)
-            if missing.any():
-                i, j = np.argwhere(missing)[0]
-                hint = (
-                    " (glTF files are y-up by convention: export the terrain with z up)"
-                    if path.suffix.lower() in (".glb", ".gltf")
-                    else ""
-                )
-                plo, phi = (
-                    vertices[faces].reshape(-1, 3).min(0),
-                    vertices[faces].reshape(-1, 3).max(0),
-                )
-                raise TerrainError(
-                    f"terrain mesh {str(path)!r} does not cover the region {tuple(region)}: "
-                    f"{int(missing.sum())} of {missing.size} grid samples are more than one cell "
-                    f"({resolution:g} m) from the surface, e.g. (x, y) = ({xs[j]:g}, {ys[i]:g}) m; "
-                    f"after placement ({placement.describe()}) the mesh spans "
-                    f"{_bounds(plo, phi)}{hint}; try world.terrain.fit = 'region', offset or crop"
-                )
+            heights = covered_heights(path, tris, xs, ys, region, resolution, placement)
             terrain = cls(region, heights)
             error = terrain._error_against(tris, xs, ys)
         object.__setattr__(terrain, "mesh_error", error)
@@ -343,90 +308,3 @@ class Terrain:
             friction=TERRAIN_FRICTION,
             rgba=TERRAIN_RGBA,
         )
-
-
-def _bounds(lo: np.ndarray, hi: np.ndarray) -> str:
-    """``x a..b, y c..d, z e..f m`` for messages."""
-    return ", ".join(f"{k} {a:.6g}..{b:.6g}" for k, a, b in zip("xyz", lo, hi, strict=False)) + " m"
-
-
-def _fill_one_cell(heights: np.ndarray) -> np.ndarray:
-    """``heights`` with each uncovered (−inf) sample that has a covered one among its eight
-    neighbours set to the mean of those; the rest stay −inf."""
-    covered = np.isfinite(heights)
-    if covered.all():
-        return heights
-    pad_h = np.pad(np.where(covered, heights, 0.0), 1)
-    pad_c = np.pad(covered.astype(float), 1)
-    nrow, ncol = heights.shape
-    total = np.zeros_like(heights)
-    count = np.zeros_like(heights)
-    for di in (0, 1, 2):
-        for dj in (0, 1, 2):
-            total += pad_h[di : di + nrow, dj : dj + ncol]
-            count += pad_c[di : di + nrow, dj : dj + ncol]
-    fill = ~covered & (count > 0)
-    out = heights.copy()
-    out[fill] = total[fill] / count[fill]
-    return out
-
-
-def load_triangles(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (nv, 3) m, faces (nf, 3)) of a mesh file; a scene (GLB, DAE) is flattened
-    with its node transforms applied."""
-    import trimesh
-
-    if path.suffix.lower() == ".dae":
-        try:
-            import collada  # noqa: F401  (trimesh reads COLLADA through pycollada)
-        except ImportError:
-            raise TerrainError(
-                f"terrain mesh {str(path)!r}: reading COLLADA (.dae) needs the pycollada "
-                "package (pip install pycollada), or export the mesh as OBJ, STL, PLY or GLB"
-            ) from None
-    try:
-        loaded = trimesh.load(str(path))
-    except Exception as exc:  # trimesh raises many kinds for unreadable files
-        raise TerrainError(f"terrain mesh {str(path)!r} cannot be read: {exc}") from exc
-    if isinstance(loaded, trimesh.Scene):
-        meshes = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
-        loaded = trimesh.util.concatenate(meshes) if meshes else None
-    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-        raise TerrainError(f"terrain mesh {str(path)!r} is empty: it holds no triangles")
-    return np.asarray(loaded.vertices, dtype=float), np.asarray(loaded.faces, dtype=np.int64)
-
-
-def rasterise_highest(tris: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-    """Highest z of the triangles ``tris`` (nf, 3, 3) straight above/below each grid sample
-    (xs[j], ys[i]); −inf where no triangle covers a sample. Vectorised barycentric
-    interpolation over (triangle, sample-in-its-bounding-box) pairs, in bounded chunks."""
-    nrow, ncol = ys.size, xs.size
-    dx, dy = xs[1] - xs[0], ys[1] - ys[0]
-    a, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
-    area2 = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]  # twice the signed projected area
-    scale = np.abs(e1[:, :2]).max(axis=1) * np.abs(e2[:, :2]).max(axis=1)
-    lo, hi = tris[:, :, :2].min(axis=1), tris[:, :, :2].max(axis=1)
-    j0 = np.clip(np.ceil((lo[:, 0] - xs[0]) / dx - 1e-9), 0, ncol).astype(np.int64)
-    j1 = np.clip(np.floor((hi[:, 0] - xs[0]) / dx + 1e-9), -1, ncol - 1).astype(np.int64)
-    i0 = np.clip(np.ceil((lo[:, 1] - ys[0]) / dy - 1e-9), 0, nrow).astype(np.int64)
-    i1 = np.clip(np.floor((hi[:, 1] - ys[0]) / dy + 1e-9), -1, nrow - 1).astype(np.int64)
-    nj, ni = np.maximum(j1 - j0 + 1, 0), np.maximum(i1 - i0 + 1, 0)
-    vertical = np.abs(area2) <= _EPS * scale  # no area seen from above
-    keep = np.flatnonzero(~vertical & (nj > 0) & (ni > 0))
-    best = np.full(nrow * ncol, -np.inf)
-    done = np.cumsum(ni[keep] * nj[keep])
-    cuts = np.searchsorted(
-        done, np.arange(_MAX_CANDIDATES, done[-1] if done.size else 0, _MAX_CANDIDATES)
-    )
-    for chunk in np.split(keep, np.unique(cuts)):
-        count = ni[chunk] * nj[chunk]
-        t = np.repeat(chunk, count)
-        k = np.arange(t.size) - np.repeat(np.cumsum(count) - count, count)
-        jj, ii = j0[t] + k % nj[t], i0[t] + k // nj[t]
-        px, py = xs[jj] - a[t, 0], ys[ii] - a[t, 1]
-        l1 = (px * e2[t, 1] - py * e2[t, 0]) / area2[t]
-        l2 = (e1[t, 0] * py - e1[t, 1] * px) / area2[t]
-        inside = (l1 >= -1e-9) & (l2 >= -1e-9) & (l1 + l2 <= 1 + 1e-9)
-        z = a[t, 2] + l1 * e1[t, 2] + l2 * e2[t, 2]
-        np.maximum.at(best, (ii * ncol + jj)[inside], z[inside])
-    return best.reshape(nrow, ncol)

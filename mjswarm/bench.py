@@ -43,7 +43,7 @@ import numpy as np
 
 from mjswarm.scenario import ObstaclesConfig, ObstacleSpec, default_scenario
 from mjswarm.sweep_bench import format_sweep, sweep_case
-from mjswarm.world.obstacles import generate_obstacles
+from mjswarm.world.obstacle_field import generate_obstacles
 
 # mujoco and the modules that load it (mjswarm.sim, mjswarm.kinematic) are imported where used:
 # `mjswarm` imports this module to build its parser, before `run --video` picks MUJOCO_GL.

@@ -10,13 +10,13 @@ from scipy.spatial import Delaunay
 
 from mjswarm.scenario import ObstacleSpec
 from mjswarm.world.groups import COLLIDE_OBSTACLE, GROUP_OBSTACLE, group_mask
+from mjswarm.world.obstacle_field import generate_obstacles
 from mjswarm.world.obstacles import (
     SINK,
     Primitive,
     add_to,
     boundary_walls,
     covered_fraction,
-    generate_obstacles,
     occupied,
     shape_primitives,
     wall_thickness,

@@ -23,6 +23,7 @@ from mjswarm.world.groups import COLLIDE_NONE, GROUP_MARKER
 from mjswarm.world.mesh_placement import MeshPlacement
 from mjswarm.world.mesh_sampling import TerrainError
 from mjswarm.world.mujoco_memory import arena_memory
+from mjswarm.world.obstacle_field import generate_obstacles
 from mjswarm.world.terrain import Terrain
 
 MARKER_HIDDEN_Z = -50.0  # parked markers sit out of sight under the world
@@ -288,7 +289,7 @@ def build_world(
         keepout = [(float(x), float(y), wc.obstacles.clearance) for x, y in starts]
         keepout += [(p.center[0], p.center[1], max(p.half_size) + 1.5) for p in placed]
         try:
-            generated = obstacle_lib.generate_obstacles(
+            generated = generate_obstacles(
                 region,
                 wc.obstacles.density,
                 orng,

@@ -13,14 +13,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from experiments.runner import (
+from experiments.sweep_cli import (
     EXIT_BAD_INPUT,
-    EXIT_FAILED,
-    EXIT_INTERRUPTED,
-    EXIT_OK,
-    SweepError,
-    WorkerLost,
+    SweepEnd,
     add_pool_options,
+    sweep_exit_status,
 )
 from experiments.validation_table import BACKENDS, STUDIES, STUDY_SCALES
 from mjswarm.cli_options import add_set_option
@@ -86,7 +83,7 @@ def command(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"validation-{args.scale}"
     from experiments.validation_run import run_validation  # lazy: scipy, only when validating
 
-    try:
+    def sweep() -> SweepEnd:
         outcome = run_validation(
             out,
             scale=args.scale,
@@ -99,24 +96,20 @@ def command(args: argparse.Namespace) -> int:
             extra=args.overrides,
             quiet=args.quiet,
         )
-    except SweepError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except WorkerLost as err:
-        print(f"error: {err}", file=sys.stderr)
-        return EXIT_FAILED
-    if outcome.interrupted:
-        print(f"interrupted: the same command resumes → {out}", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    if not args.quiet and outcome.doc is not None:
-        counts = outcome.doc["meta"]["verdicts"]
-        text = "; ".join(
-            f"{b}: {c['PASS']} PASS, {c['FAIL']} FAIL, {c['n/a']} n/a" for b, c in counts.items()
+        done = None
+        if not outcome.interrupted and not args.quiet and outcome.doc is not None:
+            counts = outcome.doc["meta"]["verdicts"]
+            text = "; ".join(
+                f"{b}: {c['PASS']} PASS, {c['FAIL']} FAIL, {c['n/a']} n/a"
+                for b, c in counts.items()
+            )
+            done = f"{text} ({outcome.wall_s:.0f} s) → {out / 'validation.md'}"
+        return SweepEnd(
+            interrupted=outcome.interrupted,
+            failed=outcome.errors,
+            resume=f"the same command resumes → {out}",
+            reasons=f"{out}/*/*/results.csv",
+            done=done,
         )
-        print(f"{text} ({outcome.wall_s:.0f} s) → {out / 'validation.md'}", file=sys.stderr)
-    if outcome.errors:
-        print(
-            f"error: some runs failed; their reasons are in {out}/*/*/results.csv", file=sys.stderr
-        )
-        return EXIT_FAILED
-    return EXIT_OK
+
+    return sweep_exit_status(sweep)

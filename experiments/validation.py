@@ -39,7 +39,8 @@ LEVEL = 0.95
 PASS, FAIL, NA = "PASS", "FAIL", "n/a"
 
 Rows = Sequence[dict[str, Any]]
-Data = Mapping[str, Rows]  # study name → one backend's results rows (runner.ResultsFile.typed)
+# study name → one backend's results rows (results_file.ResultsFile.typed)
+Data = Mapping[str, Rows]
 
 
 @dataclass(frozen=True)

@@ -13,9 +13,9 @@ from collections.abc import Sequence
 from importlib.metadata import version
 from pathlib import Path
 
-from experiments.runner import EXPERIMENT_HELP
-from experiments.runner import add_arguments as add_experiment_arguments
-from experiments.runner import command as experiment_command
+from experiments.experiment_command import EXPERIMENT_HELP
+from experiments.experiment_command import add_arguments as add_experiment_arguments
+from experiments.experiment_command import command as experiment_command
 from experiments.validate import VALIDATE_HELP
 from experiments.validate import add_arguments as add_validate_arguments
 from experiments.validate import command as validate_command

@@ -15,11 +15,13 @@ from pathlib import Path
 
 import pytest
 
-from experiments import runner
+from experiments import experiment_command, runner, sweep_backends
 from experiments.catalog import all_experiments, get_experiment
+from experiments.experiment_command import command
 from experiments.registry import Experiment, Metric, Part, Scale
-from experiments.runner import SweepError, command, run_sweep
+from experiments.runner import run_sweep
 from experiments.studies.common import robots_mean
+from experiments.sweep_errors import SweepError
 from mjswarm.cli import build_parser
 from mjswarm.run_records import RunResult
 from mjswarm.sim import Simulation
@@ -93,7 +95,7 @@ def test_thesis_reference_values_are_registered():
 
 
 def test_every_grid_point_of_every_scale_is_a_valid_scenario():
-    from experiments.runner import build_scenario
+    from experiments.single_run import build_scenario
 
     for exp in all_experiments().values():
         for scale in exp.scales:
@@ -181,7 +183,7 @@ def test_run_interrupted_in_a_worker_leaves_the_sweep_incomplete_and_resumable(
     exp = get_experiment("smoke")
 
     def pool(exp, jobs, scale, extra, workers):  # a worker whose second run was interrupted
-        for k, (job, row) in enumerate(runner.run_inline(exp, jobs, scale, extra)):
+        for k, (job, row) in enumerate(sweep_backends.run_inline(exp, jobs, scale, extra)):
             yield job, (dict(row, status="interrupted") if k == 1 else row)
 
     monkeypatch.setattr(runner, "run_pool", pool)
@@ -231,7 +233,7 @@ def test_failing_run_is_recorded_with_its_reason_and_the_sweep_continues(tmp_pat
 
 
 def test_command_exits_1_when_a_run_failed_but_finishes_the_sweep(tmp_path, monkeypatch):
-    monkeypatch.setattr(runner, "get_experiment", lambda name: FLAKY)
+    monkeypatch.setattr(experiment_command, "get_experiment", lambda name: FLAKY)
     assert (
         _cli("flaky", "--scale", "tiny", "--workers", "1", "--out", str(tmp_path), "--quiet") == 1
     )

@@ -8,7 +8,15 @@ from __future__ import annotations
 import functools
 
 from experiments.registry import Experiment
-from experiments.studies import allocation, comm_range, coverage, motion, smoke, target_reaching
+from experiments.studies import (
+    comm_range,
+    coverage,
+    fairness,
+    fault_tolerance,
+    motion,
+    smoke,
+    target_reaching,
+)
 
 __all__ = ["all_experiments", "get_experiment"]
 
@@ -22,7 +30,8 @@ def all_experiments() -> dict[str, Experiment]:
         *coverage.EXPERIMENTS,
         *target_reaching.EXPERIMENTS,
         comm_range.COMM_RANGE,
-        *allocation.EXPERIMENTS,
+        fairness.FAIRNESS,
+        fault_tolerance.FAULTS,
     ]
     out: dict[str, Experiment] = {}
     for exp in exps:

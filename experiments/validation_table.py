@@ -9,8 +9,9 @@ scale, at which of each study's scales and with how many seeds per grid point it
 
 from __future__ import annotations
 
-from experiments.studies.allocation import FITNESS_PARTS, TABLE16, THESIS_FAULTS
 from experiments.studies.coverage import TABLE7, TABLES_8_9
+from experiments.studies.fairness import FITNESS_PARTS, TABLE16
+from experiments.studies.fault_tolerance import THESIS_FAULTS
 from experiments.validation_rows import (
     CHOSEN,
     CurveRow,

@@ -24,6 +24,8 @@ DENSE = (
     "world.obstacles.density=0.105",
     "world.obstacles.seed=105",
 )  # §6.5.1.2: 10.5 %, same field each run
+# Table 11 lists an obstacle map timeout of 300 s (TO_obs; the default would be 1.5·TO_cov = 600 s).
+TABLE11_MAPS = ("maps.obstacle_timeout=300.0",)
 
 
 def robots_sum(key: str):

@@ -13,12 +13,7 @@ from collections.abc import Sequence
 from importlib.metadata import version
 from pathlib import Path
 
-from experiments.experiment_command import EXPERIMENT_HELP
-from experiments.experiment_command import add_arguments as add_experiment_arguments
-from experiments.experiment_command import command as experiment_command
-from experiments.validate import VALIDATE_HELP
-from experiments.validate import add_arguments as add_validate_arguments
-from experiments.validate import command as validate_command
+from experiments import experiment_command, validate
 from mjswarm import __version__
 from mjswarm.cli_options import add_set_option
 from mjswarm.config_schema import ScenarioError
@@ -219,10 +214,10 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "experiment",
         help="run a thesis study (a sweep) and report it beside the thesis",
-        description=EXPERIMENT_HELP,
+        description=experiment_command.EXPERIMENT_HELP,
     )
-    add_experiment_arguments(p)
-    p.set_defaults(func=experiment_command)
+    experiment_command.add_arguments(p)
+    p.set_defaults(func=experiment_command.command)
 
 
 def _add_view(sub: argparse._SubParsersAction) -> None:
@@ -237,10 +232,10 @@ def _add_validate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "validate",
         help="run the thesis's §6.2-6.5 studies and check every number (validation.md)",
-        description=VALIDATE_HELP,
+        description=validate.VALIDATE_HELP,
     )
-    add_validate_arguments(p)
-    p.set_defaults(func=validate_command)
+    validate.add_arguments(p)
+    p.set_defaults(func=validate.command)
 
 
 def build_parser() -> argparse.ArgumentParser:

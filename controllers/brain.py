@@ -5,7 +5,9 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
 :class:`~mjswarm.types.Perception` and inbox. The brain
 
 1. updates its time-varying maps (§3.2.3.5) from its position, detected obstacle particles and
-   detected targets;
+   detected targets: its row of the swarm's maps (:class:`controllers.maps.SwarmMaps`), which
+   :mod:`controllers.swarm` updates for all robots at once (:meth:`Brain.step` alone updates
+   its own row: a pass of one);
 2. computes its own coverage for the planner's coverage fitness: the fraction of coverage-map
    cells (cell 2ρ·PSR) holding a position entry from the last ``maps.fitness_coverage_timeout``
    s (Table 12: 80 s; §4.2.2.7.4 "temporal coverage … from the position information belonging
@@ -47,7 +49,7 @@ from controllers.behaviors.target_reaching import TargetReaching, nearest_target
 from controllers.coordination import CoordinationResult, Coordinator
 from controllers.fields import FieldParams, table1, vector_length, with_overrides
 from controllers.lowlevel import command_from_force
-from controllers.maps import WanderMaps
+from controllers.maps import RobotMaps, SwarmMaps
 from mjswarm.types import ControlOutput, DiffDriveParams, Perception, PlannerOutput, WheelCommand
 
 if TYPE_CHECKING:
@@ -66,6 +68,12 @@ def communication_range(scenario: Scenario) -> float:
     """CR for Table 1 in m: ``comms.range``, or the region diagonal when it is 0 (unbounded)."""
     cr = scenario.comms.range
     return cr if cr > 0 else math.sqrt(2.0) * scenario.world.size
+
+
+def swarm_maps(scenario: Scenario, robots: int) -> SwarmMaps:
+    """The time-varying maps (§3.2.3.5) of ``robots`` brains of ``scenario``, one row each."""
+    s = scenario.sensors
+    return SwarmMaps(scenario.world.size, s.psr, s.odsr, scenario.maps, robots)
 
 
 def field_parameters(scenario: Scenario) -> dict[str, FieldParams]:
@@ -92,7 +100,8 @@ class Coordinated(NamedTuple):
 
 
 class Brain:
-    """The per-robot controller the simulator calls every control tick."""
+    """The per-robot controller the simulator calls every control tick. ``maps``: its row of
+    the swarm's maps (:func:`swarm_maps`); by default a swarm of its own (n = 1)."""
 
     def __init__(
         self,
@@ -101,6 +110,7 @@ class Brain:
         drive: DiffDriveParams,
         rng: np.random.Generator,
         planner: Planner | None = None,
+        maps: RobotMaps | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.drive = drive
@@ -108,7 +118,7 @@ class Brain:
         cfg = scenario.behaviors
         sens = scenario.sensors
         self.fields = field_parameters(scenario)
-        self.maps = WanderMaps(scenario.world.size, sens.psr, sens.odsr, scenario.maps)
+        self.maps = maps if maps is not None else swarm_maps(scenario, 1).row(0)
         rng_hw, rng_aw, rng_ps = rng.spawn(3)
         f = self.fields
         behaviors = [
@@ -169,11 +179,12 @@ class Brain:
         return max(v, 0.2 * self.drive.max_speed)
 
     def coverage(self) -> float:
-        """The robot's coverage over the last fitness window (fraction of all cells, 0-1)."""
+        """The robot's coverage over the last fitness window (fraction of all cells, 0-1), as
+        of the last map update."""
         return self.maps.fitness_coverage.fraction_occupied()
 
     def memory(self) -> dict[str, tuple[int, int]]:
-        """Map memory now: name → (entries, bytes)."""
+        """The robot's map memory now: name → (entries, bytes) (live entries × 32 B)."""
         return self.maps.memory()
 
     def _goals(
@@ -205,7 +216,8 @@ class Brain:
         """One control tick: perception and messages in, wheel command and messages out.
         ``precomputed``: responses of this robot's :meth:`perception_behaviors` to
         ``perception``, by name, when they were computed with other robots' (the rest are
-        computed here)."""
+        computed here). The robot's maps are updated here, alone (a pass of one)."""
+        self.maps.update(perception)
         tick = self.coordinate(perception, inbox, precomputed)
         wheels = (
             HALT if tick.hold else command_from_force(tick.result.force, perception, self.drive)
@@ -218,13 +230,9 @@ class Brain:
         inbox: Sequence,
         precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
     ) -> Coordinated:
-        """:meth:`step` up to the final force: maps, planner, situation, behaviors and their
-        coordination (steps 1-4 of the module docstring)."""
+        """:meth:`step` up to the final force, once this tick's map update is done: planner,
+        situation, behaviors and their coordination (steps 2-4 of the module docstring)."""
         p = perception
-        targets = (
-            np.array([t.position for t in p.targets], dtype=float) if p.targets else _NO_POINTS
-        )
-        self.maps.update(p.time, p.position, p.obstacle_points, targets)
         coverage = self.coverage()
         out = (
             self.planner.step(p, inbox, coverage, blocked=self._stuck != NOT_STUCK)
@@ -283,7 +291,3 @@ class Brain:
             if reaching is None and field.at(distance) > 0.0:
                 reaching = goal
         return at_goal, reaching
-
-
-_NO_POINTS = np.zeros((0, 3))
-_NO_POINTS.flags.writeable = False

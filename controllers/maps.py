@@ -1,10 +1,17 @@
-"""Time-varying grid maps of adaptive wander (thesis §3.2.3.5): coverage, obstacle and target maps.
+"""Time-varying grid maps of adaptive wander (thesis §3.2.3.5) for a whole swarm: coverage,
+obstacle and target maps, one row per robot.
 
-Each map is an M × M grid over the region [0, size]² m. The thesis keeps a linked list of
-(time, position) entries per cell and counts a cell by the list's length; an entry is deleted
-once T_curr − T_entry > TO. Here all entries of a map live in one time-ordered buffer (times
-only grow), with a per-cell count array: adding is O(1), expiry pops from the front, so a tick
-costs the same however full the map is. Memory is reported as live entries × bytes per entry.
+Each robot has, per map, an M × M grid over the region [0, size]² m. The thesis keeps a linked
+list of (time, position) entries per cell and counts a cell by the list's length; an entry is
+deleted once T_curr − T_entry > TO. Here one :class:`SwarmGridMap` holds a map of all n robots:
+``counts`` (n, M, M), the list lengths robot by robot, and one time-ordered buffer of the
+entries of every robot. Each update appends one block: its time (s), its entries (robot, cell,
+position) robot by robot, and where each robot's entries start in it. Times only grow, so
+expiry pops whole blocks from the front and takes their entries off the counts in one
+``np.subtract.at``: a tick costs the same however full the map is, and one update serves every
+robot. A robot reads its own row through :class:`MapRow` (``counts`` is a view of its row of
+the swarm's array); one robot is a swarm of n = 1. Memory is reported per robot as live
+entries × bytes per entry (a thesis entry: time + position).
 
 Cells: coverage and target maps 2ρ·PSR, obstacle map 2ρ·ODSR (ρ = 0.8). Timeouts: TO_cov,
 TO_obs = 1.5·TO_cov, TO_tar = TO_cov/4 (unless configured).
@@ -12,11 +19,13 @@ TO_obs = 1.5·TO_cov, TO_tar = TO_cov/4 (unless configured).
 
 from __future__ import annotations
 
-import math
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
 from mjswarm.grid import GridSpec
+from mjswarm.types import Perception
 
 
 def coverage_grid(size: float, psr: float, rho: float = 0.8) -> GridSpec:
@@ -29,220 +38,275 @@ def obstacle_grid(size: float, odsr: float, rho: float = 0.8) -> GridSpec:
     return GridSpec(size, 2.0 * rho * odsr)
 
 
-class TimedGridMap:
-    """Grid of (time, position) entries that expire after ``timeout`` s (§3.2.3.5).
+class LiveEntries(NamedTuple):
+    """One robot's live entries, oldest first (within a time, in the order they were added):
+    ``times`` (k,) s, ``positions`` (k, 3) m and ``cells`` (k,), the flat cell index i·M + j."""
 
-    ``counts`` (M, M) is the number of live entries per cell (the list lengths). Entries must be
-    added in non-decreasing time. ``counts`` is kept by :meth:`add`, :meth:`add_per_cell` and
-    :meth:`expire` together with a tally of the occupied cells (what
-    :meth:`fraction_occupied` reads): change it only through them.
+    times: np.ndarray
+    positions: np.ndarray
+    cells: np.ndarray
+
+
+class SwarmGridMap:
+    """One map of ``robots`` robots: (time, position) entries that expire after ``timeout`` s
+    (§3.2.3.5).
+
+    ``counts`` (robots, M, M) is the number of live entries per robot and cell. Entries are
+    added in blocks of one time, in non-decreasing time, robot by robot (see the module
+    docstring); ``counts`` is kept by :meth:`add` and :meth:`expire`: change it only through
+    them (tests may set it to stage a map).
     """
 
     #: bytes per entry: time (float64) + position (3 × float64)
     ENTRY_BYTES = 32
 
-    def __init__(self, grid: GridSpec, timeout: float, capacity: int = 256) -> None:
+    def __init__(self, grid: GridSpec, timeout: float, robots: int, capacity: int = 256) -> None:
         self.grid = grid
         self.timeout = float(timeout)
-        self.counts = np.zeros((grid.cells, grid.cells), dtype=np.int64)
-        self._flat_counts = self.counts.reshape(-1)
-        self._occupied = 0  # cells with a live entry (count > 0)
-        self._t = np.empty(capacity)
-        self._p = np.empty((capacity, 3))
-        self._c = np.empty(capacity, dtype=np.int64)
+        self.robots = int(robots)
+        m = grid.cells
+        self.counts = np.zeros((self.robots, m, m), dtype=np.int64)
+        self._flat = self.counts.reshape(-1)  # index: robot·M² + cell (an entry's key)
+        self._key = np.empty(capacity, dtype=np.int64)
+        self._pos = np.empty((capacity, 3))
         self._s = 0  # first live entry
         self._e = 0  # one past the last
-        self._oldest = math.inf  # time (s) of the first live entry, as a float
-        self._newest = -math.inf  # time (s) of the last entry added
+        self._btime = np.empty(16)  # block times (s)
+        self._boff = np.empty((16, self.robots + 1), dtype=np.int64)  # robot r from [b, r]
+        self._bs = 0  # first live block
+        self._be = 0  # one past the last
 
-    @property
-    def entries(self) -> int:
-        """Number of live entries."""
-        return self._e - self._s
+    def row(self, robot: int) -> MapRow:
+        """Robot ``robot``'s view of this map."""
+        return MapRow(self, robot)
 
-    @property
-    def memory_bytes(self) -> int:
-        """Memory of the live entries in bytes (``entries`` × ``ENTRY_BYTES``)."""
-        return self.entries * self.ENTRY_BYTES
+    def entries(self, robot: int) -> int:
+        """Number of robot ``robot``'s live entries (the sum of its row of ``counts``)."""
+        return int(self.counts[robot].sum())
 
     def _reserve(self, k: int) -> None:
-        if self._e + k <= len(self._t):
-            return
-        live = self.entries
-        cap = len(self._t)
-        while live + k > cap // 2:
-            cap *= 2
-        sl = slice(self._s, self._e)
-        if cap != len(self._t):
-            t, p, c = np.empty(cap), np.empty((cap, 3)), np.empty(cap, dtype=np.int64)
-        else:
-            t, p, c = self._t, self._p, self._c
-        t[:live], p[:live], c[:live] = self._t[sl].copy(), self._p[sl].copy(), self._c[sl].copy()
-        self._t, self._p, self._c = t, p, c
-        self._s, self._e = 0, live
+        """Room for ``k`` more entries and one more block: compact to the front, grow ×2."""
+        if self._e + k > len(self._key):
+            live, cap, s = self._e - self._s, len(self._key), self._s
+            while live + k > cap // 2:
+                cap *= 2
+            key, pos = np.empty(cap, dtype=np.int64), np.empty((cap, 3))
+            key[:live], pos[:live] = self._key[s : self._e], self._pos[s : self._e]
+            self._key, self._pos, self._s, self._e = key, pos, 0, live
+            self._boff[self._bs : self._be] -= s
+        if self._be + 1 > len(self._btime):
+            live, cap, bs = self._be - self._bs, len(self._btime), self._bs
+            while live + 1 > cap // 2:
+                cap *= 2
+            btime, boff = np.empty(cap), np.empty((cap, self.robots + 1), dtype=np.int64)
+            btime[:live], boff[:live] = self._btime[bs : self._be], self._boff[bs : self._be]
+            self._btime, self._boff, self._bs, self._be = btime, boff, 0, live
 
-    def _check_order(self, time: float) -> None:
-        """Raise ValueError when ``time`` s is before the last entry's."""
-        if self._e > self._s and time < self._newest:
-            raise ValueError(f"entries must be added in time order: {time} < {self._newest}")
-
-    def _bump(self, cells: list[int], step: int) -> None:
-        """Add ``step`` (±1) to the counts of flat ``cells``, keeping the occupied tally."""
-        fc = self._flat_counts
-        for cell in cells:
-            before = fc.item(cell)
-            fc[cell] = before + step
-            self._occupied += (before + step > 0) - (before > 0)
-
-    def add_point(self, time: float, x: float, y: float, z: float) -> None:
-        """Add one entry at position (x, y, z) m at ``time`` s (:meth:`add` of one row, in
-        float arithmetic)."""
-        time = float(time)
-        self._check_order(time)
-        self._reserve(1)
-        e = self._e
-        if e == self._s:
-            self._oldest = time  # the map was empty
-        cell = self.grid.flat_one(x, y)
-        self._t[e] = time
-        self._p[e] = (x, y, z)
-        self._c[e] = cell
-        self._e = e + 1
-        self._newest = time
-        self._bump((cell,), 1)
-
-    def add(self, time: float, positions: np.ndarray) -> None:
-        """Add one entry per row of ``positions`` (k, 3) m at ``time`` s."""
+    def add(self, time: float, robots: np.ndarray, positions: np.ndarray) -> None:
+        """Add one entry per row of ``positions`` (k, 3) m at ``time`` s, for robot
+        ``robots[i]`` (k,), non-decreasing (a robot's entries keep their order)."""
         pos = np.asarray(positions, dtype=float).reshape(-1, 3)
+        who = np.asarray(robots, dtype=np.int64).reshape(-1)
         k = len(pos)
+        if k != len(who):
+            raise ValueError(f"{len(who)} robots for {k} positions")
         if k == 0:
             return
-        if k == 1:
-            self.add_point(time, *pos[0].tolist())
-            return
         time = float(time)
-        self._check_order(time)
+        newest = self._btime.item(self._be - 1) if self._be > self._bs else -np.inf
+        if time < newest:
+            raise ValueError(f"entries must be added in time order: {time} < {newest}")
+        if k > 1 and bool((who[1:] < who[:-1]).any()):
+            raise ValueError("entries must be added robot by robot (robots non-decreasing)")
+        if who[0] < 0 or who[-1] >= self.robots:
+            raise ValueError(f"robot out of range 0..{self.robots - 1}")
         self._reserve(k)
-        cells = self.grid.flat(pos[:, :2])
-        e = self._e
-        if e == self._s:
-            self._oldest = time
-        self._t[e : e + k] = time
-        self._p[e : e + k] = pos
-        self._c[e : e + k] = cells
+        e, b = self._e, self._be
+        key = who * self.grid.count + self.grid.flat(pos[:, :2])
+        self._key[e : e + k] = key
+        self._pos[e : e + k] = pos
         self._e = e + k
-        self._newest = time
-        self._bump(cells.tolist(), 1)
+        self._btime[b] = time
+        self._boff[b, 0] = e
+        np.cumsum(np.bincount(who, minlength=self.robots), out=self._boff[b, 1:])
+        self._boff[b, 1:] += e
+        self._be = b + 1
+        np.add.at(self._flat, key, 1)
 
-    def add_per_cell(self, time: float, positions: np.ndarray) -> None:
-        """Add one entry per cell touched by ``positions`` (k, 3), at the mean of its points
-        (the obstacle map's record of "obstacle seen in this cell at this time").
+    def add_per_cell(self, time: float, robots: np.ndarray, positions: np.ndarray) -> None:
+        """Per robot, one entry per cell touched by its ``positions`` (k, 3) m (robot
+        ``robots[i]`` (k,), non-decreasing) at the mean of its points there, at ``time`` s (the
+        obstacle map's record of "obstacle seen in this cell at this time").
 
-        Cells are added in increasing flat index; each mean is the left-to-right sum of the
-        cell's points (from 0.0) over their number, in float arithmetic.
+        A robot's cells are added in increasing flat index; each mean is the left-to-right sum
+        of the cell's points (from 0.0) over their number; the entry's cell is the mean's.
         """
         pos = np.asarray(positions, dtype=float).reshape(-1, 3)
         if len(pos) == 0:
             return
-        flat_one = self.grid.flat_one
-        sums: dict[int, list[float]] = {}  # cell -> [Σx, Σy, Σz, n]
-        for x, y, z in pos.tolist():
-            cell = flat_one(x, y)
-            acc = sums.get(cell)
-            if acc is None:
-                acc = sums[cell] = [0.0, 0.0, 0.0, 0]
-            acc[0] += x
-            acc[1] += y
-            acc[2] += z
-            acc[3] += 1
-        for cell in sorted(sums):
-            sx, sy, sz, n = sums[cell]
-            self.add_point(time, sx / n, sy / n, sz / n)
+        who = np.asarray(robots, dtype=np.int64).reshape(-1)
+        cells = self.grid.count
+        key, inv = np.unique(who * cells + self.grid.flat(pos[:, :2]), return_inverse=True)
+        n = np.bincount(inv)
+        means = np.empty((len(key), 3))
+        for c in range(3):  # bincount adds each cell's weights in order, from 0.0
+            means[:, c] = np.bincount(inv, weights=pos[:, c]) / n
+        self.add(time, key // cells, means)
 
     def expire(self, now: float) -> int:
-        """Delete entries with ``now − time > timeout``; returns how many were deleted."""
-        s, e = self._s, self._e
-        if s == e or not now - self._oldest > self.timeout:
-            return 0  # nothing live, or the oldest entry is still fresh (the common case)
-        t = self._t
-        k = s + 1  # entries are time-ordered: delete the run of stale ones from the front
-        while k < e and now - t.item(k) > self.timeout:
-            k += 1
-        self._bump(self._c[s:k].tolist(), -1)
-        if k == e:
-            self._s = self._e = 0
+        """Delete entries with ``now − time > timeout`` (``now`` s); returns how many were
+        deleted, over all robots."""
+        bs, be = self._bs, self._be
+        if bs == be or not now - self._btime.item(bs) > self.timeout:
+            return 0  # nothing live, or the oldest block is still fresh (the common case)
+        b = bs + 1  # blocks are time-ordered: delete the run of stale ones from the front
+        while b < be and now - self._btime.item(b) > self.timeout:
+            b += 1
+        s, k = self._s, (self._boff.item(b, 0) if b < be else self._e)
+        np.subtract.at(self._flat, self._key[s:k], 1)
+        if b == be:
+            self._s = self._e = self._bs = self._be = 0
         else:
-            self._s = k
-            self._oldest = t.item(k)
+            self._s, self._bs = k, b
         return k - s
 
-    def live(self) -> tuple[np.ndarray, np.ndarray]:
-        """Copies of the live entries: times (n,) s and positions (n, 3) m."""
-        sl = slice(self._s, self._e)
-        return self._t[sl].copy(), self._p[sl].copy()
+    def live(self, robot: int) -> LiveEntries:
+        """Copies of robot ``robot``'s live entries (see :class:`LiveEntries`)."""
+        bs, be = self._bs, self._be
+        off = self._boff[bs:be]
+        starts = off[:, robot]
+        lengths = off[:, robot + 1] - starts
+        total = int(lengths.sum())
+        if total == 0:
+            return LiveEntries(np.zeros(0), np.zeros((0, 3)), np.zeros(0, dtype=np.int64))
+        skip = np.cumsum(lengths) - lengths  # where each block's run starts in the result
+        idx = np.repeat(starts - skip, lengths) + np.arange(total)
+        cells = self._key[idx] - robot * self.grid.count
+        return LiveEntries(np.repeat(self._btime[bs:be], lengths), self._pos[idx], cells)
 
-    def live_cells(self) -> np.ndarray:
-        """Copy of the flat cell index i·M + j (n,) of each live entry, in :meth:`live` order."""
-        return self._c[self._s : self._e].copy()
+
+class MapRow:
+    """One robot's view of a :class:`SwarmGridMap`: ``counts`` (M, M) is its row (a view),
+    ``grid`` and ``timeout`` (s) the map's."""
+
+    ENTRY_BYTES = SwarmGridMap.ENTRY_BYTES
+
+    def __init__(self, swarm_map: SwarmGridMap, robot: int) -> None:
+        if not 0 <= robot < swarm_map.robots:
+            raise ValueError(f"robot {robot} not in 0..{swarm_map.robots - 1}")
+        self.map = swarm_map
+        self.robot = robot
+        self.grid = swarm_map.grid
+        self.timeout = swarm_map.timeout
+        self.counts = swarm_map.counts[robot]
+
+    @property
+    def entries(self) -> int:
+        """Number of the robot's live entries."""
+        return int(self.counts.sum())
+
+    @property
+    def memory_bytes(self) -> int:
+        """Memory of the robot's live entries in bytes (``entries`` × ``ENTRY_BYTES``)."""
+        return self.entries * self.ENTRY_BYTES
+
+    def live(self) -> LiveEntries:
+        """Copies of the robot's live entries: times (k,) s, positions (k, 3) m, cells (k,)."""
+        return self.map.live(self.robot)
 
     def occupied(self) -> np.ndarray:
-        """Boolean (M, M): cells with at least one live entry."""
+        """Boolean (M, M): the robot's cells with at least one live entry."""
         return self.counts > 0
 
     def fraction_occupied(self) -> float:
-        """Occupied cells / all cells, C = c_n / G_{M×M} (§6.2) over the live entries."""
-        return float(self._occupied) / self.counts.size
+        """Occupied cells / all cells, C = c_n / G_{M×M} (§6.2) over the robot's live entries."""
+        return float(np.count_nonzero(self.counts)) / self.counts.size
 
 
-class WanderMaps:
-    """One robot's coverage, obstacle and target maps, plus the short-window coverage map its
-    coverage fitness is computed from (Table 12: entries kept 80 s).
+MAP_NAMES = ("coverage", "obstacle", "target", "fitness_coverage")
 
-    ``update`` records the robot position, detected obstacle particles and target positions
-    every ``update_period`` s and expires old entries.
+
+class SwarmMaps:
+    """The coverage, obstacle and target maps of ``robots`` robots, plus the short-window
+    coverage map their coverage fitness is computed from (Table 12: entries kept 80 s).
+
+    :meth:`update` records, for each robot due (every ``update_period`` s), its position, its
+    detected obstacle particles and target positions, and expires old entries of all robots.
     """
 
-    def __init__(self, size: float, psr: float, odsr: float, maps_cfg) -> None:
+    def __init__(self, size: float, psr: float, odsr: float, maps_cfg, robots: int) -> None:
         rho = maps_cfg.rho
-        self.coverage = TimedGridMap(coverage_grid(size, psr, rho), maps_cfg.coverage_timeout)
-        self.obstacle = TimedGridMap(obstacle_grid(size, odsr, rho), maps_cfg.to_obs)
-        self.target = TimedGridMap(coverage_grid(size, psr, rho), maps_cfg.to_tar)
-        self.fitness_coverage = TimedGridMap(
-            coverage_grid(size, psr, rho), maps_cfg.fitness_coverage_timeout
-        )
+        cov = coverage_grid(size, psr, rho)
+        self.robots = int(robots)
+        self.coverage = SwarmGridMap(cov, maps_cfg.coverage_timeout, robots)
+        self.obstacle = SwarmGridMap(obstacle_grid(size, odsr, rho), maps_cfg.to_obs, robots)
+        self.target = SwarmGridMap(cov, maps_cfg.to_tar, robots)
+        self.fitness_coverage = SwarmGridMap(cov, maps_cfg.fitness_coverage_timeout, robots)
         self.update_period = maps_cfg.update_period
-        self._next = -math.inf
+        self._next = np.full(self.robots, -np.inf)  # s: each robot's next update
         self._maps = (self.coverage, self.obstacle, self.target, self.fitness_coverage)
 
-    def update(
-        self,
-        time: float,
-        position: np.ndarray,
-        obstacle_points: np.ndarray,
-        target_points: np.ndarray,
-    ) -> bool:
-        """Record this tick's data if an update is due (returns True then); always expire."""
-        due = time >= self._next - 1e-9
-        if due:
-            self._next = time + self.update_period
-            x, y, z = np.asarray(position, dtype=float).reshape(3).tolist()
-            self.coverage.add_point(time, x, y, z)
-            self.fitness_coverage.add_point(time, x, y, z)
-            self.obstacle.add_per_cell(time, obstacle_points)
-            self.target.add_per_cell(time, target_points)
+    def row(self, robot: int) -> RobotMaps:
+        """Robot ``robot``'s maps."""
+        return RobotMaps(self, robot)
+
+    def update(self, perceptions: Sequence[Perception], rows: np.ndarray) -> np.ndarray:
+        """Record this tick for the robots ``rows`` (k,) (increasing) from their
+        ``perceptions`` (k, all at one time) where an update is due; always expire. Returns
+        the mask (k,) of the robots that were due."""
+        rows = np.asarray(rows, dtype=np.int64)
+        if len(rows) != len(perceptions):
+            raise ValueError(f"{len(perceptions)} perceptions for {len(rows)} robots")
+        if len(rows) == 0:
+            return np.zeros(0, dtype=bool)
+        time = perceptions[0].time
+        due = time >= self._next[rows] - 1e-9
+        if due.any():
+            idx = np.flatnonzero(due).tolist()
+            who = rows[due]
+            self._next[who] = time + self.update_period
+            seen = [perceptions[i] for i in idx]
+            pos = np.array([p.position for p in seen], dtype=float).reshape(-1, 3)
+            self.coverage.add(time, who, pos)
+            self.fitness_coverage.add(time, who, pos)
+            self.obstacle.add_per_cell(time, *_points(who, [p.obstacle_points for p in seen]))
+            targets = [[t.position for t in p.targets] for p in seen]
+            self.target.add_per_cell(time, *_points(who, targets))
         for m in self._maps:
             m.expire(time)
         return due
 
-    def all(self) -> dict[str, TimedGridMap]:
+
+class RobotMaps:
+    """One robot's view of the swarm's maps (:class:`SwarmMaps`): ``coverage``, ``obstacle``,
+    ``target`` and ``fitness_coverage`` are its :class:`MapRow` of each."""
+
+    def __init__(self, swarm: SwarmMaps, robot: int) -> None:
+        self.swarm = swarm
+        self.robot = robot
+        self.coverage = swarm.coverage.row(robot)
+        self.obstacle = swarm.obstacle.row(robot)
+        self.target = swarm.target.row(robot)
+        self.fitness_coverage = swarm.fitness_coverage.row(robot)
+
+    def update(self, perception: Perception) -> bool:
+        """:meth:`SwarmMaps.update` of this robot alone (a pass of one); True if it was due."""
+        return bool(self.swarm.update((perception,), np.array([self.robot]))[0])
+
+    def all(self) -> dict[str, MapRow]:
         """The maps by name."""
-        return {
-            "coverage": self.coverage,
-            "obstacle": self.obstacle,
-            "target": self.target,
-            "fitness_coverage": self.fitness_coverage,
-        }
+        return {name: getattr(self, name) for name in MAP_NAMES}
 
     def memory(self) -> dict[str, tuple[int, int]]:
-        """Per map: (entries, bytes) now (Figs 25, 63)."""
+        """Per map: (entries, bytes) of this robot now (Figs 25, 63)."""
         return {k: (m.entries, m.memory_bytes) for k, m in self.all().items()}
+
+
+def _points(robots: np.ndarray, points: Sequence) -> tuple[np.ndarray, np.ndarray]:
+    """Robot ids (k,) and points (k, 3) m of robot ``robots[i]``'s ``points[i]`` (each (kᵢ, 3),
+    possibly empty), robot by robot."""
+    arrays = [np.asarray(p, dtype=float).reshape(-1, 3) for p in points]
+    lengths = [len(a) for a in arrays]
+    if not sum(lengths):
+        return robots[:0], np.zeros((0, 3))
+    return np.repeat(robots, lengths), np.concatenate(arrays)

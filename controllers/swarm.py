@@ -2,16 +2,21 @@
 
 The simulator calls :meth:`Swarm.step` once per tick instead of each controller's ``step``.
 Brains (:class:`controllers.brain.Brain`) keep their per-robot state; the stages without
-state are written for all robots at once and run as one pass over the swarm:
+state, and the time-varying maps, are written for all robots at once and run as one pass
+over the swarm:
 
+- the maps (§3.2.3.5): the brains' maps are rows of one :class:`controllers.maps.SwarmMaps`
+  (per map counts (n, M, M) and one expiry buffer), updated once per tick for all its robots
+  before any brain coordinates (brains built alone have a swarm of one each, updated alone);
 - the behaviors whose response is a function of the tick's perception alone
   (:class:`~controllers.behaviors.base.PerceptionBehavior`: obstacle avoidance, robot
   separation) answer for all robots together (``respond_all``), and each brain finds its
   robot's answer in ``Stimulus.precomputed``;
 - the low-level controller: each brain coordinates its force (:meth:`Brain.coordinate`), the
   wheel commands of all of them come from :func:`controllers.lowlevel.wheel_commands`, and
-  each brain finishes its output (:meth:`Brain.finish`). Brains do not share state, so
-  coordinating all of them before finishing any changes nothing but the order of the work.
+  each brain finishes its output (:meth:`Brain.finish`). Brains do not share state (each
+  reads only its own row of the maps), so coordinating all of them before finishing any
+  changes nothing but the order of the work.
 
 A robot's answer does not depend on which robots share the pass (each robot's sums run over
 its own rows only), so a brain stepped alone (:meth:`Brain.step`, a pass of one) computes
@@ -24,9 +29,12 @@ from __future__ import annotations
 import operator
 from collections.abc import Sequence
 
+import numpy as np
+
 from controllers.behaviors.base import BehaviorOutput, PerceptionBehavior
 from controllers.brain import HALT, Brain
 from controllers.lowlevel import wheel_commands
+from controllers.maps import SwarmMaps
 from mjswarm.types import ControlOutput, DiffDriveParams, Perception, WheelCommand
 
 
@@ -39,17 +47,28 @@ class Swarm:
         self._controllers: tuple = ()
         self._groups: list[tuple[PerceptionBehavior, list[int]]] = []
         self._drives: list[tuple[DiffDriveParams, list[int]]] = []
+        self._maps: list[tuple[SwarmMaps, list[int], np.ndarray]] = []
 
     def _plan(self, controllers: Sequence) -> None:
         groups: dict[tuple, tuple[PerceptionBehavior, list[int]]] = {}
         drives: dict[DiffDriveParams, list[int]] = {}
+        maps: dict[int, tuple[SwarmMaps, list[tuple[int, int]]]] = {}
         for i, c in enumerate(controllers):
             if isinstance(c, Brain):
                 for b in c.perception_behaviors():
                     groups.setdefault((b.name, b.batch_key), (b, []))[1].append(i)
                 drives.setdefault(c.drive, []).append(i)
+                swarm_maps = c.maps.swarm
+                maps.setdefault(id(swarm_maps), (swarm_maps, []))[1].append((c.maps.robot, i))
         self._groups = list(groups.values())
         self._drives = list(drives.items())
+        self._maps = []
+        for swarm_maps, members in maps.values():
+            members.sort()  # by row
+            rows = [r for r, _ in members]
+            if len(set(rows)) != len(rows):
+                raise ValueError("two brains share a row of the swarm's maps")
+            self._maps.append((swarm_maps, [i for _, i in members], np.array(rows)))
         self._controllers = tuple(controllers)
 
     def step(
@@ -63,6 +82,8 @@ class Swarm:
         known = self._controllers
         if len(known) != len(controllers) or not all(map(operator.is_, known, controllers)):
             self._plan(controllers)
+        for swarm_maps, members, rows in self._maps:
+            swarm_maps.update([perceptions[i] for i in members], rows)
         precomputed: list[dict[str, BehaviorOutput]] = [{} for _ in controllers]
         for behavior, members in self._groups:
             name = behavior.name

@@ -250,3 +250,18 @@ def test_one_robots_wheel_command_is_what_it_gets_in_the_pass():
         p = Perception(i, 0.0, z, 0.0, headings[i], velocities[i], normals[i], 0, False)
         alone = command_from_force(forces[i], p, drive)
         assert (alone.left, alone.right) == pytest.approx((left[i], right[i]), rel=1e-12, abs=1e-12)
+
+
+def test_the_swarm_keeps_one_map_structure_and_each_robot_reads_its_own_row():
+    sim = Simulation(bench_scenario(6, 2.0))
+    for _ in range(6):  # 0.6 s: map updates at 0 and 0.5 s (every 0.5 s, §3.2.3.5)
+        sim.step()
+    swarm = sim.controllers[0].maps.swarm
+    assert all(c.maps.swarm is swarm and c.maps.robot == i for i, c in enumerate(sim.controllers))
+    assert swarm.coverage.counts.shape[0] == 6
+    here = sim.backend.state().position
+    for i, brain in enumerate(sim.controllers):
+        assert brain.maps.coverage.entries == 2
+        visits = swarm.coverage.live(i).positions
+        assert np.linalg.norm(visits - here[i], axis=1).max() < 1.0  # its own visits only
+        assert brain.memory()["coverage"] == (2, 64)

@@ -18,7 +18,7 @@ from controllers.behaviors.adaptive_wander import (
 from controllers.behaviors.base import Stimulus
 from controllers.behaviors.heuristic_wander import HeuristicWander, tangent_unit
 from controllers.fields import FieldParams
-from controllers.maps import GridSpec, TimedGridMap, WanderMaps, obstacle_grid
+from controllers.maps import GridSpec, SwarmGridMap, SwarmMaps, obstacle_grid
 from mjswarm.scenario import MapsConfig
 from mjswarm.types import Perception
 
@@ -43,31 +43,38 @@ def _mean_per_cell_reference(grid: GridSpec, pos: np.ndarray) -> np.ndarray:
     return sums / np.bincount(inv)[:, None]
 
 
-def test_add_per_cell_adds_the_numpy_per_cell_means_in_cell_order():
+def test_each_robots_obstacle_entries_are_the_means_of_its_own_points_per_cell():
     rng = np.random.default_rng(3)
-    for _ in range(200):
-        m = TimedGridMap(obstacle_grid(100.0, 5.0), 600.0)
-        pos = _points(rng, int(rng.integers(1, 25)), 100.0)
-        m.add_per_cell(1.0, pos)
-        _, got = m.live()
-        want = _mean_per_cell_reference(m.grid, pos)
-        assert got.tobytes() == want.tobytes()
-        assert m.counts.sum() == len(want)
+    for _ in range(100):
+        m = SwarmGridMap(obstacle_grid(100.0, 5.0), 600.0, robots=4)
+        per_robot = [_points(rng, int(rng.integers(0, 25)), 100.0) for _ in range(4)]
+        who = np.repeat(np.arange(4), [len(p) for p in per_robot])
+        m.add_per_cell(1.0, who, np.concatenate(per_robot))
+        for robot, pos in enumerate(per_robot):
+            got = m.live(robot).positions
+            want = _mean_per_cell_reference(m.grid, pos) if len(pos) else np.zeros((0, 3))
+            assert got.tobytes() == want.tobytes()
+            assert m.counts[robot].sum() == len(want)
 
 
-def test_fraction_occupied_follows_the_counts_through_adds_and_expiry():
+def test_the_buffer_and_the_counts_agree_robot_by_robot_through_adds_and_expiry():
     rng = np.random.default_rng(4)
-    m = TimedGridMap(GridSpec(100.0, 16.0), timeout=3.0, capacity=2)
+    m = SwarmGridMap(GridSpec(100.0, 16.0), timeout=3.0, robots=3, capacity=2)
     for k in range(400):
         t = 0.25 * k
-        pos = _points(rng, int(rng.integers(0, 4)), 100.0)
+        per_robot = [_points(rng, int(rng.integers(0, 4)), 100.0) for _ in range(3)]
+        who = np.repeat(np.arange(3), [len(p) for p in per_robot])
+        pos = np.concatenate(per_robot)
         if k % 3:
-            m.add(t, pos)
+            m.add(t, who, pos)
         else:
-            m.add_per_cell(t, pos)
+            m.add_per_cell(t, who, pos)
         m.expire(t)
-        assert m.fraction_occupied() == float(np.count_nonzero(m.counts)) / m.counts.size
-        assert m.entries == m.counts.sum()
+        for robot in range(3):
+            times, _, cells = m.live(robot)
+            assert np.all(t - times <= 3.0)
+            counts = np.bincount(cells, minlength=m.counts[robot].size)
+            np.testing.assert_array_equal(counts, m.counts[robot].reshape(-1))
 
 
 def _free_cells_reference(coverage, obstacle, robot_xy, min_depth, max_depth, enough):
@@ -99,7 +106,7 @@ def _crash_density_reference(obstacle, robot_xy, points):
     grid = obstacle.grid
     lo, hi = np.minimum(points, robot_xy), np.maximum(points, robot_xy)
     rows = grid.ij(hi)[:, 1] - grid.ij(lo)[:, 1] + 1
-    _, pos = obstacle.live()
+    pos = obstacle.live().positions
     if len(pos) == 0:
         return np.zeros(len(points))
     xy = pos[:, :2]
@@ -125,10 +132,11 @@ def test_the_wander_point_search_matches_the_array_algorithm(monkeypatch, small_
     rng = np.random.default_rng(5)
     searched = 0
     for _ in range(300):
-        maps = WanderMaps(100.0, psr=10.0, odsr=5.0, maps_cfg=MapsConfig())
+        maps = SwarmMaps(100.0, psr=10.0, odsr=5.0, maps_cfg=MapsConfig(), robots=1).row(0)
         for i in range(int(rng.integers(0, 40))):
             p = _points(rng, int(rng.integers(1, 6)), 100.0)
-            maps.update(0.5 * i, p[0], p, np.zeros((0, 3)))
+            maps.coverage.map.add(0.5 * i, [0], p[:1])
+            maps.obstacle.map.add_per_cell(0.5 * i, np.zeros(len(p), dtype=int), p)
         robot = rng.uniform(-5.0, 105.0, 2)
         args = (int(rng.integers(1, 3)), int(rng.integers(1, 9)), int(rng.integers(1, 12)))
         got = free_cells(maps.coverage, maps.obstacle, robot, *args)

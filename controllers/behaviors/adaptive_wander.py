@@ -27,7 +27,7 @@ import numpy as np
 
 from controllers.behaviors.base import Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, point_distances, vector_length
-from controllers.maps import TimedGridMap, WanderMaps
+from controllers.maps import MapRow, RobotMaps
 
 
 @functools.lru_cache(maxsize=256)
@@ -51,15 +51,16 @@ def ring_cells(depth: int) -> tuple[tuple[int, int], ...]:
 
 
 def free_cells(
-    coverage: TimedGridMap,
-    obstacle: TimedGridMap,
+    coverage: MapRow,
+    obstacle: MapRow,
     robot_xy: np.ndarray,
     min_depth: int,
     max_depth: int,
     enough: int,
-    target: TimedGridMap | None = None,
+    target: MapRow | None = None,
 ) -> np.ndarray:
-    """Centres (k, 2) m of free cells found by the expanding-ring search (step 1).
+    """Centres (k, 2) m of free cells found by the expanding-ring search (step 1) in one
+    robot's maps (its rows).
 
     Cell by cell in plain ints and floats (a ring has 8·depth cells of a small grid): the
     candidates come in ring order, depth by depth.
@@ -109,7 +110,7 @@ def angle_check(
 SMALL_PAIRS = 64
 
 
-def crash_density(obstacle: TimedGridMap, robot_xy: np.ndarray, points: np.ndarray) -> np.ndarray:
+def crash_density(obstacle: MapRow, robot_xy: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Obstacle density D_obs (k,) of each robot–wander-point rectangle (step 3).
 
     The rectangle spans the robot position and the point; its rows are the obstacle-map rows it
@@ -121,10 +122,10 @@ def crash_density(obstacle: TimedGridMap, robot_xy: np.ndarray, points: np.ndarr
     row = grid.index_one
     ys = zip(lo[:, 1].tolist(), hi[:, 1].tolist(), strict=True)
     rows = np.array([row(y1) - row(y0) + 1 for y0, y1 in ys])  # rows the rectangle overlaps
-    _, pos = obstacle.live()
+    _, pos, cells = obstacle.live()
     if len(pos) == 0:
         return np.zeros(len(points))
-    entry_row = obstacle.live_cells() % grid.cells  # the j of each entry's cell
+    entry_row = cells % grid.cells  # the j of each entry's cell
     if len(pos) * len(points) <= SMALL_PAIRS:
         return np.array(_rows_hit_small(lo, hi, pos, entry_row)) / rows
     x, y = pos[:, 0], pos[:, 1]
@@ -148,14 +149,15 @@ def _rows_hit_small(
 
 
 def next_wander_point(
-    maps: WanderMaps,
+    maps: RobotMaps,
     robot_xy: np.ndarray,
     direction_xy: np.ndarray,
     rng: np.random.Generator,
     cfg,
     angle_threshold: float,
 ) -> tuple[np.ndarray | None, dict[str, float]]:
-    """Steps 1-4: the next wander point (2,) m or None, and the candidate counts per step."""
+    """Steps 1-4 in the robot's ``maps``: the next wander point (2,) m or None, and the
+    candidate counts per step."""
     target = maps.target if cfg.adaptive_use_target_map else None
     free = free_cells(
         maps.coverage,
@@ -180,13 +182,14 @@ def next_wander_point(
 class AdaptiveWander(Behavior):
     """Map-fusing wander towards a chosen wander point (step 5 holds it for t_est).
 
-    ``cfg`` is the scenario's ``BehaviorsConfig``; ``retry`` s between failed searches.
+    ``maps``: the robot's rows of the swarm's maps; ``cfg`` is the scenario's
+    ``BehaviorsConfig``; ``retry`` s between failed searches.
     """
 
     name = "adaptive_wander"
 
     def __init__(
-        self, params: FieldParams, maps: WanderMaps, rng: np.random.Generator, cfg, retry: float
+        self, params: FieldParams, maps: RobotMaps, rng: np.random.Generator, cfg, retry: float
     ) -> None:
         self.params = params
         self.maps = maps

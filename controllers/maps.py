@@ -53,8 +53,8 @@ class SwarmGridMap:
 
     ``counts`` (robots, M, M) is the number of live entries per robot and cell. Entries are
     added in blocks of one time, in non-decreasing time, robot by robot (see the module
-    docstring); ``counts`` is kept by :meth:`add` and :meth:`expire`: change it only through
-    them (tests may set it to stage a map).
+    docstring); ``counts`` is kept by :meth:`add` and :meth:`expire` together with the
+    occupied cells per robot (:meth:`occupied_cells`): change it only through them.
     """
 
     #: bytes per entry: time (float64) + position (3 × float64)
@@ -75,6 +75,7 @@ class SwarmGridMap:
         self._boff = np.empty((16, self.robots + 1), dtype=np.int64)  # robot r from [b, r]
         self._bs = 0  # first live block
         self._be = 0  # one past the last
+        self._occupied: np.ndarray | None = None  # (robots,) cells with a live entry; None: stale
 
     def row(self, robot: int) -> MapRow:
         """Robot ``robot``'s view of this map."""
@@ -83,6 +84,13 @@ class SwarmGridMap:
     def entries(self, robot: int) -> int:
         """Number of robot ``robot``'s live entries (the sum of its row of ``counts``)."""
         return int(self.counts[robot].sum())
+
+    def occupied_cells(self) -> np.ndarray:
+        """Cells holding a live entry, per robot (robots,), counted for all robots at once after
+        each change."""
+        if self._occupied is None:
+            self._occupied = np.count_nonzero(self.counts.reshape(self.robots, -1), axis=1)
+        return self._occupied
 
     def _reserve(self, k: int) -> None:
         """Room for ``k`` more entries and one more block: compact to the front, grow ×2."""
@@ -132,10 +140,11 @@ class SwarmGridMap:
         self._boff[b, 1:] += e
         self._be = b + 1
         np.add.at(self._flat, key, 1)
+        self._occupied = None
 
     def add_per_cell(self, time: float, robots: np.ndarray, positions: np.ndarray) -> None:
         """Per robot, one entry per cell touched by its ``positions`` (k, 3) m (robot
-        ``robots[i]`` (k,), non-decreasing) at the mean of its points there, at ``time`` s (the
+        ``robots[i]`` (k,), in any order) at the mean of its points there, at ``time`` s (the
         obstacle map's record of "obstacle seen in this cell at this time").
 
         A robot's cells are added in increasing flat index; each mean is the left-to-right sum
@@ -164,6 +173,7 @@ class SwarmGridMap:
             b += 1
         s, k = self._s, (self._boff.item(b, 0) if b < be else self._e)
         np.subtract.at(self._flat, self._key[s:k], 1)
+        self._occupied = None
         if b == be:
             self._s = self._e = self._bs = self._be = 0
         else:
@@ -220,7 +230,7 @@ class MapRow:
 
     def fraction_occupied(self) -> float:
         """Occupied cells / all cells, C = c_n / G_{M×M} (§6.2) over the robot's live entries."""
-        return float(np.count_nonzero(self.counts)) / self.counts.size
+        return float(self.map.occupied_cells().item(self.robot)) / self.counts.size
 
 
 MAP_NAMES = ("coverage", "obstacle", "target", "fitness_coverage")

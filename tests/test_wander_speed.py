@@ -75,6 +75,8 @@ def test_the_buffer_and_the_counts_agree_robot_by_robot_through_adds_and_expiry(
             assert np.all(t - times <= 3.0)
             counts = np.bincount(cells, minlength=m.counts[robot].size)
             np.testing.assert_array_equal(counts, m.counts[robot].reshape(-1))
+            occupied = np.count_nonzero(m.counts[robot]) / m.counts[robot].size
+            assert m.row(robot).fraction_occupied() == occupied
 
 
 def _free_cells_reference(coverage, obstacle, robot_xy, min_depth, max_depth, enough):

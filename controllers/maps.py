@@ -4,14 +4,16 @@ obstacle and target maps, one row per robot.
 Each robot has, per map, an M × M grid over the region [0, size]² m. The thesis keeps a linked
 list of (time, position) entries per cell and counts a cell by the list's length; an entry is
 deleted once T_curr − T_entry > TO. Here one :class:`SwarmGridMap` holds a map of all n robots:
-``counts`` (n, M, M), the list lengths robot by robot, and one time-ordered buffer of the
-entries of every robot. Each update appends one block: its time (s), its entries (robot, cell,
-position) robot by robot, and where each robot's entries start in it. Times only grow, so
-expiry pops whole blocks from the front and takes their entries off the counts in one
+``counts`` (n, M, M), the list lengths robot by robot; the entries themselves, robot by robot
+in time order, in rows of one (n, capacity) ring; and one expiry structure for all robots, a
+time-ordered table of blocks (one per update time: its time in s and how many entries each
+robot added). Times only grow, so expiry pops whole blocks from the front, moves every robot's
+ring start past its entries of those blocks and takes them off the counts in one
 ``np.subtract.at``: a tick costs the same however full the map is, and one update serves every
 robot. A robot reads its own row through :class:`MapRow` (``counts`` is a view of its row of
-the swarm's array); one robot is a swarm of n = 1. Memory is reported per robot as live
-entries × bytes per entry (a thesis entry: time + position).
+the swarm's array; its entries are contiguous in its ring row); one robot is a swarm of
+n = 1. Memory is reported per robot as live entries × bytes per entry (a thesis entry: time +
+position).
 
 Cells: coverage and target maps 2ρ·PSR, obstacle map 2ρ·ODSR (ρ = 0.8). Timeouts: TO_cov,
 TO_obs = 1.5·TO_cov, TO_tar = TO_cov/4 (unless configured).
@@ -52,27 +54,31 @@ class SwarmGridMap:
     (§3.2.3.5).
 
     ``counts`` (robots, M, M) is the number of live entries per robot and cell. Entries are
-    added in blocks of one time, in non-decreasing time, robot by robot (see the module
-    docstring); ``counts`` is kept by :meth:`add` and :meth:`expire` together with the
-    occupied cells per robot (:meth:`occupied_cells`): change it only through them.
+    added in blocks of one time, in non-decreasing time (see the module docstring); ``counts``
+    is kept by :meth:`add` and :meth:`expire` together with the occupied cells per robot
+    (:meth:`occupied_cells`): change it only through them. Robot r's live entries are the
+    counters [head_r, tail_r) of its ring row (slot: counter mod ``capacity``, which doubles
+    when a robot needs more).
     """
 
     #: bytes per entry: time (float64) + position (3 × float64)
     ENTRY_BYTES = 32
 
-    def __init__(self, grid: GridSpec, timeout: float, robots: int, capacity: int = 256) -> None:
+    def __init__(self, grid: GridSpec, timeout: float, robots: int, capacity: int = 16) -> None:
         self.grid = grid
         self.timeout = float(timeout)
-        self.robots = int(robots)
+        self.robots = n = int(robots)
         m = grid.cells
-        self.counts = np.zeros((self.robots, m, m), dtype=np.int64)
-        self._flat = self.counts.reshape(-1)  # index: robot·M² + cell (an entry's key)
-        self._key = np.empty(capacity, dtype=np.int64)
-        self._pos = np.empty((capacity, 3))
-        self._s = 0  # first live entry
-        self._e = 0  # one past the last
+        self.counts = np.zeros((n, m, m), dtype=np.int64)
+        self._flat = self.counts.reshape(-1)  # index: robot·M² + cell
+        self._cap = int(capacity)  # entries per robot's ring row
+        self._time = np.empty((n, self._cap))  # s
+        self._pos = np.empty((n, self._cap, 3))  # m
+        self._cell = np.empty((n, self._cap), dtype=np.int64)  # flat cell i·M + j
+        self._head = np.zeros(n, dtype=np.int64)  # each robot's first live entry (a counter)
+        self._tail = np.zeros(n, dtype=np.int64)  # one past its last
         self._btime = np.empty(16)  # block times (s)
-        self._boff = np.empty((16, self.robots + 1), dtype=np.int64)  # robot r from [b, r]
+        self._bcount = np.empty((16, n), dtype=np.int64)  # entries per robot and block
         self._bs = 0  # first live block
         self._be = 0  # one past the last
         self._occupied: np.ndarray | None = None  # (robots,) cells with a live entry; None: stale
@@ -82,8 +88,8 @@ class SwarmGridMap:
         return MapRow(self, robot)
 
     def entries(self, robot: int) -> int:
-        """Number of robot ``robot``'s live entries (the sum of its row of ``counts``)."""
-        return int(self.counts[robot].sum())
+        """Number of robot ``robot``'s live entries."""
+        return self._tail.item(robot) - self._head.item(robot)
 
     def occupied_cells(self) -> np.ndarray:
         """Cells holding a live entry, per robot (robots,), counted for all robots at once after
@@ -92,23 +98,34 @@ class SwarmGridMap:
             self._occupied = np.count_nonzero(self.counts.reshape(self.robots, -1), axis=1)
         return self._occupied
 
-    def _reserve(self, k: int) -> None:
-        """Room for ``k`` more entries and one more block: compact to the front, grow ×2."""
-        if self._e + k > len(self._key):
-            live, cap, s = self._e - self._s, len(self._key), self._s
-            while live + k > cap // 2:
-                cap *= 2
-            key, pos = np.empty(cap, dtype=np.int64), np.empty((cap, 3))
-            key[:live], pos[:live] = self._key[s : self._e], self._pos[s : self._e]
-            self._key, self._pos, self._s, self._e = key, pos, 0, live
-            self._boff[self._bs : self._be] -= s
-        if self._be + 1 > len(self._btime):
-            live, cap, bs = self._be - self._bs, len(self._btime), self._bs
-            while live + 1 > cap // 2:
-                cap *= 2
-            btime, boff = np.empty(cap), np.empty((cap, self.robots + 1), dtype=np.int64)
-            btime[:live], boff[:live] = self._btime[bs : self._be], self._boff[bs : self._be]
-            self._btime, self._boff, self._bs, self._be = btime, boff, 0, live
+    def _grow(self, need: int) -> None:
+        """Ring rows of at least ``need`` entries (doubling), the live entries moved along."""
+        cap = self._cap
+        while need > cap:
+            cap *= 2
+        if cap == self._cap:
+            return
+        n = self.robots
+        who, ctr = _runs(self._head, self._tail - self._head)
+        old, new = ctr % self._cap, ctr % cap
+        time, pos, cell = np.empty((n, cap)), np.empty((n, cap, 3)), np.empty((n, cap), np.int64)
+        time[who, new], pos[who, new], cell[who, new] = (
+            self._time[who, old],
+            self._pos[who, old],
+            self._cell[who, old],
+        )
+        self._time, self._pos, self._cell, self._cap = time, pos, cell, cap
+
+    def _reserve_block(self) -> None:
+        """Room for one more block: compact the table to the front, or double it."""
+        if self._be < len(self._btime):
+            return
+        bs, live, cap = self._bs, self._be - self._bs, len(self._btime)
+        if live + 1 > cap // 2:
+            cap *= 2
+        btime, bcount = np.empty(cap), np.empty((cap, self.robots), dtype=np.int64)
+        btime[:live], bcount[:live] = self._btime[bs : self._be], self._bcount[bs : self._be]
+        self._btime, self._bcount, self._bs, self._be = btime, bcount, 0, live
 
     def add(self, time: float, robots: np.ndarray, positions: np.ndarray) -> None:
         """Add one entry per row of ``positions`` (k, 3) m at ``time`` s, for robot
@@ -128,18 +145,21 @@ class SwarmGridMap:
             raise ValueError("entries must be added robot by robot (robots non-decreasing)")
         if who[0] < 0 or who[-1] >= self.robots:
             raise ValueError(f"robot out of range 0..{self.robots - 1}")
-        self._reserve(k)
-        e, b = self._e, self._be
-        key = who * self.grid.count + self.grid.flat(pos[:, :2])
-        self._key[e : e + k] = key
-        self._pos[e : e + k] = pos
-        self._e = e + k
+        per = np.bincount(who, minlength=self.robots)  # entries per robot
+        self._grow(int((self._tail - self._head + per).max()))
+        rank = np.arange(k) - (np.cumsum(per) - per)[who]  # place in its robot's run
+        slot = (self._tail[who] + rank) % self._cap
+        cells = self.grid.flat(pos[:, :2])
+        self._time[who, slot] = time
+        self._pos[who, slot] = pos
+        self._cell[who, slot] = cells
+        self._tail += per
+        self._reserve_block()
+        b = self._be
         self._btime[b] = time
-        self._boff[b, 0] = e
-        np.cumsum(np.bincount(who, minlength=self.robots), out=self._boff[b, 1:])
-        self._boff[b, 1:] += e
+        self._bcount[b] = per
         self._be = b + 1
-        np.add.at(self._flat, key, 1)
+        np.add.at(self._flat, who * self.grid.count + cells, 1)
         self._occupied = None
 
     def add_per_cell(self, time: float, robots: np.ndarray, positions: np.ndarray) -> None:
@@ -171,28 +191,25 @@ class SwarmGridMap:
         b = bs + 1  # blocks are time-ordered: delete the run of stale ones from the front
         while b < be and now - self._btime.item(b) > self.timeout:
             b += 1
-        s, k = self._s, (self._boff.item(b, 0) if b < be else self._e)
-        np.subtract.at(self._flat, self._key[s:k], 1)
+        gone = self._bcount[bs:b].sum(axis=0)  # (robots,) each robot's oldest entries
+        who, ctr = _runs(self._head, gone)
+        np.subtract.at(self._flat, who * self.grid.count + self._cell[who, ctr % self._cap], 1)
+        self._head += gone
+        self._bs, self._be = (0, 0) if b == be else (b, be)
         self._occupied = None
-        if b == be:
-            self._s = self._e = self._bs = self._be = 0
-        else:
-            self._s, self._bs = k, b
-        return k - s
+        return len(who)
 
     def live(self, robot: int) -> LiveEntries:
         """Copies of robot ``robot``'s live entries (see :class:`LiveEntries`)."""
-        bs, be = self._bs, self._be
-        off = self._boff[bs:be]
-        starts = off[:, robot]
-        lengths = off[:, robot + 1] - starts
-        total = int(lengths.sum())
-        if total == 0:
-            return LiveEntries(np.zeros(0), np.zeros((0, 3)), np.zeros(0, dtype=np.int64))
-        skip = np.cumsum(lengths) - lengths  # where each block's run starts in the result
-        idx = np.repeat(starts - skip, lengths) + np.arange(total)
-        cells = self._key[idx] - robot * self.grid.count
-        return LiveEntries(np.repeat(self._btime[bs:be], lengths), self._pos[idx], cells)
+        head, cap = self._head.item(robot), self._cap
+        k = self._tail.item(robot) - head
+        s = head % cap
+        if s + k <= cap:  # one run of the row
+            sl = slice(s, s + k)
+            t, p, c = self._time[robot, sl], self._pos[robot, sl], self._cell[robot, sl]
+            return LiveEntries(t.copy(), p.copy(), c.copy())
+        idx = np.r_[s:cap, 0 : s + k - cap]  # the run wraps round the row
+        return LiveEntries(self._time[robot, idx], self._pos[robot, idx], self._cell[robot, idx])
 
 
 class MapRow:
@@ -213,7 +230,7 @@ class MapRow:
     @property
     def entries(self) -> int:
         """Number of the robot's live entries."""
-        return int(self.counts.sum())
+        return self.map.entries(self.robot)
 
     @property
     def memory_bytes(self) -> int:
@@ -320,3 +337,11 @@ def _points(robots: np.ndarray, points: Sequence) -> tuple[np.ndarray, np.ndarra
     if not sum(lengths):
         return robots[:0], np.zeros((0, 3))
     return np.repeat(robots, lengths), np.concatenate(arrays)
+
+
+def _runs(start: np.ndarray, length: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every robot r's counters start[r] … start[r] + length[r] − 1: robots (k,) and counters
+    (k,), robot by robot."""
+    who = np.repeat(np.arange(len(length)), length)
+    skip = np.cumsum(length) - length  # where each robot's run starts in the result
+    return who, np.repeat(start - skip, length) + np.arange(len(who))

@@ -6,7 +6,7 @@ state, and the time-varying maps, are written for all robots at once and run as 
 over the swarm:
 
 - the maps (§3.2.3.5): the brains' maps are rows of one :class:`controllers.maps.SwarmMaps`
-  (per map counts (n, M, M) and one expiry buffer), updated once per tick for all its robots
+  (per map counts (n, M, M) and one expiry table), updated once per tick for all its robots
   before any brain coordinates (brains built alone have a swarm of one each, updated alone);
 - the behaviors whose response is a function of the tick's perception alone
   (:class:`~controllers.behaviors.base.PerceptionBehavior`: obstacle avoidance, robot

@@ -228,6 +228,25 @@ def test_negative_fitness_robot_neither_bids_nor_is_acknowledged():
     assert w.tm.completed.tolist() == [1, 0, 1]
 
 
+def test_a_candidate_whose_fitness_fell_below_zero_since_it_answered_declines_the_subtask():
+    # §6.5.3: a robot with F_success − F_failure < 0 takes no part in allocation. Robot 1
+    # answers the TRP, then fails (an obstacle avoidance failure, say) before the acknowledge
+    # comes: it must decline it, not become a worker, and gain no communication failure.
+    w = World([sync_at(50, 50)], [(45, 50), (50, 58)])
+    w.run(10.0, until=lambda w: w.packets(TaskResponsePacket, sender=1))
+    r1 = w.robots[1]
+    assert r1.role == Role.CANDIDATE
+    r1.fitness.communication_failure(r1.now)  # F_cff = 50: net fitness < 0 from now
+    w.run(5.0, until=lambda w: w.packets(TaskAcknowledgePacket))
+    ((_t, _i, ack),) = w.packets(TaskAcknowledgePacket)
+    assert ack.worker_id == 1
+    w.run(1.0, until=lambda w: w.packets(TaskReportPacket, sender=1))
+    ((_t, _i, rep),) = w.packets(TaskReportPacket, sender=1)
+    assert rep.status == int(ReportStatus.ERROR) and rep.source_id == ack.source_id
+    assert r1.role == Role.FREE and r1.stats["allocated"] == 0
+    assert r1.fitness.communication_failures == 1  # only the one injected above
+
+
 def test_manager_never_acknowledges_a_response_with_negative_net_fitness():
     w = World([sync_at(50, 50)], [(45, 50)])
     w.tick()

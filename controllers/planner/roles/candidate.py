@@ -83,9 +83,10 @@ def on_request(r: AuctionRobot, trp: TaskRequestPacket) -> None:
 
 
 def on_acknowledge(r: AuctionRobot, tap: TaskAcknowledgePacket) -> None:
-    """§4.2.2.4: the expected acknowledge makes this candidate a worker on the subtask it names
-    (unless the robot cannot lock onto it: a communication failure, §6.5.3.1); any other is
-    refused with an error report."""
+    """§4.2.2.4: the expected acknowledge makes this candidate a worker on the subtask it names,
+    unless it may no longer allocate (its net fitness fell below zero since it answered: it
+    declines) or cannot lock onto it (a communication failure, §6.5.3.1); any other is refused
+    with an error report."""
     if tap.worker_id != r.robot_id:
         return
     trp = r.auction.commitment.trp
@@ -111,6 +112,12 @@ def on_acknowledge(r: AuctionRobot, tap: TaskAcknowledgePacket) -> None:
         return
     # Table 5 AcknowledgeTime sync
     r.auction.market.sync[tap.manager_id] = tap.acknowledge_time - r.now
+    if not r.can_allocate:
+        # §6.5.3: F_success − F_failure fell below zero since it answered (a failure in
+        # between), so it takes no part in allocation: it declines, with no new failure
+        worker.report(r, ReportStatus.ERROR, False, tap.source_id)
+        r.go_free()
+        return
     if not r.p.target_lock_ok:
         # §6.5.3.1: the robot cannot lock onto the task allocated to it
         r.fitness.communication_failure(r.now)

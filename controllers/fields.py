@@ -28,18 +28,6 @@ import numpy as np
 
 INF = math.inf
 
-#: Names of the Table 1 field parameter sets (obstacle avoidance has two: repulsive, tangential).
-FIELD_NAMES = (
-    "target_reaching",
-    "obstacle_repulsive",
-    "obstacle_tangential",
-    "robot_separation",
-    "heuristic_wander",
-    "adaptive_wander",
-    "communication",
-    "environment_monitor",
-)
-
 #: Arrays up to this many distances are evaluated point by point in floats, longer ones in numpy.
 SMALL = 32
 

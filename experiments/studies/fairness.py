@@ -71,6 +71,11 @@ FITNESS_PARTS = {  # §6.5.2 / Table 16: obstacle-dense, Table 11 tasks
     "trf_only": 'allocation.terms="target_reaching"',
 }
 TABLE16 = {"all_six": 0.0217, "distance_only": 0.0439, "coverage_only": 0.0293, "trf_only": 0.0847}
+CONVERGENCE = {  # part → (the thesis's time to 20 % shares, s; where it says so)
+    "all_six": (1000.0, "§6.5.1.2: nearly 1000 s"),
+    "obstacle_free": (750.0, "§6.5.1.1: after 750 s"),
+    "ten_tasks": (600.0, "§6.5.1.3: around 600 s"),
+}
 MAX_SHARE = {"trf_only": 27.0, "coverage_only": 22.0, "distance_only": 24.0}  # Tables 13-15, Robot1
 
 FAIRNESS = Experiment(
@@ -122,29 +127,16 @@ FAIRNESS = Experiment(
             )
             for p, v in MAX_SHARE.items()
         ),
-        ReportKey(
-            "convergence_s_all_six",
-            "convergence_s",
-            where={"part": "all_six"},
-            thesis=1000.0,
-            unit="s",
-            note="§6.5.1.2: nearly 1000 s",
-        ),
-        ReportKey(
-            "convergence_s_obstacle_free",
-            "convergence_s",
-            where={"part": "obstacle_free"},
-            thesis=750.0,
-            unit="s",
-            note="§6.5.1.1: after 750 s",
-        ),
-        ReportKey(
-            "convergence_s_ten_tasks",
-            "convergence_s",
-            where={"part": "ten_tasks"},
-            thesis=600.0,
-            unit="s",
-            note="§6.5.1.3: around 600 s",
+        *(
+            ReportKey(
+                f"convergence_s_{p}",
+                "convergence_s",
+                where={"part": p},
+                thesis=v,
+                unit="s",
+                note=note,
+            )
+            for p, (v, note) in CONVERGENCE.items()
         ),
         *(
             ReportKey(

@@ -15,8 +15,11 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
 3. asks the planner (if any) for a goal: ``goal_kind == "target"`` feeds target reaching,
    ``"communication"`` the communication behavior, ``hold`` stops the robot at its task; without
    a planner target reaching pursues the nearest detected target it can serve (§3.2.3.1);
-4. runs the physical situation and state evaluation (bus lines), the behaviors and the
-   coordination of ``controller.strategy`` to one force;
+4. runs the physical situation: its row of the swarm's stuck detector
+   (:class:`controllers.behaviors.physical_situation.SwarmSituation`), which
+   :mod:`controllers.swarm` advances for all robots at once once every brain has planned
+   (:meth:`Brain.step` alone advances its own row: a pass of one); then the state evaluation
+   (bus lines), the behaviors and the coordination of ``controller.strategy`` to one force;
 5. turns the force into wheel speeds with :mod:`controllers.lowlevel` (zero while holding;
    :mod:`controllers.swarm` turns every brain's force in one pass) and passes on the
    planner's outbox, task, role and fitness terms.
@@ -42,7 +45,7 @@ from controllers.behaviors.communication import Communication
 from controllers.behaviors.environment_monitor import EnvironmentMonitor
 from controllers.behaviors.heuristic_wander import HeuristicWander
 from controllers.behaviors.obstacle_avoidance import ObstacleAvoidance
-from controllers.behaviors.physical_situation import NOT_STUCK, PhysicalSituation
+from controllers.behaviors.physical_situation import NOT_STUCK, SituationRow, SwarmSituation
 from controllers.behaviors.robot_separation import RobotSeparation
 from controllers.behaviors.state_evaluation import StateEvaluation
 from controllers.behaviors.target_reaching import TargetReaching, nearest_target
@@ -76,6 +79,25 @@ def swarm_maps(scenario: Scenario, robots: int) -> SwarmMaps:
     return SwarmMaps(scenario.world.size, s.psr, s.odsr, scenario.maps, robots)
 
 
+def swarm_situation(scenario: Scenario, drive: DiffDriveParams, robots: int) -> SwarmSituation:
+    """The physical situation (§3.2.2.9) of ``robots`` brains of ``scenario`` on ``drive``,
+    one row each; each brain gives its row its noise generator."""
+    cfg = scenario.behaviors
+    return SwarmSituation(
+        robots,
+        cfg.stuck_window,
+        cfg.stuck_distance,
+        cfg.stuck_slip_speed,
+        cfg.stuck_escape_time,
+        cfg.stuck_noise,
+        drive.wheel_radius,
+        cfg.noise_always,
+        cfg.stuck_progress_window,
+        cfg.stuck_progress_distance,
+        cfg.stuck_progress_escape_time,
+    )
+
+
 def field_parameters(scenario: Scenario) -> dict[str, FieldParams]:
     """Table 1 for the scenario's sensor ranges, with its ``behaviors.fields`` overrides."""
     s = scenario.sensors
@@ -85,6 +107,22 @@ def field_parameters(scenario: Scenario) -> dict[str, FieldParams]:
 
 
 HALT = WheelCommand(0.0, 0.0)  # the wheels of a robot holding at its task
+
+
+class Planned(NamedTuple):
+    """One brain's tick up to the physical situation (:meth:`Brain.plan`): the planner's
+    output, the goals of target reaching and communication ((3,) m or None), whether the robot
+    holds at its task, whether it is meant to stand still (``exempt``: holding or at a goal),
+    the goal whose field pulls it now (``reaching``, for the progress watch) and its fitness
+    coverage (0-1)."""
+
+    planner_output: PlannerOutput
+    target_goal: np.ndarray | None
+    comm_goal: np.ndarray | None
+    hold: bool
+    exempt: bool
+    reaching: np.ndarray | None
+    coverage: float
 
 
 class Coordinated(NamedTuple):
@@ -101,7 +139,8 @@ class Coordinated(NamedTuple):
 
 class Brain:
     """The per-robot controller the simulator calls every control tick. ``maps``: its row of
-    the swarm's maps (:func:`swarm_maps`); by default a swarm of its own (n = 1)."""
+    the swarm's maps (:func:`swarm_maps`), ``situation`` its row of the swarm's physical
+    situation (:func:`swarm_situation`); by default a swarm of its own each (n = 1)."""
 
     def __init__(
         self,
@@ -111,6 +150,7 @@ class Brain:
         rng: np.random.Generator,
         planner: Planner | None = None,
         maps: RobotMaps | None = None,
+        situation: SituationRow | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.drive = drive
@@ -153,23 +193,13 @@ class Brain:
             goal_clearance=cfg.evaluator1_goal_clearance,
         )
         self.state_evaluation = StateEvaluation(cfg.disabled)
-        self.situation = PhysicalSituation(
-            rng_ps,
-            cfg.stuck_window,
-            cfg.stuck_distance,
-            cfg.stuck_slip_speed,
-            cfg.stuck_escape_time,
-            cfg.stuck_noise,
-            drive.wheel_radius,
-            cfg.noise_always,
-            cfg.stuck_progress_window,
-            cfg.stuck_progress_distance,
-            cfg.stuck_progress_escape_time,
+        self.situation = (
+            situation if situation is not None else swarm_situation(scenario, drive, 1).row(0)
         )
+        self.situation.rng = rng_ps
         self._speed_sum = 0.0
         self._speed_n = 0
         self.last_planner_output = PlannerOutput()
-        self._stuck = NOT_STUCK  # the physical situation's last verdict, for the planner
 
     @property
     def mean_speed(self) -> float:
@@ -216,26 +246,25 @@ class Brain:
         """One control tick: perception and messages in, wheel command and messages out.
         ``precomputed``: responses of this robot's :meth:`perception_behaviors` to
         ``perception``, by name, when they were computed with other robots' (the rest are
-        computed here). The robot's maps are updated here, alone (a pass of one)."""
+        computed here). The robot's maps and physical situation are updated here, alone (a
+        pass of one each)."""
         self.maps.update(perception)
-        tick = self.coordinate(perception, inbox, precomputed)
+        planned = self.plan(perception, inbox)
+        self.situation.update(perception, planned.exempt, planned.reaching)
+        tick = self.coordinate(planned, perception, precomputed)
         wheels = (
             HALT if tick.hold else command_from_force(tick.result.force, perception, self.drive)
         )
         return self.finish(tick, perception, wheels)
 
-    def coordinate(
-        self,
-        perception: Perception,
-        inbox: Sequence,
-        precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
-    ) -> Coordinated:
-        """:meth:`step` up to the final force, once this tick's map update is done: planner,
-        situation, behaviors and their coordination (steps 2-4 of the module docstring)."""
+    def plan(self, perception: Perception, inbox: Sequence) -> Planned:
+        """:meth:`step` up to the physical situation, once this tick's map update is done: the
+        coverage, the planner (told whether the last verdict was stuck) and the goals (steps
+        2-3 of the module docstring)."""
         p = perception
         coverage = self.coverage()
         out = (
-            self.planner.step(p, inbox, coverage, blocked=self._stuck != NOT_STUCK)
+            self.planner.step(p, inbox, coverage, blocked=self.situation.stuck != NOT_STUCK)
             if self.planner is not None
             else PlannerOutput()
         )
@@ -243,12 +272,25 @@ class Brain:
         target_goal, comm_goal = self._goals(p, out)
         hold = bool(out.hold)
         at_goal, reaching = self._goal_status(p.position, target_goal, comm_goal)
-        situation = self.situation.update(p, hold or at_goal, reaching)
-        self._stuck = situation.stuck
-        buses = self.state_evaluation.evaluate(hold, situation)
-        stimulus = Stimulus(p, target_goal, comm_goal, self.mean_speed, precomputed)
+        return Planned(out, target_goal, comm_goal, hold, hold or at_goal, reaching, coverage)
+
+    def coordinate(
+        self,
+        planned: Planned,
+        perception: Perception,
+        precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
+    ) -> Coordinated:
+        """:meth:`step` up to the final force, once this tick's physical situation is updated:
+        its verdict, the state evaluation, the behaviors and their coordination (step 4)."""
+        situation = self.situation.verdict()
+        buses = self.state_evaluation.evaluate(planned.hold, situation)
+        stimulus = Stimulus(
+            perception, planned.target_goal, planned.comm_goal, self.mean_speed, precomputed
+        )
         result = self.coordinator.step(stimulus, buses, situation.noise)
-        return Coordinated(out, result, hold, situation.stuck, coverage)
+        return Coordinated(
+            planned.planner_output, result, planned.hold, situation.stuck, planned.coverage
+        )
 
     def finish(
         self, tick: Coordinated, perception: Perception, wheels: WheelCommand

@@ -3,8 +3,8 @@
 pyproject.toml's ``[project.entry-points."mjswarm.controllers"]`` names the two factories here:
 
 - ``behavior``: the thesis's brain (:class:`controllers.brain.Brain`) on every robot, each with
-  its task allocator (auction + fitness, §4.2) on an unsynchronised clock and its row of the
-  swarm's maps (§3.2.3.5); the allocators' state reaches the run's metrics through
+  its task allocator (auction + fitness, §4.2) on an unsynchronised clock and its rows of the
+  swarm's maps (§3.2.3.5) and physical situation (§3.2.2.9); the allocators' state reaches the run's metrics through
   :class:`PlannerObserver`;
 - ``waypoint``: :class:`controllers.waypoint.WaypointController` through the scenario's
   ``controller.waypoints`` (no task allocation, no observer);
@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.brain import Brain, swarm_maps
+from controllers.brain import Brain, swarm_maps, swarm_situation
 from controllers.planner.auction import TaskAllocator, draw_clock_offsets
 from controllers.swarm import Swarm
 from controllers.waypoint import WaypointController
@@ -109,8 +109,17 @@ def behavior(setup: SwarmSetup) -> ControlledSwarm:
     planners = _planners(setup)
     rngs = setup.streams.per_robot("brains", setup.n)
     maps = swarm_maps(setup.scenario, setup.n)  # one row per robot (§3.2.3.5)
+    situation = swarm_situation(setup.scenario, setup.drive, setup.n)  # (§3.2.2.9)
     brains: list[Controller] = [
-        Brain(i, setup.scenario, setup.drive, rngs[i], planner=planners[i], maps=maps.row(i))
+        Brain(
+            i,
+            setup.scenario,
+            setup.drive,
+            rngs[i],
+            planner=planners[i],
+            maps=maps.row(i),
+            situation=situation.row(i),
+        )
         for i in range(setup.n)
     ]
     return ControlledSwarm(brains, planners)

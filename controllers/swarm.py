@@ -8,6 +8,12 @@ over the swarm:
 - the maps (§3.2.3.5): the brains' maps are rows of one :class:`controllers.maps.SwarmMaps`
   (per map counts (n, M, M) and one expiry table), updated once per tick for all its robots
   before any brain coordinates (brains built alone have a swarm of one each, updated alone);
+- the physical situation (§3.2.2.9): the brains' stuck detectors are rows of one
+  :class:`controllers.behaviors.physical_situation.SwarmSituation` (position windows as
+  (n, capacity) rings, escape timers and the goal watch as (n,) arrays), advanced once per
+  tick for all its robots after every brain has planned (:meth:`Brain.plan`: it needs the
+  planner's goal and hold) and before any coordinates (:meth:`Brain.coordinate` reads its
+  row's verdict); each robot's noise comes from its own generator, as alone;
 - the behaviors whose response is a function of the tick's perception alone
   (:class:`~controllers.behaviors.base.PerceptionBehavior`: obstacle avoidance, robot
   separation) answer for all robots together (``respond_all``), and each brain finds its
@@ -15,8 +21,9 @@ over the swarm:
 - the low-level controller: each brain coordinates its force (:meth:`Brain.coordinate`), the
   wheel commands of all of them come from :func:`controllers.lowlevel.wheel_commands`, and
   each brain finishes its output (:meth:`Brain.finish`). Brains do not share state (each
-  reads only its own row of the maps), so coordinating all of them before finishing any
-  changes nothing but the order of the work.
+  reads only its own rows of the maps and the situation, and draws from its own
+  generators), so planning all of them before coordinating any, and coordinating all before
+  finishing any, changes nothing but the order of the work.
 
 A robot's answer does not depend on which robots share the pass (each robot's sums run over
 its own rows only), so a brain stepped alone (:meth:`Brain.step`, a pass of one) computes
@@ -32,6 +39,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from controllers.behaviors.base import BehaviorOutput, PerceptionBehavior
+from controllers.behaviors.physical_situation import SwarmSituation
 from controllers.brain import HALT, Brain
 from controllers.lowlevel import wheel_commands
 from controllers.maps import SwarmMaps
@@ -48,27 +56,29 @@ class Swarm:
         self._groups: list[tuple[PerceptionBehavior, list[int]]] = []
         self._drives: list[tuple[DiffDriveParams, list[int]]] = []
         self._maps: list[tuple[SwarmMaps, list[int], np.ndarray]] = []
+        self._situations: list[tuple[SwarmSituation, list[int], np.ndarray]] = []
+        self._brains: list[int] = []
 
     def _plan(self, controllers: Sequence) -> None:
         groups: dict[tuple, tuple[PerceptionBehavior, list[int]]] = {}
         drives: dict[DiffDriveParams, list[int]] = {}
         maps: dict[int, tuple[SwarmMaps, list[tuple[int, int]]]] = {}
+        situations: dict[int, tuple[SwarmSituation, list[tuple[int, int]]]] = {}
+        self._brains = []
         for i, c in enumerate(controllers):
             if isinstance(c, Brain):
+                self._brains.append(i)
                 for b in c.perception_behaviors():
                     groups.setdefault((b.name, b.batch_key), (b, []))[1].append(i)
                 drives.setdefault(c.drive, []).append(i)
                 swarm_maps = c.maps.swarm
                 maps.setdefault(id(swarm_maps), (swarm_maps, []))[1].append((c.maps.robot, i))
+                sit = c.situation.swarm
+                situations.setdefault(id(sit), (sit, []))[1].append((c.situation.robot, i))
         self._groups = list(groups.values())
         self._drives = list(drives.items())
-        self._maps = []
-        for swarm_maps, members in maps.values():
-            members.sort()  # by row
-            rows = [r for r, _ in members]
-            if len(set(rows)) != len(rows):
-                raise ValueError("two brains share a row of the swarm's maps")
-            self._maps.append((swarm_maps, [i for _, i in members], np.array(rows)))
+        self._maps = _by_row(maps.values(), "maps")
+        self._situations = _by_row(situations.values(), "physical situation")
         self._controllers = tuple(controllers)
 
     def step(
@@ -84,6 +94,16 @@ class Swarm:
             self._plan(controllers)
         for swarm_maps, members, rows in self._maps:
             swarm_maps.update([perceptions[i] for i in members], rows)
+        planned: list = [None] * len(controllers)
+        for i in self._brains:
+            planned[i] = controllers[i].plan(perceptions[i], inboxes[i])
+        for situation, members, rows in self._situations:
+            situation.update_from(
+                [perceptions[i] for i in members],
+                [planned[i].exempt for i in members],
+                [planned[i].reaching for i in members],
+                rows,
+            )
         precomputed: list[dict[str, BehaviorOutput]] = [{} for _ in controllers]
         for behavior, members in self._groups:
             name = behavior.name
@@ -93,7 +113,7 @@ class Swarm:
         outputs: list = [None] * len(controllers)
         for drive, members in self._drives:
             ticks = [
-                controllers[i].coordinate(perceptions[i], inboxes[i], precomputed[i])
+                controllers[i].coordinate(planned[i], perceptions[i], precomputed[i])
                 for i in members
             ]
             wheels = _wheels(drive, ticks, [perceptions[i] for i in members])
@@ -103,6 +123,19 @@ class Swarm:
             if outputs[i] is None:
                 outputs[i] = c.step(p, inbox)
         return outputs
+
+
+def _by_row(shared, what: str) -> list[tuple]:
+    """Per swarm-wide state (the maps, the situation) and its (row, controller index) pairs:
+    the state, its controllers' indices and their rows (increasing)."""
+    out = []
+    for state, members in shared:
+        members.sort()  # by row
+        rows = [r for r, _ in members]
+        if len(set(rows)) != len(rows):
+            raise ValueError(f"two brains share a row of the swarm's {what}")
+        out.append((state, [i for _, i in members], np.array(rows)))
+    return out
 
 
 def _wheels(

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from controllers.behaviors.base import Stimulus
-from controllers.behaviors.physical_situation import GOAL_MINIMUM, PhysicalSituation
+from controllers.behaviors.physical_situation import GOAL_MINIMUM, SwarmSituation
 from controllers.behaviors.state_evaluation import StateEvaluation
 from controllers.brain import Brain
 from controllers.coverage import CoverageMeter
@@ -158,8 +158,8 @@ def test_robot_reaches_a_target_behind_each_test_obstacle_without_chassis_contac
 def test_goal_minimum_fires_when_the_goal_gets_no_nearer_and_lets_the_robot_wander():
     # A robot circling 2 m around (0, 0) at 2 m/s, its goal 20 m away: it keeps moving (so the
     # 0.5 m-in-5 s test never fires) but gets no nearer than its best for 10 s.
-    ps = PhysicalSituation(
-        np.random.default_rng(0),
+    ps = SwarmSituation(
+        1,
         5.0,
         0.5,
         0.5,
@@ -169,7 +169,8 @@ def test_goal_minimum_fires_when_the_goal_gets_no_nearer_and_lets_the_robot_wand
         progress_window=10.0,
         progress_distance=1.0,
         progress_escape_time=20.0,
-    )
+        rngs=[np.random.default_rng(0)],
+    ).row(0)
     goal = np.array([20.0, 0.0, 0.0])
 
     def at(t, xy):
@@ -196,9 +197,17 @@ def test_goal_minimum_fires_when_the_goal_gets_no_nearer_and_lets_the_robot_wand
     assert np.all(np.abs(circling[onsets[0]].noise) <= 10.0)
     buses = StateEvaluation().evaluate(False, circling[onsets[0]])
     assert buses.inhibit == {"target_reaching", "communication"}  # adaptive wander may act
-    approaching = PhysicalSituation(
-        np.random.default_rng(0), 5.0, 0.5, 0.5, 3.0, (10.0,) * 3, 0.1, progress_window=10.0
-    )
+    approaching = SwarmSituation(
+        1,
+        5.0,
+        0.5,
+        0.5,
+        3.0,
+        (10.0,) * 3,
+        0.1,
+        progress_window=10.0,
+        rngs=[np.random.default_rng(0)],
+    ).row(0)
     walk = [approaching.update(at(0.1 * k, (0.1 * k, 0.0)), False, goal) for k in range(190)]
     assert all(s.stuck == 0 for s in walk)  # 1 m/s towards the goal
 

@@ -20,7 +20,8 @@ from controllers.behaviors.physical_situation import (
     LOCAL_MINIMUM,
     NOT_STUCK,
     PHYSICAL_STUCK,
-    PhysicalSituation,
+    SituationRow,
+    SwarmSituation,
 )
 from controllers.behaviors.robot_separation import RobotSeparation
 from controllers.behaviors.state_evaluation import StateEvaluation
@@ -225,7 +226,8 @@ def test_wander_direction_is_rotated_about_the_terrain_normal():
 # --- physical situation (§3.2.4) and state evaluation (§3.2.2.8) ----------------------------
 
 
-def _situation(**kw) -> PhysicalSituation:
+def _situation(**kw) -> SituationRow:
+    """A swarm of one robot's physical situation (n = 1)."""
     args = dict(
         window=5.0,
         distance=0.5,
@@ -234,7 +236,7 @@ def _situation(**kw) -> PhysicalSituation:
         noise=(10.0, 10.0, 10.0),
         wheel_radius=0.1,
     )
-    return PhysicalSituation(np.random.default_rng(0), **(args | kw))
+    return SwarmSituation(1, rngs=[np.random.default_rng(0)], **(args | kw)).row(0)
 
 
 def test_robot_that_does_not_move_is_detected_stuck_and_gets_bounded_noise():
@@ -384,8 +386,13 @@ def test_target_reaching_at_the_goal_itself_gives_no_force():
     assert not out.triggered and not np.any(out.force) and out.info == {"distance": 0.0}
 
 
-def test_physical_situation_rim_speed_is_the_mean_absolute_wheel_speed():
-    ps = PhysicalSituation(np.random.default_rng(0), 5.0, 0.5, 0.3, 10.0, (10, 10, 10), 0.1)
-    wheels = np.array([-0.3, 0.7])
-    ps.update(perception(wheel_speeds=wheels), exempt=False)
-    assert ps.history[-1][3] == 0.5 * float(np.abs(wheels).sum()) * 0.1
+def test_physical_situation_slip_is_the_mean_absolute_rim_speed_over_the_window():
+    # Wheels (-2, 4) rad/s on 0.1 m wheels: mean absolute rim speed 0.3 m/s (signed: 0.05).
+    wheels = np.array([-2.0, 4.0])
+
+    def verdict(slip_speed):
+        ps = _situation(slip_speed=slip_speed)
+        return [ps.update(perception(t=0.1 * k, wheel_speeds=wheels), False) for k in range(51)]
+
+    assert verdict(0.29)[-1].stuck == PHYSICAL_STUCK and verdict(0.29)[-1].onset
+    assert verdict(0.31)[-1].stuck == LOCAL_MINIMUM

@@ -1,5 +1,6 @@
-"""Physical situation behavior (thesis §3.2.2.9, §3.2.4): an internal behavior that detects
-stuck conditions and answers them with white noise on the final response.
+"""Physical situation behavior (thesis §3.2.2.9, §3.2.4) of a whole swarm: the internal
+behavior that detects stuck conditions and answers them with white noise on the final
+response, as arrays with one row per robot.
 
 Stuck: over the last ``window`` s the robot moved less than ``distance`` m while it was not
 meant to stand still (not holding at a task, not at its goal). It is a *local minimum* when the
@@ -15,42 +16,52 @@ by ``progress_distance`` m for ``progress_window`` s — it circles in a concave
 where the position check above never fires because it keeps moving. For
 ``progress_escape_time`` s target reaching and communication are inhibited, so the robot
 wanders (adaptive or heuristic) as a free robot would, and the noise is added.
+
+Arrays: :class:`SwarmSituation` holds the detector of n robots. Each robot's window is its
+row of (n, capacity) rings (time s, x and y m, mean rim speed m/s; live entries are the
+counters [head, tail) of the row, slot counter mod capacity, which doubles when a robot needs
+more); its goal watch is (n, 2) goals with (n,) best distances and their times; its escape is
+(n,) kinds and end times. :meth:`SwarmSituation.update` advances all the given robots by one
+tick in one pass; each robot reads its row's verdict (:class:`SituationRow`). One robot is a
+swarm of n = 1. The noise is drawn from each robot's own generator, one draw per noisy tick.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.fields import vector_length
 from mjswarm.types import Perception
 
 NOT_STUCK, LOCAL_MINIMUM, PHYSICAL_STUCK, GOAL_MINIMUM = 0, 1, 2, 3
+_HYPOT_MARGIN = 1e-12  # m: a distance this near the threshold is recomputed with math.hypot
 
 
 @dataclass(frozen=True)
 class Situation:
-    """``stuck``: 0 free, 1 local minimum, 2 physically stuck, 3 goal minimum; ``onset`` True on
-    the tick it was detected; ``noise`` (3,) the white noise to add to the final force this
-    tick."""
+    """One robot's verdict: ``stuck`` 0 free, 1 local minimum, 2 physically stuck, 3 goal
+    minimum; ``onset`` True on the tick it was detected; ``noise`` (3,) the white noise to add
+    to the final force this tick (read-only use: a row of the swarm's noise of this tick)."""
 
     stuck: int
     onset: bool
     noise: np.ndarray
 
 
-class PhysicalSituation:
-    """Stuck detector over a sliding window of positions and wheel speeds, and goal-progress
-    watch (``progress_window`` 0 turns it off). Times in s, distances in m."""
+class SwarmSituation:
+    """Stuck detector and goal-progress watch (``progress_window`` 0 turns it off) of
+    ``robots`` robots (see the module docstring). Times in s, distances in m, speeds in m/s,
+    ``wheel_radius`` in m. ``rngs``: each robot's noise generator (set later through
+    :attr:`SituationRow.rng` when None)."""
 
     name = "physical_situation"
 
     def __init__(
         self,
-        rng: np.random.Generator,
+        robots: int,
         window: float,
         distance: float,
         slip_speed: float,
@@ -61,87 +72,248 @@ class PhysicalSituation:
         progress_window: float = 0.0,
         progress_distance: float = 1.0,
         progress_escape_time: float = 20.0,
+        rngs: Sequence[np.random.Generator | None] | None = None,
+        capacity: int = 64,
     ) -> None:
-        self.rng = rng
+        self.robots = n = int(robots)
         self.window = window
         self.distance = distance
         self.slip_speed = slip_speed
         self.escape_time = escape_time
-        self.noise = np.asarray(noise, dtype=float)
+        self.noise_max = np.asarray(noise, dtype=float)
         self.wheel_radius = wheel_radius
         self.noise_always = noise_always
         self.progress_window = progress_window
         self.progress_distance = progress_distance
         self.progress_escape_time = progress_escape_time
-        self.reset()
+        self.rngs: list[np.random.Generator | None] = list(rngs) if rngs is not None else [None] * n
+        if len(self.rngs) != n:
+            raise ValueError(f"{len(self.rngs)} generators for {n} robots")
+        self._cap = int(capacity)
+        self._t = np.empty((n, self._cap))  # s
+        self._x = np.empty((n, self._cap))  # m
+        self._y = np.empty((n, self._cap))  # m
+        self._rim = np.empty((n, self._cap))  # m/s, mean rim speed of the two wheels
+        self._head = np.zeros(n, dtype=np.int64)  # first live entry (a counter)
+        self._tail = np.zeros(n, dtype=np.int64)  # one past the last
+        self._goal = np.zeros((n, 2))  # m, the goal watched (where _watching)
+        self._watching = np.zeros(n, dtype=bool)
+        self._best = np.full(n, math.inf)  # m, best distance to the goal
+        self._best_time = np.full(n, -math.inf)  # s, when it was reached
+        self.kind = np.zeros(n, dtype=np.int64)  # the verdict (NOT_STUCK …)
+        self.until = np.full(n, -math.inf)  # s, end of the escape
+        self.onset = np.zeros(n, dtype=bool)  # detected on the last update
+        self.noise = np.zeros((n, 3))  # this tick's noise (a fresh array each update)
 
-    def reset(self) -> None:
-        self.history: deque[tuple[float, float, float, float]] = deque()  # t, x, y, rim speed
-        self.kind = NOT_STUCK
-        self.until = -math.inf
-        self._forget_goal()
+    def row(self, robot: int) -> SituationRow:
+        """Robot ``robot``'s view."""
+        return SituationRow(self, robot)
 
-    def _forget_goal(self) -> None:
-        self.goal: np.ndarray | None = None
-        self.best = math.inf
-        self.best_time = -math.inf
+    def window_entries(self, robot: int) -> int:
+        """Number of entries in robot ``robot``'s position window."""
+        return self._tail.item(robot) - self._head.item(robot)
 
-    def _progress(self, t: float, position: np.ndarray, goal: np.ndarray | None) -> bool:
-        """Track the best distance to ``goal``; True when it has not improved by
-        ``progress_distance`` m for ``progress_window`` s (a local minimum of the goal field)."""
-        if goal is None or self.progress_window <= 0:
-            self._forget_goal()
-            return False
-        g = np.asarray(goal, dtype=float)
-        moved = self.goal is not None and vector_length(g[:2] - self.goal[:2]) > 1e-6
-        if self.goal is None or moved:
-            self._forget_goal()
-            self.goal = g.copy()
-        d = vector_length(g[:2] - position[:2])
-        if d < self.best - self.progress_distance or self.best_time == -math.inf:
-            self.best = min(d, self.best)
-            self.best_time = t
-            return False
-        return t - self.best_time >= self.progress_window - 1e-9
+    def update_from(
+        self,
+        perceptions: Sequence[Perception],
+        exempt: Sequence[bool],
+        goals: Sequence[np.ndarray | None],
+        rows: np.ndarray,
+    ) -> None:
+        """:meth:`update` from the robots' ``perceptions`` (all at one time); ``goals[i]`` (3,)
+        m or None."""
+        k = len(perceptions)
+        goal = np.full((k, 2), np.nan)
+        for i, g in enumerate(goals):
+            if g is not None:
+                goal[i] = g[:2]
+        self.update(
+            perceptions[0].time if k else 0.0,
+            rows,
+            np.array([p.position[:2] for p in perceptions], dtype=float).reshape(k, 2),
+            np.array([p.wheel_speeds for p in perceptions], dtype=float).reshape(k, 2),
+            np.asarray(exempt, dtype=bool).reshape(k),
+            goal,
+        )
+
+    def update(
+        self,
+        time: float,
+        rows: np.ndarray,
+        positions: np.ndarray,
+        wheel_speeds: np.ndarray,
+        exempt: np.ndarray,
+        goals: np.ndarray,
+    ) -> None:
+        """Advance robots ``rows`` (k,) one tick at ``time`` s: ``positions`` (k, 2) m,
+        ``wheel_speeds`` (k, 2) rad/s, ``exempt`` (k,) the robot is meant to stand still
+        (holding or at its goal), ``goals`` (k, 2) m the goal it pursues while that goal's
+        field reaches it (NaN where none). Their verdicts are then :attr:`kind`,
+        :attr:`onset` and :attr:`noise` (a fresh (n, 3) array) at their rows."""
+        rows = np.asarray(rows, dtype=np.int64)
+        t = float(time)
+        kind = self.kind[rows]
+        until = self.until[rows]
+        kind[t >= until] = NOT_STUCK
+        onset = np.zeros(len(rows), dtype=bool)
+        free = ~exempt & (kind == NOT_STUCK)
+        forget = exempt.copy()  # goal watch dropped
+        clear = exempt.copy()  # window emptied
+        watched = free & ~np.isnan(goals[:, 0]) if self.progress_window > 0 else free & False
+        forget |= free & ~watched
+        fired = np.zeros(len(rows), dtype=bool)
+        if watched.any():
+            fired[watched] = self._progress(t, rows[watched], positions[watched], goals[watched])
+        kind[fired] = GOAL_MINIMUM
+        until[fired] = t + self.progress_escape_time
+        onset |= fired
+        clear |= fired
+        forget |= fired
+        self._forget(rows[forget])
+        self._clear(rows[clear])
+        windowed = free & ~fired
+        if windowed.any():
+            stuck, slip = self._window(
+                t, rows[windowed], positions[windowed], wheel_speeds[windowed]
+            )
+            idx = np.flatnonzero(windowed)[stuck]
+            kind[idx] = np.where(slip > self.slip_speed, PHYSICAL_STUCK, LOCAL_MINIMUM)
+            until[idx] = t + self.escape_time
+            onset[idx] = True
+            self._clear(rows[idx])
+        self.kind[rows] = kind
+        self.until[rows] = until
+        self.onset[rows] = onset
+        noise = self.noise.copy()
+        noise[rows] = 0.0
+        noisy = rows if self.noise_always else rows[kind != NOT_STUCK]
+        if len(noisy) and np.any(self.noise_max):
+            for r in noisy.tolist():
+                noise[r] = self.rngs[r].uniform(-self.noise_max, self.noise_max)
+        self.noise = noise
+
+    def _forget(self, rows: np.ndarray) -> None:
+        self._watching[rows] = False
+        self._best[rows] = math.inf
+        self._best_time[rows] = -math.inf
+
+    def _clear(self, rows: np.ndarray) -> None:
+        self._head[rows] = self._tail[rows]
+
+    def _progress(
+        self, t: float, rows: np.ndarray, positions: np.ndarray, goals: np.ndarray
+    ) -> np.ndarray:
+        """Track each robot's best distance to its goal (a new or moved goal starts afresh);
+        True (k,) where it has not improved by ``progress_distance`` m for
+        ``progress_window`` s (a local minimum of the goal field)."""
+        old = self._goal[rows]
+        mx, my = goals[:, 0] - old[:, 0], goals[:, 1] - old[:, 1]
+        fresh = ~self._watching[rows] | (np.sqrt(mx * mx + my * my) > 1e-6)
+        self._forget(rows[fresh])
+        self._goal[rows[fresh]] = goals[fresh]
+        self._watching[rows] = True
+        best, best_time = self._best[rows], self._best_time[rows]
+        dx, dy = goals[:, 0] - positions[:, 0], goals[:, 1] - positions[:, 1]
+        d = np.sqrt(dx * dx + dy * dy)  # m, bit for bit vector_length of the 2-vector
+        better = (d < best - self.progress_distance) | (best_time == -math.inf)
+        self._best[rows] = np.where(better, np.minimum(d, best), best)
+        self._best_time[rows] = np.where(better, t, best_time)
+        return ~better & (t - best_time >= self.progress_window - 1e-9)
+
+    def _grow(self, need: int) -> None:
+        """Ring rows of at least ``need`` entries (doubling), the live entries moved along."""
+        cap = self._cap
+        while need > cap:
+            cap *= 2
+        if cap == self._cap:
+            return
+        n, lengths = self.robots, self._tail - self._head
+        who = np.repeat(np.arange(n), lengths)
+        ctr = np.repeat(self._head - (np.cumsum(lengths) - lengths), lengths) + np.arange(len(who))
+        for name in ("_t", "_x", "_y", "_rim"):
+            old, new = getattr(self, name), np.empty((n, cap))
+            new[who, ctr % cap] = old[who, ctr % self._cap]
+            setattr(self, name, new)
+        self._cap = cap
+
+    def _window(
+        self, t: float, rows: np.ndarray, positions: np.ndarray, wheel_speeds: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Add this tick to the robots' windows, drop what fell out of ``window`` s (each keeps
+        its newest entry at least that old) and test the full ones: stuck (k,) where the robot
+        moved less than ``distance`` m since the window's first entry, and for those (in
+        order) the mean rim speed over the window (m/s, summed oldest first)."""
+        rim = 0.5 * (np.abs(wheel_speeds[:, 0]) + np.abs(wheel_speeds[:, 1])) * self.wheel_radius
+        x, y = positions[:, 0], positions[:, 1]
+        self._grow(int((self._tail[rows] - self._head[rows]).max()) + 1)
+        cap = self._cap
+        slot = self._tail[rows] % cap
+        self._t[rows, slot], self._x[rows, slot], self._y[rows, slot] = t, x, y
+        self._rim[rows, slot] = rim
+        self._tail[rows] += 1
+        cutoff = t - self.window + 1e-9
+        moving = rows
+        while len(moving):  # pop while the second entry is old enough (usually once or never)
+            head = self._head[moving]
+            pop = (self._tail[moving] - head >= 2) & (self._t[moving, (head + 1) % cap] <= cutoff)
+            moving = moving[pop]
+            self._head[moving] += 1
+        first = self._head[rows] % cap
+        full = self._t[rows, first] <= cutoff
+        stuck = np.zeros(len(rows), dtype=bool)
+        if full.any():
+            f, r0 = np.flatnonzero(full), first[full]
+            rf = rows[full]
+            ex, ey = x[f] - self._x[rf, r0], y[f] - self._y[rf, r0]
+            moved = np.hypot(ex, ey)
+            for j in np.flatnonzero(np.abs(moved - self.distance) <= _HYPOT_MARGIN).tolist():
+                moved[j] = math.hypot(ex.item(j), ey.item(j))  # the threshold's own rounding
+            stuck[f] = moved < self.distance
+        slip = np.array(
+            [self._window_mean_rim(r) for r in rows[stuck].tolist()], dtype=float
+        ).reshape(-1)
+        return stuck, slip
+
+    def _window_mean_rim(self, robot: int) -> float:
+        """Mean rim speed (m/s) over robot ``robot``'s window, summed oldest first."""
+        head, tail = self._head.item(robot), self._tail.item(robot)
+        values = self._rim[robot, np.arange(head, tail) % self._cap].tolist()
+        return sum(values) / len(values)
+
+
+class SituationRow:
+    """One robot's view of a :class:`SwarmSituation`: its verdict after each update and its
+    noise generator ``rng``."""
+
+    def __init__(self, swarm: SwarmSituation, robot: int) -> None:
+        if not 0 <= robot < swarm.robots:
+            raise ValueError(f"robot {robot} not in 0..{swarm.robots - 1}")
+        self.swarm = swarm
+        self.robot = robot
+
+    @property
+    def rng(self) -> np.random.Generator | None:
+        """The robot's noise generator."""
+        return self.swarm.rngs[self.robot]
+
+    @rng.setter
+    def rng(self, rng: np.random.Generator) -> None:
+        self.swarm.rngs[self.robot] = rng
+
+    @property
+    def stuck(self) -> int:
+        """The verdict's stuck code as of the last update (NOT_STUCK before any)."""
+        return self.swarm.kind.item(self.robot)
+
+    def verdict(self) -> Situation:
+        """The robot's verdict of the last update."""
+        s, r = self.swarm, self.robot
+        return Situation(s.kind.item(r), s.onset.item(r), s.noise[r])
 
     def update(
         self, perception: Perception, exempt: bool, goal: np.ndarray | None = None
     ) -> Situation:
-        """Advance one tick. ``exempt``: the robot is meant to stand still (holding or at its goal);
-        ``goal`` (3,) m: the goal it pursues while that goal's field reaches it (None otherwise)."""
-        t = perception.time
-        onset = False
-        if t >= self.until:
-            self.kind = NOT_STUCK
-        if exempt:
-            self.history.clear()
-            self._forget_goal()
-        elif self.kind == NOT_STUCK and self._progress(t, perception.position, goal):
-            self.kind = GOAL_MINIMUM
-            self.until = t + self.progress_escape_time
-            onset = True
-            self.history.clear()
-            self._forget_goal()
-        elif self.kind == NOT_STUCK:
-            left, right = perception.wheel_speeds.tolist()
-            rim = 0.5 * (abs(left) + abs(right)) * self.wheel_radius  # mean rim speed, m/s
-            x, y = float(perception.position[0]), float(perception.position[1])
-            h = self.history
-            h.append((t, x, y, rim))
-            while len(h) >= 2 and h[1][0] <= t - self.window + 1e-9:
-                h.popleft()
-            if h[0][0] <= t - self.window + 1e-9:
-                moved = math.hypot(x - h[0][1], y - h[0][2])
-                if moved < self.distance:
-                    slip = sum(e[3] for e in h) / len(h)
-                    self.kind = PHYSICAL_STUCK if slip > self.slip_speed else LOCAL_MINIMUM
-                    self.until = t + self.escape_time
-                    onset = True
-                    h.clear()
-        noisy = self.kind != NOT_STUCK or self.noise_always
-        noise = (
-            self.rng.uniform(-self.noise, self.noise)
-            if noisy and np.any(self.noise)
-            else np.zeros(3)
-        )
-        return Situation(self.kind, onset, noise)
+        """:meth:`SwarmSituation.update` of this robot alone (a pass of one); its verdict.
+        ``goal`` (3,) m or None."""
+        self.swarm.update_from((perception,), (exempt,), (goal,), np.array([self.robot]))
+        return self.verdict()

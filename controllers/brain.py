@@ -19,7 +19,10 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
    (:class:`controllers.behaviors.physical_situation.SwarmSituation`), which
    :mod:`controllers.swarm` advances for all robots at once once every brain has planned
    (:meth:`Brain.step` alone advances its own row: a pass of one); then the state evaluation
-   (bus lines), the behaviors and the coordination of ``controller.strategy`` to one force;
+   (bus lines), the behaviors and the coordination of ``controller.strategy`` to one force
+   (heuristic wander, the last behavior, is the brain's row of the swarm's
+   :class:`~controllers.behaviors.heuristic_wander.SwarmHeuristicWander`, answered for all
+   robots at once by :mod:`controllers.swarm`, alone by :meth:`Brain.step`);
 5. turns the force into wheel speeds with :mod:`controllers.lowlevel` (zero while holding;
    :mod:`controllers.swarm` turns every brain's force in one pass) and passes on the
    planner's outbox, task, role and fitness terms.
@@ -43,7 +46,7 @@ from controllers.behaviors.base import (
 )
 from controllers.behaviors.communication import Communication
 from controllers.behaviors.environment_monitor import EnvironmentMonitor
-from controllers.behaviors.heuristic_wander import HeuristicWander
+from controllers.behaviors.heuristic_wander import HeuristicWanderRow, SwarmHeuristicWander
 from controllers.behaviors.obstacle_avoidance import ObstacleAvoidance
 from controllers.behaviors.physical_situation import NOT_STUCK, SituationRow, SwarmSituation
 from controllers.behaviors.robot_separation import RobotSeparation
@@ -98,6 +101,19 @@ def swarm_situation(scenario: Scenario, drive: DiffDriveParams, robots: int) -> 
     )
 
 
+def swarm_heuristic_wander(scenario: Scenario, robots: int) -> SwarmHeuristicWander:
+    """Heuristic wander (§3.2.3.4) of ``robots`` brains of ``scenario``, one row each; each
+    brain gives its row its generator."""
+    cfg = scenario.behaviors
+    return SwarmHeuristicWander(
+        field_parameters(scenario)["heuristic_wander"],
+        robots,
+        math.radians(cfg.wander_theta_max),
+        math.radians(cfg.wander_theta_res),
+        cfg.wander_dwell_time,
+    )
+
+
 def field_parameters(scenario: Scenario) -> dict[str, FieldParams]:
     """Table 1 for the scenario's sensor ranges, with its ``behaviors.fields`` overrides."""
     s = scenario.sensors
@@ -140,7 +156,9 @@ class Coordinated(NamedTuple):
 class Brain:
     """The per-robot controller the simulator calls every control tick. ``maps``: its row of
     the swarm's maps (:func:`swarm_maps`), ``situation`` its row of the swarm's physical
-    situation (:func:`swarm_situation`); by default a swarm of its own each (n = 1)."""
+    situation (:func:`swarm_situation`), ``heuristic_wander`` its row of the swarm's
+    heuristic wander (:func:`swarm_heuristic_wander`); by default a swarm of its own each
+    (n = 1)."""
 
     def __init__(
         self,
@@ -151,6 +169,7 @@ class Brain:
         planner: Planner | None = None,
         maps: RobotMaps | None = None,
         situation: SituationRow | None = None,
+        heuristic_wander: HeuristicWanderRow | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.drive = drive
@@ -160,6 +179,12 @@ class Brain:
         self.fields = field_parameters(scenario)
         self.maps = maps if maps is not None else swarm_maps(scenario, 1).row(0)
         rng_hw, rng_aw, rng_ps = rng.spawn(3)
+        self.heuristic_wander = (
+            heuristic_wander
+            if heuristic_wander is not None
+            else swarm_heuristic_wander(scenario, 1).row(0)
+        )
+        self.heuristic_wander.rng = rng_hw
         f = self.fields
         behaviors = [
             ObstacleAvoidance(
@@ -176,13 +201,7 @@ class Brain:
             AdaptiveWander(
                 f["adaptive_wander"], self.maps, rng_aw, cfg, retry=scenario.maps.update_period
             ),
-            HeuristicWander(
-                f["heuristic_wander"],
-                rng_hw,
-                math.radians(cfg.wander_theta_max),
-                math.radians(cfg.wander_theta_res),
-                cfg.wander_dwell_time,
-            ),
+            self.heuristic_wander,
         ]
         self.units = {b.name: BehaviorUnit(b) for b in behaviors}
         self.coordinator = Coordinator(
@@ -281,13 +300,34 @@ class Brain:
         precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
     ) -> Coordinated:
         """:meth:`step` up to the final force, once this tick's physical situation is updated:
-        its verdict, the state evaluation, the behaviors and their coordination (step 4)."""
+        :meth:`begin_coordination`, heuristic wander run alone (a pass of one) and
+        :meth:`end_coordination` (step 4)."""
+        request = self.begin_coordination(planned, perception, precomputed)
+        wander = self.coordinator.wander(self._stimulus, request)
+        return self.end_coordination(planned, wander)
+
+    def begin_coordination(
+        self,
+        planned: Planned,
+        perception: Perception,
+        precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
+    ) -> bool | None:
+        """The physical situation's verdict, the state evaluation and the coordination up to
+        heuristic wander; returns whether heuristic wander runs this tick (None: it does not;
+        True: reset first), :meth:`Coordinator.begin`."""
         situation = self.situation.verdict()
+        self._situation = situation
         buses = self.state_evaluation.evaluate(planned.hold, situation)
-        stimulus = Stimulus(
+        self._stimulus = Stimulus(
             perception, planned.target_goal, planned.comm_goal, self.mean_speed, precomputed
         )
-        result = self.coordinator.step(stimulus, buses, situation.noise)
+        return self.coordinator.begin(self._stimulus, buses)
+
+    def end_coordination(self, planned: Planned, wander: BehaviorOutput | None) -> Coordinated:
+        """The rest of :meth:`begin_coordination`'s tick with heuristic wander's response
+        ``wander`` (None when it did not run): the final force with the situation's noise."""
+        situation = self._situation
+        result = self.coordinator.end(wander, situation.noise)
         return Coordinated(
             planned.planner_output, result, planned.hold, situation.stuck, planned.coverage
         )

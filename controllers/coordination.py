@@ -21,7 +21,10 @@
 
 In every strategy the state evaluation's bus lines (suppress, inhibit, reset) act first.
 Heuristic wander is run only when it can act and is reset when it starts acting again (it
-"generates a new wander direction at the beginning of the behavior", §3.2.3.4).
+"generates a new wander direction at the beginning of the behavior", §3.2.3.4). It is the last
+behavior of every strategy, so a tick is :meth:`Coordinator.begin` (every other unit, and
+whether heuristic wander runs), its response, and :meth:`Coordinator.end`: alone
+(:meth:`Coordinator.step`) or for the whole swarm at once (:mod:`controllers.swarm`).
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ ADAPTIVE, HEURISTIC = "adaptive_wander", "heuristic_wander"
 
 #: Fixed priority of the pure subsumption strategy, highest first.
 PRIORITY = (OBSTACLE, MONITOR, SEPARATION, COMMUNICATION, TARGET, ADAPTIVE, HEURISTIC)
+assert PRIORITY[-1] == HEURISTIC  # run last: the swarm answers it for all robots at once
 BEHAVIORS = PRIORITY
 STRATEGIES = ("hybrid", "subsumption", "motor_schema")
 #: ``activity["evaluator2"]`` for Evaluator 2's winner.
@@ -200,6 +204,7 @@ class Coordinator:
         self.goal_exception = goal_exception
         self.goal_inhibits_heuristic = goal_inhibits_heuristic
         self.goal_clearance = goal_clearance
+        self._pending: object = None  # begin's partial result for end
 
     def _sense(self, names: Iterable[str], stimulus: Stimulus, buses: Buses) -> None:
         """Run the input side of the units ``names``, in order, with their bus lines."""
@@ -207,30 +212,70 @@ class Coordinator:
         for name in names:
             units[name].sense(stimulus, suppress=name in suppress, reset=name in reset)
 
-    def _heuristic(self, on: bool, stimulus: Stimulus, buses: Buses) -> BehaviorOutput:
-        unit = self.units[HEURISTIC]
+    def _heuristic_request(self, on: bool, buses: Buses) -> bool | None:
+        """Whether heuristic wander runs this tick (``on``: Evaluator 3 or the strategy lets it;
+        its bus lines may still stop it): None when it does not (its unit idles), else whether
+        it starts afresh (its reset line, or it did not run the tick before)."""
         on = on and HEURISTIC not in buses.inhibit and HEURISTIC not in buses.suppress
         if not on:
-            unit.idle()
+            self.units[HEURISTIC].idle()
             self.heuristic_was_on = False
-            return QUIET
+            return None
         fresh = HEURISTIC in buses.reset or not self.heuristic_was_on
-        unit.sense(stimulus, reset=fresh)
         self.heuristic_was_on = True
-        return unit.emit()
+        return fresh
 
     def step(
         self, stimulus: Stimulus, buses: Buses, noise: np.ndarray | None = None
     ) -> CoordinationResult:
-        """Coordinate one tick; ``noise`` (3,) is added to the final response."""
+        """Coordinate one tick (:meth:`begin`, heuristic wander run here, :meth:`end`);
+        ``noise`` (3,) is added to the final response."""
+        return self.end(self.wander(stimulus, self.begin(stimulus, buses)), noise)
+
+    def wander(self, stimulus: Stimulus, request: bool | None) -> BehaviorOutput | None:
+        """Heuristic wander's response for :meth:`begin`'s ``request`` (reset first when it is
+        True), run by its unit's behavior alone; None when it does not run."""
+        if request is None:
+            return None
+        behavior = self.units[HEURISTIC].behavior
+        if request:
+            behavior.reset()
+        return behavior.respond(stimulus)
+
+    def begin(self, stimulus: Stimulus, buses: Buses) -> bool | None:
+        """Coordinate the tick up to heuristic wander, the strategy's last behavior: every
+        other unit runs; returns whether heuristic wander runs (see
+        :meth:`_heuristic_request`). Its response goes to :meth:`end`."""
         if self.strategy == "hybrid":
-            force, e1, e2, e3 = self._hybrid(stimulus, buses)
+            self._pending, on = self._hybrid(stimulus, buses)
+        elif self.strategy == "subsumption":
+            self._pending, on = self._subsumption(stimulus, buses)
         else:
-            e1 = e2 = e3 = 0.0
-            if self.strategy == "subsumption":
-                force = self._subsumption(stimulus, buses)
-            else:
-                force = self._motor_schema(stimulus, buses)
+            self._pending, on = self._motor_schema(stimulus, buses)
+        return self._heuristic_request(on, buses)
+
+    def end(
+        self, wander: BehaviorOutput | None, noise: np.ndarray | None = None
+    ) -> CoordinationResult:
+        """Finish the tick :meth:`begin` started with heuristic wander's response ``wander``
+        (None when it did not run); ``noise`` (3,) is added to the final response."""
+        unit = self.units[HEURISTIC]
+        hw = QUIET
+        if wander is not None:
+            unit.receive(wander)
+            hw = unit.emit()
+        e1 = e2 = e3 = 0.0
+        if self.strategy == "hybrid":
+            layer, separation, e1_active, winner = self._pending
+            force = sum_forces((*layer, separation, hw.force))
+            e1, e2, e3 = float(e1_active), WINNER_CODE[winner], float(hw.triggered)
+        elif self.strategy == "subsumption":
+            chosen = self._pending
+            if chosen is None and hw.triggered:
+                chosen = HEURISTIC
+            force = self.units[chosen].out.force if chosen else np.zeros(3)
+        else:
+            force = sum_forces((*self._pending, hw.force))
         forces: dict[str, np.ndarray] = {}
         activity: dict[str, float] = {}
         for n, u in self.units.items():  # one pass: active forces and every unit's activity
@@ -250,8 +295,10 @@ class Coordinator:
                 forces["physical_situation"] = noise
         return CoordinationResult(np.asarray(force, dtype=float), forces, activity)
 
-    def _hybrid(self, stimulus: Stimulus, buses: Buses) -> tuple[np.ndarray, float, float, float]:
-        """The hybrid force (3,) and the activity of Evaluators 1, 2 (winner code) and 3."""
+    def _hybrid(self, stimulus: Stimulus, buses: Buses) -> tuple[tuple, bool]:
+        """The hybrid coordination up to heuristic wander: (the subsumption layer's forces,
+        robot separation's force, Evaluator 1's activity, Evaluator 2's winner) and whether
+        Evaluator 3 lets heuristic wander act."""
         u, inh = self.units, buses.inhibit
         self._sense(HYBRID_SENSED, stimulus, buses)
         # level 2 decision first (Evaluator 2 over what the state evaluation lets through)
@@ -283,9 +330,7 @@ class Coordinator:
         # motor-schema layer: robot separation + heuristic wander through Evaluator 3
         sep = u[SEPARATION].emit(inhibit=SEPARATION in inh)
         hw_on = evaluator3(adaptive.triggered, goal_active and self.goal_inhibits_heuristic)
-        hw = self._heuristic(hw_on, stimulus, buses)
-        force = sum_forces((*layer, sep.force, hw.force))
-        return force, float(e1_active), WINNER_CODE[winner], float(hw.triggered)
+        return (layer, sep.force, e1_active, winner), hw_on
 
     def _goal_path_clear(self, stimulus: Stimulus, winner: str | None) -> bool:
         """:func:`path_clear` to the goal of Evaluator 2's ``winner`` (False when the check is
@@ -298,26 +343,22 @@ class Coordinator:
             and path_clear(p.position, goal, p.obstacle_points, self.goal_clearance)
         )
 
-    def _subsumption(self, stimulus: Stimulus, buses: Buses) -> np.ndarray:
+    def _subsumption(self, stimulus: Stimulus, buses: Buses) -> tuple[str | None, bool]:
+        """Up to heuristic wander (the lowest priority): the behavior chosen so far, and
+        whether heuristic wander may act (none was)."""
         chosen: str | None = None
         units, inh = self.units, buses.inhibit
-        for name in PRIORITY:  # lower priorities still run (their state advances) but are inhibited
-            if name == HEURISTIC:
-                out = self._heuristic(chosen is None, stimulus, buses)
-            else:
-                self._sense((name,), stimulus, buses)
-                out = units[name].emit(inhibit=name in inh or chosen is not None)
+        for name in PRIORITY[:-1]:  # lower priorities still run (their state advances)
+            self._sense((name,), stimulus, buses)
+            out = units[name].emit(inhibit=name in inh or chosen is not None)
             if chosen is None and out.triggered:
                 chosen = name
-        return units[chosen].out.force if chosen else np.zeros(3)
+        return chosen, chosen is None
 
-    def _motor_schema(self, stimulus: Stimulus, buses: Buses) -> np.ndarray:
+    def _motor_schema(self, stimulus: Stimulus, buses: Buses) -> tuple[list, bool]:
+        """Up to heuristic wander (the last term): the forces so far; it may always act."""
         forces = [ZERO3]
-        for name in PRIORITY:
-            if name == HEURISTIC:
-                out = self._heuristic(True, stimulus, buses)
-            else:
-                self._sense((name,), stimulus, buses)
-                out = self.units[name].emit(inhibit=name in buses.inhibit)
-            forces.append(out.force)
-        return sum_forces(forces)
+        for name in PRIORITY[:-1]:
+            self._sense((name,), stimulus, buses)
+            forces.append(self.units[name].emit(inhibit=name in buses.inhibit).force)
+        return forces, True

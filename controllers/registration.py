@@ -4,7 +4,7 @@ pyproject.toml's ``[project.entry-points."mjswarm.controllers"]`` names the two 
 
 - ``behavior``: the thesis's brain (:class:`controllers.brain.Brain`) on every robot, each with
   its task allocator (auction + fitness, §4.2) on an unsynchronised clock and its rows of the
-  swarm's maps (§3.2.3.5) and physical situation (§3.2.2.9); the allocators' state reaches the run's metrics through
+  swarm's maps (§3.2.3.5), physical situation (§3.2.2.9) and heuristic wander (§3.2.3.4); the allocators' state reaches the run's metrics through
   :class:`PlannerObserver`;
 - ``waypoint``: :class:`controllers.waypoint.WaypointController` through the scenario's
   ``controller.waypoints`` (no task allocation, no observer);
@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.brain import Brain, swarm_maps, swarm_situation
+from controllers.brain import Brain, swarm_heuristic_wander, swarm_maps, swarm_situation
 from controllers.planner.auction import TaskAllocator, draw_clock_offsets
 from controllers.swarm import Swarm
 from controllers.waypoint import WaypointController
@@ -110,6 +110,7 @@ def behavior(setup: SwarmSetup) -> ControlledSwarm:
     rngs = setup.streams.per_robot("brains", setup.n)
     maps = swarm_maps(setup.scenario, setup.n)  # one row per robot (§3.2.3.5)
     situation = swarm_situation(setup.scenario, setup.drive, setup.n)  # (§3.2.2.9)
+    wander = swarm_heuristic_wander(setup.scenario, setup.n)  # (§3.2.3.4)
     brains: list[Controller] = [
         Brain(
             i,
@@ -119,6 +120,7 @@ def behavior(setup: SwarmSetup) -> ControlledSwarm:
             planner=planners[i],
             maps=maps.row(i),
             situation=situation.row(i),
+            heuristic_wander=wander.row(i),
         )
         for i in range(setup.n)
     ]

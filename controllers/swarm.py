@@ -14,6 +14,13 @@ over the swarm:
   tick for all its robots after every brain has planned (:meth:`Brain.plan`: it needs the
   planner's goal and hold) and before any coordinates (:meth:`Brain.coordinate` reads its
   row's verdict); each robot's noise comes from its own generator, as alone;
+- heuristic wander (§3.2.3.4): the brains' wanders are rows of one
+  :class:`controllers.behaviors.heuristic_wander.SwarmHeuristicWander` (held directions, draw
+  times and pulls as (n, 3) / (n,) arrays). It is the last behavior of every coordination
+  strategy and runs only when a robot's coordination lets it, so each brain coordinates up to
+  it (:meth:`Brain.begin_coordination`: whether it runs, and whether afresh), the swarm resets
+  and answers those rows in one pass, and each brain finishes its force with its row's
+  answer (:meth:`Brain.end_coordination`);
 - the behaviors whose response is a function of the tick's perception alone
   (:class:`~controllers.behaviors.base.PerceptionBehavior`: obstacle avoidance, robot
   separation) answer for all robots together (``respond_all``), and each brain finds its
@@ -39,6 +46,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from controllers.behaviors.base import BehaviorOutput, PerceptionBehavior
+from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
 from controllers.behaviors.physical_situation import SwarmSituation
 from controllers.brain import HALT, Brain
 from controllers.lowlevel import wheel_commands
@@ -57,6 +65,7 @@ class Swarm:
         self._drives: list[tuple[DiffDriveParams, list[int]]] = []
         self._maps: list[tuple[SwarmMaps, list[int], np.ndarray]] = []
         self._situations: list[tuple[SwarmSituation, list[int], np.ndarray]] = []
+        self._wanders: list[tuple[SwarmHeuristicWander, list[int], np.ndarray]] = []
         self._brains: list[int] = []
 
     def _plan(self, controllers: Sequence) -> None:
@@ -64,6 +73,7 @@ class Swarm:
         drives: dict[DiffDriveParams, list[int]] = {}
         maps: dict[int, tuple[SwarmMaps, list[tuple[int, int]]]] = {}
         situations: dict[int, tuple[SwarmSituation, list[tuple[int, int]]]] = {}
+        wanders: dict[int, tuple[SwarmHeuristicWander, list[tuple[int, int]]]] = {}
         self._brains = []
         for i, c in enumerate(controllers):
             if isinstance(c, Brain):
@@ -75,10 +85,13 @@ class Swarm:
                 maps.setdefault(id(swarm_maps), (swarm_maps, []))[1].append((c.maps.robot, i))
                 sit = c.situation.swarm
                 situations.setdefault(id(sit), (sit, []))[1].append((c.situation.robot, i))
+                hw = c.heuristic_wander
+                wanders.setdefault(id(hw.swarm), (hw.swarm, []))[1].append((hw.robot, i))
         self._groups = list(groups.values())
         self._drives = list(drives.items())
         self._maps = _by_row(maps.values(), "maps")
         self._situations = _by_row(situations.values(), "physical situation")
+        self._wanders = _by_row(wanders.values(), "heuristic wander")
         self._controllers = tuple(controllers)
 
     def step(
@@ -110,12 +123,23 @@ class Swarm:
             answers = behavior.respond_all([perceptions[i] for i in members])
             for i, out in zip(members, answers, strict=True):
                 precomputed[i][name] = out
+        requests: list = [None] * len(controllers)
+        for i in self._brains:
+            requests[i] = controllers[i].begin_coordination(
+                planned[i], perceptions[i], precomputed[i]
+            )
+        wanders: list = [None] * len(controllers)
+        for wander, members, rows in self._wanders:
+            on = [j for j, i in enumerate(members) if requests[i] is not None]
+            if on:
+                run = rows[on]
+                wander.reset(run[[requests[members[j]] for j in on]])
+                answers = wander.respond(run, [perceptions[members[j]] for j in on])
+                for j, out in zip(on, answers, strict=True):
+                    wanders[members[j]] = out
         outputs: list = [None] * len(controllers)
         for drive, members in self._drives:
-            ticks = [
-                controllers[i].coordinate(planned[i], perceptions[i], precomputed[i])
-                for i in members
-            ]
+            ticks = [controllers[i].end_coordination(planned[i], wanders[i]) for i in members]
             wheels = _wheels(drive, ticks, [perceptions[i] for i in members])
             for i, tick, w in zip(members, ticks, wheels, strict=True):
                 outputs[i] = controllers[i].finish(tick, perceptions[i], w)

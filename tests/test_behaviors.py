@@ -9,7 +9,7 @@ import pytest
 
 from controllers.behaviors.base import BehaviorUnit, Stimulus
 from controllers.behaviors.environment_monitor import EnvironmentMonitor
-from controllers.behaviors.heuristic_wander import HeuristicWander, quantised_angle, rotate_about
+from controllers.behaviors.heuristic_wander import heuristic_wander, quantised_angle, rotate_about
 from controllers.behaviors.obstacle_avoidance import (
     ObstacleAvoidance,
     boundary_points,
@@ -193,7 +193,7 @@ def test_wander_angle_is_uniform_in_theta_max_and_quantised_to_theta_res():
 
 
 def test_heuristic_wander_holds_its_direction_for_the_dwell_time():
-    hw = HeuristicWander(
+    hw = heuristic_wander(
         T1["heuristic_wander"],
         np.random.default_rng(0),
         math.radians(60),
@@ -216,7 +216,7 @@ def test_wander_direction_is_rotated_about_the_terrain_normal():
     w = rotate_about(heading, n, math.radians(40))
     assert abs(np.dot(w, n)) < 1e-12  # stays in the tangent plane
     assert np.dot(w, heading) == pytest.approx(math.cos(math.radians(40)))
-    hw = HeuristicWander(
+    hw = heuristic_wander(
         T1["heuristic_wander"], np.random.default_rng(1), math.radians(45), math.radians(5), 5.0
     )
     out = hw.respond(Stimulus(perception(terrain_normal=n)))
@@ -288,7 +288,7 @@ def test_state_evaluation_raises_the_bus_lines():
 
 def test_behavior_unit_lines_suppress_input_inhibit_output_and_reset_state():
     unit = BehaviorUnit(
-        HeuristicWander(T1["heuristic_wander"], np.random.default_rng(0), 1.0, 0.1, 100.0)
+        heuristic_wander(T1["heuristic_wander"], np.random.default_rng(0), 1.0, 0.1, 100.0)
     )
     unit.sense(Stimulus(perception(t=0.0)))
     assert unit.emit().triggered and unit.active

@@ -16,7 +16,7 @@ from controllers.behaviors.adaptive_wander import (
     ring_offsets,
 )
 from controllers.behaviors.base import Stimulus
-from controllers.behaviors.heuristic_wander import HeuristicWander, tangent_unit
+from controllers.behaviors.heuristic_wander import heuristic_wander, tangent_unit
 from controllers.fields import FieldParams
 from controllers.maps import GridSpec, SwarmGridMap, SwarmMaps, obstacle_grid
 from mjswarm.scenario import MapsConfig
@@ -164,16 +164,18 @@ def _stimulus(t: float, normal: np.ndarray) -> Stimulus:
 
 
 def test_heuristic_wander_keeps_its_pull_until_the_direction_or_normal_changes():
-    hw = HeuristicWander(FieldParams(40.0), np.random.default_rng(0), 1.0, 0.1, dwell=10.0)
+    hw = heuristic_wander(FieldParams(40.0), np.random.default_rng(0), 1.0, 0.1, dwell=10.0)
     up = np.array([0.0, 0.0, 1.0])
     first = hw.respond(_stimulus(0.0, up))
+    kept = first.force.tobytes()
     again = hw.respond(_stimulus(0.1, up.copy()))
-    assert again.force is first.force and not first.force.flags.writeable
+    assert again.force.tobytes() == kept and not first.force.flags.writeable
     assert again.info == {"age": pytest.approx(0.1)}
     tilted = np.array([0.0, math.sin(0.2), math.cos(0.2)])
     out = hw.respond(_stimulus(0.2, tilted))
     want = 40.0 * tangent_unit(hw.direction, tilted)
     assert out.force.tobytes() == want.tobytes() and out.triggered
+    assert first.force.tobytes() == kept  # a force handed out earlier never changes
     renewed = hw.respond(_stimulus(10.5, tilted))  # past the dwell: a new direction
-    assert renewed.force is not out.force
+    assert renewed.force.tobytes() != out.force.tobytes()
     assert renewed.force.tobytes() == (40.0 * tangent_unit(hw.direction, tilted)).tobytes()

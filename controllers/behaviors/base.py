@@ -126,6 +126,13 @@ class BehaviorUnit:
         self.raw = QUIET if suppress else self.behavior.respond(stimulus)
         return self.raw
 
+    def receive(self, out: BehaviorOutput) -> BehaviorOutput:
+        """The input side run elsewhere (the swarm's pass, not reset nor suppressed): ``out``
+        is the behavior's response this tick."""
+        self.suppressed = False
+        self.raw = out
+        return out
+
     def idle(self) -> None:
         """Mark the unit as not run this tick (no input, no output)."""
         self.raw = QUIET

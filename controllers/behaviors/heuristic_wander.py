@@ -1,4 +1,4 @@
-"""Heuristic wander behavior (thesis §3.2.2.4, §3.2.3.4).
+"""Heuristic wander behavior (thesis §3.2.2.4, §3.2.3.4) of a whole swarm, one row per robot.
 
 At its start, and again every ``dwell`` s, the behavior rotates the robot's current direction
 about the terrain normal n̂ by a random angle: θ uniform in [−θmax, θmax], quantised to a
@@ -6,18 +6,29 @@ multiple kθres of the turning resolution (|k| ≤ ⌊θmax/θres⌋, the printe
 with the constant Table 1 magnitude (F1 = 40) along that held direction, re-projected each tick
 onto the tangent plane of the terrain under the robot.
 
-Speed: the pull only changes when the held direction or the terrain normal does, so it is kept
-(read-only) and recomputed when either changes: on flat ground that is once per dwell.
+Arrays: :class:`SwarmHeuristicWander` holds n robots' held directions (n, 3), the times they
+were drawn (n,) s and their pulls (n, 3) with the terrain normals they were projected for
+(n, 3). A pull only changes when the held direction or the normal does (on flat ground once
+per dwell), so :meth:`SwarmHeuristicWander.respond` recomputes just those rows, all in one
+pass, into a fresh read-only (n, 3) array (the forces handed out earlier never change); the
+draws come from each robot's own generator, one per new direction. A robot runs the
+behavior only on the ticks its coordination lets it (Evaluator 3), so the swarm passes the
+rows that run this tick; each brain's unit holds its :class:`HeuristicWanderRow`. One robot
+is a swarm of n = 1.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.behaviors.base import ZERO3, Behavior, BehaviorOutput, Stimulus
+from controllers.behaviors.base import Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, vector_length
+from mjswarm.types import Perception
+
+X_AXIS = np.array([1.0, 0.0, 0.0])
 
 
 def rotate_about(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
@@ -53,59 +64,143 @@ def tangent_unit(v: np.ndarray, normal: np.ndarray) -> np.ndarray | None:
     return t / n if n > 1e-9 else None
 
 
-class HeuristicWander(Behavior):
-    """Constant-magnitude pull along a randomly rotated direction held for ``dwell`` s.
+def tangent_units(v: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` (k, 3) projected onto the planes with ``normals`` (k, 3) and normalised,
+    or ``v``'s row where the projection vanishes: :func:`tangent_unit` row by row, bit for
+    bit (its dot products are added left to right, as here)."""
+    x, y, z = v[:, 0], v[:, 1], v[:, 2]
+    k = x * normals[:, 0] + y * normals[:, 1] + z * normals[:, 2]
+    t = v - k[:, None] * normals
+    length = np.sqrt(t[:, 0] * t[:, 0] + t[:, 1] * t[:, 1] + t[:, 2] * t[:, 2])
+    ok = length > 1e-9
+    return np.where(ok[:, None], t / np.where(ok, length, 1.0)[:, None], v)
 
-    ``theta_max`` and ``theta_res`` are in radians.
-    """
+
+class SwarmHeuristicWander:
+    """Constant-magnitude pull along a randomly rotated direction held for ``dwell`` s, for
+    ``robots`` robots (see the module docstring). ``theta_max`` and ``theta_res`` in rad;
+    ``rngs``: each robot's generator (set later through :attr:`HeuristicWanderRow.rng` when
+    None)."""
 
     name = "heuristic_wander"
 
     def __init__(
         self,
         params: FieldParams,
-        rng: np.random.Generator,
+        robots: int,
         theta_max: float,
         theta_res: float,
         dwell: float,
+        rngs: Sequence[np.random.Generator | None] | None = None,
     ) -> None:
         self.params = params
-        self.rng = rng
+        self.robots = n = int(robots)
         self.theta_max = theta_max
         self.theta_res = theta_res
         self.dwell = dwell
-        self.reset()
+        self.rngs: list[np.random.Generator | None] = list(rngs) if rngs is not None else [None] * n
+        if len(self.rngs) != n:
+            raise ValueError(f"{len(self.rngs)} generators for {n} robots")
+        self._magnitude = params.at(0.0)
+        self.direction = np.zeros((n, 3))  # the held directions (where drawn)
+        self.drawn = np.zeros(n, dtype=bool)
+        self.since = np.full(n, -math.inf)  # s, when each was drawn
+        self._normal = np.zeros((n, 3))  # the terrain normal each pull is projected for
+        self._projected = np.zeros(n, dtype=bool)  # the pull is that of the held direction
+        self._pull = np.zeros((n, 3))
+        self._pull.flags.writeable = False
 
-    def reset(self) -> None:
-        self.direction: np.ndarray | None = None
-        self.since = -math.inf
-        self._pull_normal: bytes | None = None  # terrain normal (bytes) the pull is kept for
-        self._pull = ZERO3
-        self._pulls = False
+    def row(self, robot: int) -> HeuristicWanderRow:
+        """Robot ``robot``'s view (the behavior its unit runs)."""
+        return HeuristicWanderRow(self, robot)
 
-    def _update_pull(self, normal: np.ndarray) -> None:
-        """The constant-magnitude pull (3,) along the held direction re-projected onto the plane
-        with terrain ``normal`` (3,), kept read-only with whether it is non-zero."""
-        w = tangent_unit(self.direction, normal)
-        if w is None:
-            w = self.direction
-        mag = self.params.at(0.0)
-        pull = mag * w
-        pull.flags.writeable = False
-        self._pull, self._pulls = pull, mag > 0.0
-        self._pull_normal = normal.tobytes()
+    def reset(self, rows: np.ndarray) -> None:
+        """The reset line of robots ``rows``: a fresh direction on their next response."""
+        self.drawn[rows] = False
+        self.since[rows] = -math.inf
+        self._projected[rows] = False
 
-    def respond(self, stimulus: Stimulus) -> BehaviorOutput:
-        p = stimulus.perception
-        n = p.terrain_normal
-        if self.direction is None or p.time - self.since >= self.dwell:
+    def respond(self, rows: np.ndarray, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
+        """The responses of robots ``rows`` (k,) to their ``perceptions`` (k, all at one time),
+        in order: a new direction where none is held or the dwell is over, then the pull
+        along it on the terrain's tangent plane (``info["age"]`` s since it was drawn)."""
+        rows = np.asarray(rows, dtype=np.int64)
+        if len(rows) == 0:
+            return []
+        t = perceptions[0].time
+        due = ~self.drawn[rows] | (t - self.since[rows] >= self.dwell)
+        for j in np.flatnonzero(due).tolist():
+            r, p = rows.item(j), perceptions[j]
+            n = p.terrain_normal
             d = tangent_unit(p.heading, n)
             if d is None:
-                d = tangent_unit(np.array([1.0, 0.0, 0.0]), n)
-            angle = quantised_angle(self.rng, self.theta_max, self.theta_res)
-            self.direction = rotate_about(d, n, angle)
-            self.since = p.time
-            self._pull_normal = None
-        if n.tobytes() != self._pull_normal:
-            self._update_pull(n)
-        return BehaviorOutput(self._pull, self._pulls, {"age": p.time - self.since})
+                d = tangent_unit(X_AXIS, n)
+            angle = quantised_angle(self.rngs[r], self.theta_max, self.theta_res)
+            self.direction[r] = rotate_about(d, n, angle)
+        drawn = rows[due]
+        self.since[drawn] = t
+        self.drawn[drawn] = True
+        self._projected[drawn] = False
+        normals = np.array([p.terrain_normal for p in perceptions], dtype=float).reshape(-1, 3)
+        same = (normals.view(np.uint64) == self._normal[rows].view(np.uint64)).all(axis=1)
+        stale = ~(self._projected[rows] & same)  # the normal compared bit for bit
+        if stale.any():
+            s = rows[stale]
+            pull = self._pull.copy()
+            pull[s] = self._magnitude * tangent_units(self.direction[s], normals[stale])
+            pull.flags.writeable = False
+            self._pull = pull
+            self._normal[s] = normals[stale]
+            self._projected[s] = True
+        pulls = self._magnitude > 0.0
+        ages = (t - self.since[rows]).tolist()
+        return [
+            BehaviorOutput(self._pull[r], pulls, {"age": a})
+            for r, a in zip(rows.tolist(), ages, strict=True)
+        ]
+
+
+def heuristic_wander(
+    params: FieldParams,
+    rng: np.random.Generator,
+    theta_max: float,
+    theta_res: float,
+    dwell: float,
+) -> HeuristicWanderRow:
+    """One robot's heuristic wander: the row of a swarm of one (angles in rad, ``dwell`` s)."""
+    return SwarmHeuristicWander(params, 1, theta_max, theta_res, dwell, [rng]).row(0)
+
+
+class HeuristicWanderRow(Behavior):
+    """One robot's heuristic wander: its row of a :class:`SwarmHeuristicWander`, run as a
+    behavior (a pass of one) or handed its answer from the swarm's pass."""
+
+    name = "heuristic_wander"
+
+    def __init__(self, swarm: SwarmHeuristicWander, robot: int) -> None:
+        if not 0 <= robot < swarm.robots:
+            raise ValueError(f"robot {robot} not in 0..{swarm.robots - 1}")
+        self.swarm = swarm
+        self.robot = robot
+        self.params = swarm.params
+
+    @property
+    def rng(self) -> np.random.Generator | None:
+        """The robot's generator."""
+        return self.swarm.rngs[self.robot]
+
+    @rng.setter
+    def rng(self, rng: np.random.Generator) -> None:
+        self.swarm.rngs[self.robot] = rng
+
+    @property
+    def direction(self) -> np.ndarray | None:
+        """The held direction (3,) (a copy), None before the first or after a reset."""
+        s, r = self.swarm, self.robot
+        return s.direction[r].copy() if s.drawn.item(r) else None
+
+    def reset(self) -> None:
+        self.swarm.reset(np.array([self.robot]))
+
+    def respond(self, stimulus: Stimulus) -> BehaviorOutput:
+        return self.swarm.respond(np.array([self.robot]), [stimulus.perception])[0]

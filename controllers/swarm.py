@@ -133,7 +133,7 @@ class Swarm:
             on = [j for j, i in enumerate(members) if requests[i] is not None]
             if on:
                 run = rows[on]
-                wander.reset(run[[requests[members[j]] for j in on]])
+                wander.reset(run[np.array([requests[members[j]] for j in on], dtype=bool)])
                 answers = wander.respond(run, [perceptions[members[j]] for j in on])
                 for j, out in zip(on, answers, strict=True):
                     wanders[members[j]] = out

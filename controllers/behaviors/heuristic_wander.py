@@ -7,11 +7,11 @@ with the constant Table 1 magnitude (F1 = 40) along that held direction, re-proj
 onto the tangent plane of the terrain under the robot.
 
 Arrays: :class:`SwarmHeuristicWander` holds n robots' held directions (n, 3), the times they
-were drawn (n,) s and their pulls (n, 3) with the terrain normals they were projected for
-(n, 3). A pull only changes when the held direction or the normal does (on flat ground once
-per dwell), so :meth:`SwarmHeuristicWander.respond` recomputes just those rows, all in one
-pass, into a fresh read-only (n, 3) array (the forces handed out earlier never change); the
-draws come from each robot's own generator, one per new direction. A robot runs the
+were drawn (n,) s and the terrain normals their pulls were projected for (n, 3). A pull only
+changes when the held direction or the normal does (on flat ground once per dwell), so
+:meth:`SwarmHeuristicWander.respond` recomputes just those rows, all in one pass, into a
+fresh read-only (k, 3) array whose rows it keeps and hands out (a force handed out never
+changes); the draws come from each robot's own generator, one per new direction. A robot runs the
 behavior only on the ticks its coordination lets it (Evaluator 3), so the swarm passes the
 rows that run this tick; each brain's unit holds its :class:`HeuristicWanderRow`. One robot
 is a swarm of n = 1.
@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.behaviors.base import Behavior, BehaviorOutput, Stimulus
+from controllers.behaviors.base import ZERO3, Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, vector_length
 from mjswarm.types import Perception
 
@@ -107,8 +107,7 @@ class SwarmHeuristicWander:
         self.since = np.full(n, -math.inf)  # s, when each was drawn
         self._normal = np.zeros((n, 3))  # the terrain normal each pull is projected for
         self._projected = np.zeros(n, dtype=bool)  # the pull is that of the held direction
-        self._pull = np.zeros((n, 3))
-        self._pull.flags.writeable = False
+        self._pulls: list[np.ndarray] = [ZERO3] * n  # each robot's pull (3,), read-only
 
     def row(self, robot: int) -> HeuristicWanderRow:
         """Robot ``robot``'s view (the behavior its unit runs)."""
@@ -146,16 +145,17 @@ class SwarmHeuristicWander:
         stale = ~(self._projected[rows] & same)  # the normal compared bit for bit
         if stale.any():
             s = rows[stale]
-            pull = self._pull.copy()
-            pull[s] = self._magnitude * tangent_units(self.direction[s], normals[stale])
-            pull.flags.writeable = False
-            self._pull = pull
+            fresh = self._magnitude * tangent_units(self.direction[s], normals[stale])
+            fresh.flags.writeable = False  # its rows are handed out: never written again
+            for j, r in enumerate(s.tolist()):
+                self._pulls[r] = fresh[j]
             self._normal[s] = normals[stale]
             self._projected[s] = True
-        pulls = self._magnitude > 0.0
+        triggered = self._magnitude > 0.0
         ages = (t - self.since[rows]).tolist()
+        kept = self._pulls
         return [
-            BehaviorOutput(self._pull[r], pulls, {"age": a})
+            BehaviorOutput(kept[r], triggered, {"age": a})
             for r, a in zip(rows.tolist(), ages, strict=True)
         ]
 

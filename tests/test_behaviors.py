@@ -9,7 +9,7 @@ import pytest
 
 from controllers.behaviors.base import BehaviorUnit, Stimulus
 from controllers.behaviors.environment_monitor import EnvironmentMonitor
-from controllers.behaviors.heuristic_wander import HeuristicWander, quantised_angle, rotate_about
+from controllers.behaviors.heuristic_wander import heuristic_wander, quantised_angle, rotate_about
 from controllers.behaviors.obstacle_avoidance import (
     ObstacleAvoidance,
     boundary_points,
@@ -20,7 +20,8 @@ from controllers.behaviors.physical_situation import (
     LOCAL_MINIMUM,
     NOT_STUCK,
     PHYSICAL_STUCK,
-    PhysicalSituation,
+    SituationRow,
+    SwarmSituation,
 )
 from controllers.behaviors.robot_separation import RobotSeparation
 from controllers.behaviors.state_evaluation import StateEvaluation
@@ -192,7 +193,7 @@ def test_wander_angle_is_uniform_in_theta_max_and_quantised_to_theta_res():
 
 
 def test_heuristic_wander_holds_its_direction_for_the_dwell_time():
-    hw = HeuristicWander(
+    hw = heuristic_wander(
         T1["heuristic_wander"],
         np.random.default_rng(0),
         math.radians(60),
@@ -215,7 +216,7 @@ def test_wander_direction_is_rotated_about_the_terrain_normal():
     w = rotate_about(heading, n, math.radians(40))
     assert abs(np.dot(w, n)) < 1e-12  # stays in the tangent plane
     assert np.dot(w, heading) == pytest.approx(math.cos(math.radians(40)))
-    hw = HeuristicWander(
+    hw = heuristic_wander(
         T1["heuristic_wander"], np.random.default_rng(1), math.radians(45), math.radians(5), 5.0
     )
     out = hw.respond(Stimulus(perception(terrain_normal=n)))
@@ -225,7 +226,8 @@ def test_wander_direction_is_rotated_about_the_terrain_normal():
 # --- physical situation (§3.2.4) and state evaluation (§3.2.2.8) ----------------------------
 
 
-def _situation(**kw) -> PhysicalSituation:
+def _situation(**kw) -> SituationRow:
+    """A swarm of one robot's physical situation (n = 1)."""
     args = dict(
         window=5.0,
         distance=0.5,
@@ -234,7 +236,7 @@ def _situation(**kw) -> PhysicalSituation:
         noise=(10.0, 10.0, 10.0),
         wheel_radius=0.1,
     )
-    return PhysicalSituation(np.random.default_rng(0), **(args | kw))
+    return SwarmSituation(1, rngs=[np.random.default_rng(0)], **(args | kw)).row(0)
 
 
 def test_robot_that_does_not_move_is_detected_stuck_and_gets_bounded_noise():
@@ -286,7 +288,7 @@ def test_state_evaluation_raises_the_bus_lines():
 
 def test_behavior_unit_lines_suppress_input_inhibit_output_and_reset_state():
     unit = BehaviorUnit(
-        HeuristicWander(T1["heuristic_wander"], np.random.default_rng(0), 1.0, 0.1, 100.0)
+        heuristic_wander(T1["heuristic_wander"], np.random.default_rng(0), 1.0, 0.1, 100.0)
     )
     unit.sense(Stimulus(perception(t=0.0)))
     assert unit.emit().triggered and unit.active
@@ -384,8 +386,13 @@ def test_target_reaching_at_the_goal_itself_gives_no_force():
     assert not out.triggered and not np.any(out.force) and out.info == {"distance": 0.0}
 
 
-def test_physical_situation_rim_speed_is_the_mean_absolute_wheel_speed():
-    ps = PhysicalSituation(np.random.default_rng(0), 5.0, 0.5, 0.3, 10.0, (10, 10, 10), 0.1)
-    wheels = np.array([-0.3, 0.7])
-    ps.update(perception(wheel_speeds=wheels), exempt=False)
-    assert ps.history[-1][3] == 0.5 * float(np.abs(wheels).sum()) * 0.1
+def test_physical_situation_slip_is_the_mean_absolute_rim_speed_over_the_window():
+    # Wheels (-2, 4) rad/s on 0.1 m wheels: mean absolute rim speed 0.3 m/s (signed: 0.05).
+    wheels = np.array([-2.0, 4.0])
+
+    def verdict(slip_speed):
+        ps = _situation(slip_speed=slip_speed)
+        return [ps.update(perception(t=0.1 * k, wheel_speeds=wheels), False) for k in range(51)]
+
+    assert verdict(0.29)[-1].stuck == PHYSICAL_STUCK and verdict(0.29)[-1].onset
+    assert verdict(0.31)[-1].stuck == LOCAL_MINIMUM

@@ -41,7 +41,7 @@ from mjswarm.run_summary import run_summary, terrain_summary, unreachable_tasks
 from mjswarm.scenario import Scenario, ScenarioError
 from mjswarm.seeding import SeedStreams
 from mjswarm.sensors import SENSOR_HEIGHT, Sensors, TaskSourceView
-from mjswarm.task_sources import TASK_HEIGHT, free_point, leaf_count, task_source_view
+from mjswarm.task_sources import TASK_HEIGHT, free_at, free_point, leaf_count, task_source_view
 from mjswarm.tasks import TaskManager
 from mjswarm.tipping import TipWatch
 from mjswarm.types import ControlOutput, Perception
@@ -150,6 +150,7 @@ class Simulation:
                 self.streams.generator("tasks"),
                 self._free_point,
                 height_at=lambda x, y: float(terrain.height(x, y)) + TASK_HEIGHT,
+                free_at=lambda xy: free_at(self.world, self.scenario.world.size, xy),
             )
         except RuntimeError as err:  # no free point to deploy a task at
             key = "tasks.region" if cfg.deployment == "regional" else "tasks.specs"

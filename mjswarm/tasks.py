@@ -43,8 +43,11 @@ class TaskManager:
     """Deploys tasks and runs their execution in the world.
 
     ``region`` is the side of the square region in m (or an (x0, y0, x1, y1) rectangle);
-    ``free_point(rng)`` samples an obstacle-free (x, y, z) point on the terrain; ``height_at``
-    (optional) gives the terrain height at (x, y) for fixed positions (0 when absent).
+    ``free_point(rng)`` samples an obstacle-free (x, y, z) point on the terrain; ``free_at``
+    (optional) says which (x, y) points (k, 2) may hold a source, so that every subtask of
+    a composite, placed ``spread`` m around the task's point, is free as well (§4.1);
+    ``height_at`` (optional) gives the terrain height at (x, y) for fixed positions and for
+    those subtasks (0 when absent).
     Tasks are deployed at construction; the first ``step`` returns their spawn events.
     """
 
@@ -55,6 +58,7 @@ class TaskManager:
         rng: np.random.Generator,
         free_point: Callable[[np.random.Generator], np.ndarray],
         height_at: Callable[[float, float], float] | None = None,
+        free_at: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> None:
         self.config = config
         self.region = (
@@ -65,6 +69,7 @@ class TaskManager:
         self.rng = rng
         self.free_point = free_point
         self.height_at = height_at
+        self.free_at = free_at
         self._next_id = 1
         self._roots: list[TaskNode] = []
         self._leaves: dict[int, TaskNode] = {}
@@ -106,14 +111,30 @@ class TaskManager:
         x0, y0, x1, y1 = self.config.region if self.config.deployment == "regional" else self.region
         return bool(x0 <= p[0] <= x1 and y0 <= p[1] <= y1)
 
-    def _sample_position(self) -> np.ndarray:
+    def _leaf_offsets(self, k: int) -> np.ndarray:
+        """Where the ``k`` leaves of a task sit around its point: (k, 3) m offsets on a circle
+        of ``spread`` m (all at the point for one leaf or no spread)."""
+        if k == 1 or self.config.spread == 0:
+            return np.zeros((k, 3))
+        angles = [2.0 * math.pi * q / k for q in range(k)]
+        return self.config.spread * np.array([[math.cos(a), math.sin(a), 0.0] for a in angles])
+
+    def _sample_position(self, offsets: np.ndarray) -> np.ndarray:
         """A free point (regional: inside the region) at least ``min_separation`` m from every
-        other task; when none is found the farthest candidate tried."""
+        other task whose leaves, at ``offsets`` (k, 3) m from it, are free too; when none is
+        at that separation the farthest candidate tried."""
         others = np.array([r.position[:2] for r in self._roots]).reshape(-1, 2)
+        spread = bool(np.any(offsets))
         best, best_gap = None, -1.0
         for _ in range(_PLACEMENT_TRIES):
             p = np.asarray(self.free_point(self.rng), dtype=float).reshape(3)
             if not self._inside(p):
+                continue
+            if (
+                spread
+                and self.free_at is not None
+                and not all(self.free_at(p[:2] + offsets[:, :2]))
+            ):
                 continue
             gap = float(np.min(np.linalg.norm(others - p[:2], axis=1))) if len(others) else math.inf
             if gap >= self.config.min_separation:
@@ -128,22 +149,19 @@ class TaskManager:
         self, spec: TaskSpec, t: float, fixed: tuple[float, float] | None = None
     ) -> TaskNode:
         root = self._build(spec, None, 0)
+        leaves = root.leaves()
+        offsets = self._leaf_offsets(len(leaves))
         if fixed is not None:
             z = self.height_at(*fixed) if self.height_at is not None else 0.0
             root.position = np.array([fixed[0], fixed[1], z], dtype=float)
         else:
-            root.position = self._sample_position()
+            root.position = self._sample_position(offsets)
         root.spawn_time = t
-        leaves = root.leaves()
         root.leaf_nodes = leaves
-        for k, leaf in enumerate(leaves):
-            if len(leaves) == 1 or self.config.spread == 0:
-                leaf.position = root.position.copy()
-            else:
-                a = 2.0 * math.pi * k / len(leaves)
-                leaf.position = root.position + self.config.spread * np.array(
-                    [math.cos(a), math.sin(a), 0.0]
-                )
+        for leaf, offset in zip(leaves, offsets, strict=True):
+            leaf.position = root.position + offset
+            if offset.any() and self.height_at is not None:  # on its own ground
+                leaf.position[2] = self.height_at(leaf.position[0], leaf.position[1])
             self._leaves[leaf.id] = leaf
         self._roots.append(root)
         self._changed()

@@ -5,8 +5,13 @@ import pytest
 
 from mjswarm.allocation_metrics import convergence_time, cumulative_counts, fairness, linearity
 from mjswarm.scenario import ScenarioError, TasksConfig, TaskSpec, default_scenario
+from mjswarm.seeding import SeedStreams
+from mjswarm.task_sources import EDGE, TASK_CLEARANCE, free_at
+from mjswarm.task_sources import free_point as world_free_point
 from mjswarm.tasks import TaskManager
 from mjswarm.types import TaskKind
+from mjswarm.world.arena import build_world
+from mjswarm.world.obstacles import occupied
 
 DT = 0.1
 LEAF = TaskSpec(kind="uncorrelated", execution_time=3.0)
@@ -215,3 +220,31 @@ def test_convergence_time_and_linearity_of_cumulative_allocations():
     assert linearity(times, cum.sum(axis=1)) > 0.99
     bursty = np.where(times < 1000.0, 0.0, times - 1000.0) ** 2
     assert linearity(times, bursty) < 0.95
+
+
+def _dense_world_leaves(check_leaves: bool) -> tuple[np.ndarray, tuple, float]:
+    """Leaf positions (k, 3) m of 40 two-robot sync tasks deployed in the §6.5.1.2 field."""
+    scenario = default_scenario(["world.obstacles.density=0.105", "world.obstacles.seed=105"])
+    world = build_world(scenario, SeedStreams(0))
+    size = scenario.world.size
+    spec = TaskSpec(kind="sync", count=40, subtasks=(TaskSpec(count=2, execution_time=30.0),))
+    tm = TaskManager(
+        TasksConfig(specs=(spec,), deployment="random", min_separation=0.0),
+        size,
+        np.random.default_rng(1),
+        lambda rng: world_free_point(world, size, rng),
+        free_at=(lambda xy: free_at(world, size, xy)) if check_leaves else None,
+    )
+    return np.array([s.position for s in tm.sources()]), world.obstacles, size
+
+
+def test_every_subtask_of_a_task_lies_on_free_ground_inside_the_region():
+    # a sync task's subtasks sit tasks.spread m around its point: each must be as far from
+    # the obstacles and the edge as the point itself, or nobody can ever reach it
+    leaves, prims, size = _dense_world_leaves(check_leaves=True)
+    assert len(leaves) == 80
+    assert not occupied(prims, leaves[:, :2], margin=TASK_CLEARANCE - 1e-6).any()
+    assert (leaves[:, :2] >= EDGE).all() and (leaves[:, :2] <= size - EDGE).all()
+    # checking only the task's point puts some subtasks into obstacles
+    leaves, prims, _ = _dense_world_leaves(check_leaves=False)
+    assert occupied(prims, leaves[:, :2], margin=0.0).any()

@@ -26,6 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from controllers.swarm_rows import grow_rings, ring_capacity, ring_runs
 from mjswarm.grid import GridSpec
 from mjswarm.types import Perception
 
@@ -100,21 +101,11 @@ class SwarmGridMap:
 
     def _grow(self, need: int) -> None:
         """Ring rows of at least ``need`` entries (doubling), the live entries moved along."""
-        cap = self._cap
-        while need > cap:
-            cap *= 2
-        if cap == self._cap:
-            return
-        n = self.robots
-        who, ctr = _runs(self._head, self._tail - self._head)
-        old, new = ctr % self._cap, ctr % cap
-        time, pos, cell = np.empty((n, cap)), np.empty((n, cap, 3)), np.empty((n, cap), np.int64)
-        time[who, new], pos[who, new], cell[who, new] = (
-            self._time[who, old],
-            self._pos[who, old],
-            self._cell[who, old],
-        )
-        self._time, self._pos, self._cell, self._cap = time, pos, cell, cap
+        cap = ring_capacity(self._cap, need)
+        if cap != self._cap:
+            rings = (self._time, self._pos, self._cell)
+            self._time, self._pos, self._cell = grow_rings(rings, self._head, self._tail, cap)
+            self._cap = cap
 
     def _reserve_block(self) -> None:
         """Room for one more block: compact the table to the front, or double it."""
@@ -192,7 +183,7 @@ class SwarmGridMap:
         while b < be and now - self._btime.item(b) > self.timeout:
             b += 1
         gone = self._bcount[bs:b].sum(axis=0)  # (robots,) each robot's oldest entries
-        who, ctr = _runs(self._head, gone)
+        who, ctr = ring_runs(self._head, gone)
         np.subtract.at(self._flat, who * self.grid.count + self._cell[who, ctr % self._cap], 1)
         self._head += gone
         self._bs, self._be = (0, 0) if b == be else (b, be)
@@ -337,11 +328,3 @@ def _points(robots: np.ndarray, points: Sequence) -> tuple[np.ndarray, np.ndarra
     if not sum(lengths):
         return robots[:0], np.zeros((0, 3))
     return np.repeat(robots, lengths), np.concatenate(arrays)
-
-
-def _runs(start: np.ndarray, length: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Every robot r's counters start[r] … start[r] + length[r] − 1: robots (k,) and counters
-    (k,), robot by robot."""
-    who = np.repeat(np.arange(len(length)), length)
-    skip = np.cumsum(length) - length  # where each robot's run starts in the result
-    return who, np.repeat(start - skip, length) + np.arange(len(who))

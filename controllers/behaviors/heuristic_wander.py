@@ -26,6 +26,7 @@ import numpy as np
 
 from controllers.behaviors.base import ZERO3, Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, vector_length
+from controllers.swarm_rows import SwarmRow, row_generators
 from mjswarm.types import Perception
 
 X_AXIS = np.array([1.0, 0.0, 0.0])
@@ -98,9 +99,7 @@ class SwarmHeuristicWander:
         self.theta_max = theta_max
         self.theta_res = theta_res
         self.dwell = dwell
-        self.rngs: list[np.random.Generator | None] = list(rngs) if rngs is not None else [None] * n
-        if len(self.rngs) != n:
-            raise ValueError(f"{len(self.rngs)} generators for {n} robots")
+        self.rngs = row_generators(rngs, n)
         self._magnitude = params.at(0.0)
         self.direction = np.zeros((n, 3))  # the held directions (where drawn)
         self.drawn = np.zeros(n, dtype=bool)
@@ -171,27 +170,17 @@ def heuristic_wander(
     return SwarmHeuristicWander(params, 1, theta_max, theta_res, dwell, [rng]).row(0)
 
 
-class HeuristicWanderRow(Behavior):
+class HeuristicWanderRow(SwarmRow, Behavior):
     """One robot's heuristic wander: its row of a :class:`SwarmHeuristicWander`, run as a
-    behavior (a pass of one) or handed its answer from the swarm's pass."""
+    behavior (a pass of one) or handed its answer from the swarm's pass; ``rng`` its
+    generator."""
 
     name = "heuristic_wander"
+    swarm: SwarmHeuristicWander
 
     def __init__(self, swarm: SwarmHeuristicWander, robot: int) -> None:
-        if not 0 <= robot < swarm.robots:
-            raise ValueError(f"robot {robot} not in 0..{swarm.robots - 1}")
-        self.swarm = swarm
-        self.robot = robot
+        super().__init__(swarm, robot)
         self.params = swarm.params
-
-    @property
-    def rng(self) -> np.random.Generator | None:
-        """The robot's generator."""
-        return self.swarm.rngs[self.robot]
-
-    @rng.setter
-    def rng(self, rng: np.random.Generator) -> None:
-        self.swarm.rngs[self.robot] = rng
 
     @property
     def direction(self) -> np.ndarray | None:

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.swarm_rows import SwarmRow, grow_rings, ring_capacity, row_generators
 from mjswarm.types import Perception
 
 NOT_STUCK, LOCAL_MINIMUM, PHYSICAL_STUCK, GOAL_MINIMUM = 0, 1, 2, 3
@@ -86,9 +87,7 @@ class SwarmSituation:
         self.progress_window = progress_window
         self.progress_distance = progress_distance
         self.progress_escape_time = progress_escape_time
-        self.rngs: list[np.random.Generator | None] = list(rngs) if rngs is not None else [None] * n
-        if len(self.rngs) != n:
-            raise ValueError(f"{len(self.rngs)} generators for {n} robots")
+        self.rngs = row_generators(rngs, n)
         self._cap = int(capacity)
         self._t = np.empty((n, self._cap))  # s
         self._x = np.empty((n, self._cap))  # m
@@ -222,19 +221,11 @@ class SwarmSituation:
 
     def _grow(self, need: int) -> None:
         """Ring rows of at least ``need`` entries (doubling), the live entries moved along."""
-        cap = self._cap
-        while need > cap:
-            cap *= 2
-        if cap == self._cap:
-            return
-        n, lengths = self.robots, self._tail - self._head
-        who = np.repeat(np.arange(n), lengths)
-        ctr = np.repeat(self._head - (np.cumsum(lengths) - lengths), lengths) + np.arange(len(who))
-        for name in ("_t", "_x", "_y", "_rim"):
-            old, new = getattr(self, name), np.empty((n, cap))
-            new[who, ctr % cap] = old[who, ctr % self._cap]
-            setattr(self, name, new)
-        self._cap = cap
+        cap = ring_capacity(self._cap, need)
+        if cap != self._cap:
+            rings = (self._t, self._x, self._y, self._rim)
+            self._t, self._x, self._y, self._rim = grow_rings(rings, self._head, self._tail, cap)
+            self._cap = cap
 
     def _window(
         self, t: float, rows: np.ndarray, positions: np.ndarray, wheel_speeds: np.ndarray
@@ -281,24 +272,11 @@ class SwarmSituation:
         return sum(values) / len(values)
 
 
-class SituationRow:
+class SituationRow(SwarmRow):
     """One robot's view of a :class:`SwarmSituation`: its verdict after each update and its
     noise generator ``rng``."""
 
-    def __init__(self, swarm: SwarmSituation, robot: int) -> None:
-        if not 0 <= robot < swarm.robots:
-            raise ValueError(f"robot {robot} not in 0..{swarm.robots - 1}")
-        self.swarm = swarm
-        self.robot = robot
-
-    @property
-    def rng(self) -> np.random.Generator | None:
-        """The robot's noise generator."""
-        return self.swarm.rngs[self.robot]
-
-    @rng.setter
-    def rng(self, rng: np.random.Generator) -> None:
-        self.swarm.rngs[self.robot] = rng
+    swarm: SwarmSituation
 
     @property
     def stuck(self) -> int:

@@ -20,7 +20,8 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
    :mod:`controllers.swarm` advances for all robots at once once every brain has planned
    (:meth:`Brain.step` alone advances its own row: a pass of one); then the state evaluation
    (bus lines), the behaviors and the coordination of ``controller.strategy`` to one force
-   (heuristic wander, the last behavior, is the brain's row of the swarm's
+   (adaptive wander and heuristic wander, the last behavior, are the brain's rows of the
+   swarm's :class:`~controllers.behaviors.adaptive_wander.SwarmAdaptiveWander` and
    :class:`~controllers.behaviors.heuristic_wander.SwarmHeuristicWander`, answered for all
    robots at once by :mod:`controllers.swarm`, alone by :meth:`Brain.step`);
 5. turns the force into wheel speeds with :mod:`controllers.lowlevel` (zero while holding;
@@ -30,15 +31,15 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
-from controllers.behaviors.adaptive_wander import AdaptiveWander
+from controllers.behaviors.adaptive_wander import AdaptiveWanderRow
 from controllers.behaviors.base import (
     NOTHING_PRECOMPUTED,
+    QUIET,
     BehaviorOutput,
     BehaviorUnit,
     PerceptionBehavior,
@@ -46,16 +47,23 @@ from controllers.behaviors.base import (
 )
 from controllers.behaviors.communication import Communication
 from controllers.behaviors.environment_monitor import EnvironmentMonitor
-from controllers.behaviors.heuristic_wander import HeuristicWanderRow, SwarmHeuristicWander
+from controllers.behaviors.heuristic_wander import HeuristicWanderRow
 from controllers.behaviors.obstacle_avoidance import ObstacleAvoidance
-from controllers.behaviors.physical_situation import NOT_STUCK, SituationRow, SwarmSituation
+from controllers.behaviors.physical_situation import NOT_STUCK, SituationRow
 from controllers.behaviors.robot_separation import RobotSeparation
 from controllers.behaviors.state_evaluation import StateEvaluation
 from controllers.behaviors.target_reaching import TargetReaching, nearest_target
-from controllers.coordination import CoordinationResult, Coordinator
-from controllers.fields import FieldParams, table1, vector_length, with_overrides
+from controllers.brain_states import (
+    field_parameters,
+    swarm_adaptive_wander,
+    swarm_heuristic_wander,
+    swarm_maps,
+    swarm_situation,
+)
+from controllers.coordination import ADAPTIVE, CoordinationResult, Coordinator
+from controllers.fields import vector_length
 from controllers.lowlevel import command_from_force
-from controllers.maps import RobotMaps, SwarmMaps
+from controllers.maps import RobotMaps
 from mjswarm.types import ControlOutput, DiffDriveParams, Perception, PlannerOutput, WheelCommand
 
 if TYPE_CHECKING:
@@ -68,58 +76,6 @@ class Planner(Protocol):
     def step(
         self, perception: Perception, inbox: Sequence, coverage: float, blocked: bool = False
     ) -> PlannerOutput: ...
-
-
-def communication_range(scenario: Scenario) -> float:
-    """CR for Table 1 in m: ``comms.range``, or the region diagonal when it is 0 (unbounded)."""
-    cr = scenario.comms.range
-    return cr if cr > 0 else math.sqrt(2.0) * scenario.world.size
-
-
-def swarm_maps(scenario: Scenario, robots: int) -> SwarmMaps:
-    """The time-varying maps (§3.2.3.5) of ``robots`` brains of ``scenario``, one row each."""
-    s = scenario.sensors
-    return SwarmMaps(scenario.world.size, s.psr, s.odsr, scenario.maps, robots)
-
-
-def swarm_situation(scenario: Scenario, drive: DiffDriveParams, robots: int) -> SwarmSituation:
-    """The physical situation (§3.2.2.9) of ``robots`` brains of ``scenario`` on ``drive``,
-    one row each; each brain gives its row its noise generator."""
-    cfg = scenario.behaviors
-    return SwarmSituation(
-        robots,
-        cfg.stuck_window,
-        cfg.stuck_distance,
-        cfg.stuck_slip_speed,
-        cfg.stuck_escape_time,
-        cfg.stuck_noise,
-        drive.wheel_radius,
-        cfg.noise_always,
-        cfg.stuck_progress_window,
-        cfg.stuck_progress_distance,
-        cfg.stuck_progress_escape_time,
-    )
-
-
-def swarm_heuristic_wander(scenario: Scenario, robots: int) -> SwarmHeuristicWander:
-    """Heuristic wander (§3.2.3.4) of ``robots`` brains of ``scenario``, one row each; each
-    brain gives its row its generator."""
-    cfg = scenario.behaviors
-    return SwarmHeuristicWander(
-        field_parameters(scenario)["heuristic_wander"],
-        robots,
-        math.radians(cfg.wander_theta_max),
-        math.radians(cfg.wander_theta_res),
-        cfg.wander_dwell_time,
-    )
-
-
-def field_parameters(scenario: Scenario) -> dict[str, FieldParams]:
-    """Table 1 for the scenario's sensor ranges, with its ``behaviors.fields`` overrides."""
-    s = scenario.sensors
-    return with_overrides(
-        table1(s.psr, s.odsr, s.rsdsr, communication_range(scenario)), scenario.behaviors.fields
-    )
 
 
 HALT = WheelCommand(0.0, 0.0)  # the wheels of a robot holding at its task
@@ -156,9 +112,9 @@ class Coordinated(NamedTuple):
 class Brain:
     """The per-robot controller the simulator calls every control tick. ``maps``: its row of
     the swarm's maps (:func:`swarm_maps`), ``situation`` its row of the swarm's physical
-    situation (:func:`swarm_situation`), ``heuristic_wander`` its row of the swarm's
-    heuristic wander (:func:`swarm_heuristic_wander`); by default a swarm of its own each
-    (n = 1)."""
+    situation (:func:`swarm_situation`), ``heuristic_wander`` and ``adaptive_wander`` its rows
+    of the swarm's wanders (:func:`swarm_heuristic_wander`, :func:`swarm_adaptive_wander`: the
+    latter's row searches ``maps``); by default a swarm of its own each (n = 1)."""
 
     def __init__(
         self,
@@ -170,6 +126,7 @@ class Brain:
         maps: RobotMaps | None = None,
         situation: SituationRow | None = None,
         heuristic_wander: HeuristicWanderRow | None = None,
+        adaptive_wander: AdaptiveWanderRow | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.drive = drive
@@ -185,6 +142,14 @@ class Brain:
             else swarm_heuristic_wander(scenario, 1).row(0)
         )
         self.heuristic_wander.rng = rng_hw
+        self.adaptive_wander = (
+            adaptive_wander
+            if adaptive_wander is not None
+            else swarm_adaptive_wander(scenario, [self.maps]).row(0)
+        )
+        if self.adaptive_wander.maps is not self.maps:
+            raise ValueError("the adaptive wander row searches other maps than the brain's")
+        self.adaptive_wander.rng = rng_aw
         f = self.fields
         behaviors = [
             ObstacleAvoidance(
@@ -198,9 +163,7 @@ class Brain:
             RobotSeparation(f["robot_separation"], sens.rsdsr),
             TargetReaching(f["target_reaching"]),
             Communication(f["communication"]),
-            AdaptiveWander(
-                f["adaptive_wander"], self.maps, rng_aw, cfg, retry=scenario.maps.update_period
-            ),
+            self.adaptive_wander,
             self.heuristic_wander,
         ]
         self.units = {b.name: BehaviorUnit(b) for b in behaviors}
@@ -300,28 +263,44 @@ class Brain:
         precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
     ) -> Coordinated:
         """:meth:`step` up to the final force, once this tick's physical situation is updated:
-        :meth:`begin_coordination`, heuristic wander run alone (a pass of one) and
-        :meth:`end_coordination` (step 4)."""
-        request = self.begin_coordination(planned, perception, precomputed)
-        wander = self.coordinator.wander(self._stimulus, request)
+        :meth:`evaluate`, adaptive wander run alone (a pass of one), :meth:`begin_coordination`,
+        heuristic wander run alone and :meth:`end_coordination` (step 4)."""
+        request = self.evaluate(planned, perception, precomputed)
+        adaptive = QUIET
+        if request is not None:
+            if request:
+                self.adaptive_wander.reset()
+            adaptive = self.adaptive_wander.respond(self._stimulus)
+        wander = self.coordinator.wander(self._stimulus, self.begin_coordination(adaptive))
         return self.end_coordination(planned, wander)
 
-    def begin_coordination(
+    def evaluate(
         self,
         planned: Planned,
         perception: Perception,
         precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
     ) -> bool | None:
-        """The physical situation's verdict, the state evaluation and the coordination up to
-        heuristic wander; returns whether heuristic wander runs this tick (None: it does not;
-        True: reset first), :meth:`Coordinator.begin`."""
+        """The physical situation's verdict, the state evaluation (this tick's bus lines) and
+        the behaviors' stimulus; returns whether adaptive wander runs this tick (None: it is
+        suppressed, its reset line acted on here if raised; True: reset first)."""
         situation = self.situation.verdict()
         self._situation = situation
-        buses = self.state_evaluation.evaluate(planned.hold, situation)
+        self._buses = buses = self.state_evaluation.evaluate(planned.hold, situation)
         self._stimulus = Stimulus(
             perception, planned.target_goal, planned.comm_goal, self.mean_speed, precomputed
         )
-        return self.coordinator.begin(self._stimulus, buses)
+        reset = ADAPTIVE in buses.reset
+        if ADAPTIVE in buses.suppress:
+            if reset:
+                self.adaptive_wander.reset()
+            return None
+        return reset
+
+    def begin_coordination(self, adaptive: BehaviorOutput) -> bool | None:
+        """The coordination up to heuristic wander once :meth:`evaluate` is done, with adaptive
+        wander's response ``adaptive`` (QUIET when it did not run); returns whether heuristic
+        wander runs this tick (None: it does not; True: reset first), :meth:`Coordinator.begin`."""
+        return self.coordinator.begin(self._stimulus, self._buses, {ADAPTIVE: adaptive})
 
     def end_coordination(self, planned: Planned, wander: BehaviorOutput | None) -> Coordinated:
         """The rest of :meth:`begin_coordination`'s tick with heuristic wander's response

@@ -24,7 +24,9 @@ Heuristic wander is run only when it can act and is reset when it starts acting 
 "generates a new wander direction at the beginning of the behavior", §3.2.3.4). It is the last
 behavior of every strategy, so a tick is :meth:`Coordinator.begin` (every other unit, and
 whether heuristic wander runs), its response, and :meth:`Coordinator.end`: alone
-(:meth:`Coordinator.step`) or for the whole swarm at once (:mod:`controllers.swarm`).
+(:meth:`Coordinator.step`) or for the whole swarm at once (:mod:`controllers.swarm`). A unit's
+answer may also be given to :meth:`Coordinator.begin` (the swarm answers every robot's
+adaptive wander in one pass, its bus lines applied there).
 """
 
 from __future__ import annotations
@@ -34,7 +36,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.behaviors.base import QUIET, ZERO3, BehaviorOutput, BehaviorUnit, Stimulus
+from controllers.behaviors.base import (
+    NOTHING_PRECOMPUTED,
+    QUIET,
+    ZERO3,
+    BehaviorOutput,
+    BehaviorUnit,
+    Stimulus,
+)
 from controllers.behaviors.state_evaluation import Buses
 from controllers.fields import vector_length
 
@@ -205,12 +214,18 @@ class Coordinator:
         self.goal_inhibits_heuristic = goal_inhibits_heuristic
         self.goal_clearance = goal_clearance
         self._pending: object = None  # begin's partial result for end
+        self._given: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED  # begin's given answers
 
     def _sense(self, names: Iterable[str], stimulus: Stimulus, buses: Buses) -> None:
-        """Run the input side of the units ``names``, in order, with their bus lines."""
-        units, suppress, reset = self.units, buses.suppress, buses.reset
+        """Run the input side of the units ``names``, in order, with their bus lines; a unit
+        whose answer was given to :meth:`begin` receives it instead."""
+        units, suppress, reset, given = self.units, buses.suppress, buses.reset, self._given
         for name in names:
-            units[name].sense(stimulus, suppress=name in suppress, reset=name in reset)
+            out = given.get(name)
+            if out is None:
+                units[name].sense(stimulus, suppress=name in suppress, reset=name in reset)
+            else:
+                units[name].receive(out, suppressed=name in suppress)
 
     def _heuristic_request(self, on: bool, buses: Buses) -> bool | None:
         """Whether heuristic wander runs this tick (``on``: Evaluator 3 or the strategy lets it;
@@ -242,10 +257,17 @@ class Coordinator:
             behavior.reset()
         return behavior.respond(stimulus)
 
-    def begin(self, stimulus: Stimulus, buses: Buses) -> bool | None:
+    def begin(
+        self,
+        stimulus: Stimulus,
+        buses: Buses,
+        given: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
+    ) -> bool | None:
         """Coordinate the tick up to heuristic wander, the strategy's last behavior: every
-        other unit runs; returns whether heuristic wander runs (see
-        :meth:`_heuristic_request`). Its response goes to :meth:`end`."""
+        other unit runs, or receives its answer from ``given`` (by name: run elsewhere, its
+        reset line already acted on, QUIET when suppressed); returns whether heuristic wander
+        runs (see :meth:`_heuristic_request`). Its response goes to :meth:`end`."""
+        self._given = given
         if self.strategy == "hybrid":
             self._pending, on = self._hybrid(stimulus, buses)
         elif self.strategy == "subsumption":

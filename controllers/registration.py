@@ -4,7 +4,8 @@ pyproject.toml's ``[project.entry-points."mjswarm.controllers"]`` names the two 
 
 - ``behavior``: the thesis's brain (:class:`controllers.brain.Brain`) on every robot, each with
   its task allocator (auction + fitness, §4.2) on an unsynchronised clock and its rows of the
-  swarm's maps (§3.2.3.5), physical situation (§3.2.2.9) and heuristic wander (§3.2.3.4); the allocators' state reaches the run's metrics through
+  swarm's maps (§3.2.3.5), physical situation (§3.2.2.9), heuristic wander (§3.2.3.4) and
+  adaptive wander (§3.2.3.5.2); the allocators' state reaches the run's metrics through
   :class:`PlannerObserver`;
 - ``waypoint``: :class:`controllers.waypoint.WaypointController` through the scenario's
   ``controller.waypoints`` (no task allocation, no observer);
@@ -22,7 +23,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.brain import Brain, swarm_heuristic_wander, swarm_maps, swarm_situation
+from controllers.brain import Brain
+from controllers.brain_states import (
+    swarm_adaptive_wander,
+    swarm_heuristic_wander,
+    swarm_maps,
+    swarm_situation,
+)
 from controllers.planner.auction import TaskAllocator, draw_clock_offsets
 from controllers.swarm import Swarm
 from controllers.waypoint import WaypointController
@@ -109,8 +116,10 @@ def behavior(setup: SwarmSetup) -> ControlledSwarm:
     planners = _planners(setup)
     rngs = setup.streams.per_robot("brains", setup.n)
     maps = swarm_maps(setup.scenario, setup.n)  # one row per robot (§3.2.3.5)
+    map_rows = [maps.row(i) for i in range(setup.n)]
     situation = swarm_situation(setup.scenario, setup.drive, setup.n)  # (§3.2.2.9)
     wander = swarm_heuristic_wander(setup.scenario, setup.n)  # (§3.2.3.4)
+    adaptive = swarm_adaptive_wander(setup.scenario, map_rows)  # (§3.2.3.5.2)
     brains: list[Controller] = [
         Brain(
             i,
@@ -118,9 +127,10 @@ def behavior(setup: SwarmSetup) -> ControlledSwarm:
             setup.drive,
             rngs[i],
             planner=planners[i],
-            maps=maps.row(i),
+            maps=map_rows[i],
             situation=situation.row(i),
             heuristic_wander=wander.row(i),
+            adaptive_wander=adaptive.row(i),
         )
         for i in range(setup.n)
     ]

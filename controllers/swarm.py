@@ -14,6 +14,13 @@ over the swarm:
   tick for all its robots after every brain has planned (:meth:`Brain.plan`: it needs the
   planner's goal and hold) and before any coordinates (:meth:`Brain.coordinate` reads its
   row's verdict); each robot's noise comes from its own generator, as alone;
+- adaptive wander (§3.2.3.5.2): the brains' adaptive wanders are rows of one
+  :class:`controllers.behaviors.adaptive_wander.SwarmAdaptiveWander` (wander points, their
+  times and t_est as (n, 2) / (n,) arrays; row r searches robot r's maps). Each brain
+  evaluates its state (:meth:`Brain.evaluate`: the situation's verdict and the bus lines,
+  whether adaptive wander runs and whether afresh), the swarm resets and answers those rows in
+  one pass (a row that searches draws from its robot's own generator), and each brain
+  coordinates with its row's answer (:meth:`Brain.begin_coordination`);
 - heuristic wander (§3.2.3.4): the brains' wanders are rows of one
   :class:`controllers.behaviors.heuristic_wander.SwarmHeuristicWander` (held directions, draw
   times and pulls as (n, 3) / (n,) arrays). It is the last behavior of every coordination
@@ -45,7 +52,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.behaviors.base import BehaviorOutput, PerceptionBehavior
+from controllers.behaviors.adaptive_wander import SwarmAdaptiveWander
+from controllers.behaviors.base import QUIET, BehaviorOutput, PerceptionBehavior
 from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
 from controllers.behaviors.physical_situation import SwarmSituation
 from controllers.brain import HALT, Brain
@@ -66,6 +74,7 @@ class Swarm:
         self._maps: list[tuple[SwarmMaps, list[int], np.ndarray]] = []
         self._situations: list[tuple[SwarmSituation, list[int], np.ndarray]] = []
         self._wanders: list[tuple[SwarmHeuristicWander, list[int], np.ndarray]] = []
+        self._adaptive: list[tuple[SwarmAdaptiveWander, list[int], np.ndarray]] = []
         self._brains: list[int] = []
 
     def _plan(self, controllers: Sequence) -> None:
@@ -74,6 +83,7 @@ class Swarm:
         maps: dict[int, tuple[SwarmMaps, list[tuple[int, int]]]] = {}
         situations: dict[int, tuple[SwarmSituation, list[tuple[int, int]]]] = {}
         wanders: dict[int, tuple[SwarmHeuristicWander, list[tuple[int, int]]]] = {}
+        adaptive: dict[int, tuple[SwarmAdaptiveWander, list[tuple[int, int]]]] = {}
         self._brains = []
         for i, c in enumerate(controllers):
             if isinstance(c, Brain):
@@ -87,11 +97,14 @@ class Swarm:
                 situations.setdefault(id(sit), (sit, []))[1].append((c.situation.robot, i))
                 hw = c.heuristic_wander
                 wanders.setdefault(id(hw.swarm), (hw.swarm, []))[1].append((hw.robot, i))
+                aw = c.adaptive_wander
+                adaptive.setdefault(id(aw.swarm), (aw.swarm, []))[1].append((aw.robot, i))
         self._groups = list(groups.values())
         self._drives = list(drives.items())
         self._maps = _by_row(maps.values(), "maps")
         self._situations = _by_row(situations.values(), "physical situation")
         self._wanders = _by_row(wanders.values(), "heuristic wander")
+        self._adaptive = _by_row(adaptive.values(), "adaptive wander")
         self._controllers = tuple(controllers)
 
     def step(
@@ -125,18 +138,24 @@ class Swarm:
                 precomputed[i][name] = out
         requests: list = [None] * len(controllers)
         for i in self._brains:
-            requests[i] = controllers[i].begin_coordination(
-                planned[i], perceptions[i], precomputed[i]
-            )
+            requests[i] = controllers[i].evaluate(planned[i], perceptions[i], precomputed[i])
+        adaptive: list[BehaviorOutput] = [QUIET] * len(controllers)
+        for aw, members, rows in self._adaptive:
+            run, who = _requested(aw, members, rows, requests)
+            if who:
+                speeds = [controllers[i].mean_speed for i in who]
+                answers = aw.respond(run, [perceptions[i] for i in who], speeds)
+                for i, out in zip(who, answers, strict=True):
+                    adaptive[i] = out
+        for i in self._brains:
+            requests[i] = controllers[i].begin_coordination(adaptive[i])
         wanders: list = [None] * len(controllers)
-        for wander, members, rows in self._wanders:
-            on = [j for j, i in enumerate(members) if requests[i] is not None]
-            if on:
-                run = rows[on]
-                wander.reset(run[np.array([requests[members[j]] for j in on], dtype=bool)])
-                answers = wander.respond(run, [perceptions[members[j]] for j in on])
-                for j, out in zip(on, answers, strict=True):
-                    wanders[members[j]] = out
+        for hw, members, rows in self._wanders:
+            run, who = _requested(hw, members, rows, requests)
+            if who:
+                answers = hw.respond(run, [perceptions[i] for i in who])
+                for i, out in zip(who, answers, strict=True):
+                    wanders[i] = out
         outputs: list = [None] * len(controllers)
         for drive, members in self._drives:
             ticks = [controllers[i].end_coordination(planned[i], wanders[i]) for i in members]
@@ -160,6 +179,22 @@ def _by_row(shared, what: str) -> list[tuple]:
             raise ValueError(f"two brains share a row of the swarm's {what}")
         out.append((state, [i for _, i in members], np.array(rows)))
     return out
+
+
+def _requested(
+    wander: SwarmAdaptiveWander | SwarmHeuristicWander,
+    members: list[int],
+    rows: np.ndarray,
+    requests: Sequence[bool | None],
+) -> tuple[np.ndarray, list[int]]:
+    """The rows of ``wander`` that run this tick (their controllers' ``requests`` are not
+    None), those whose request is True reset first: the rows (k,) and their controllers'
+    indices."""
+    on = [j for j, i in enumerate(members) if requests[i] is not None]
+    run = rows[on]
+    if on:
+        wander.reset(run[np.array([requests[members[j]] for j in on], dtype=bool)])
+    return run, [members[j] for j in on]
 
 
 def _wheels(

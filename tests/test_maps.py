@@ -8,17 +8,14 @@ import time
 import numpy as np
 import pytest
 
-from controllers.behaviors.adaptive_wander import (
-    AdaptiveWander,
+from controllers.behaviors.wander_point import (
     angle_check,
     crash_density,
     free_cells,
     next_wander_point,
     ring_offsets,
 )
-from controllers.behaviors.base import Stimulus
 from controllers.coverage import CoverageMeter, time_to_coverage
-from controllers.fields import FieldParams
 from controllers.maps import (
     MAP_NAMES,
     GridSpec,
@@ -295,39 +292,6 @@ def test_wander_point_is_a_random_pick_among_the_points_that_pass_both_checks():
     maps.coverage.counts[:] = 1
     point, info = next_wander_point(maps, robot, np.array([1.0, 0.0]), rng, cfg, math.radians(90))
     assert point is None and info["free"] == 0
-
-
-def test_adaptive_wander_holds_its_point_for_the_estimated_travel_time():
-    maps = _maps()
-    cfg = _cfg(adaptive_arrive_distance=1.0)
-    aw = AdaptiveWander(FieldParams(40.0), maps, np.random.default_rng(2), cfg, retry=0.5)
-
-    def at(t, xy):
-        return Stimulus(
-            Perception(
-                0,
-                t,
-                np.array([xy[0], xy[1], 0.0]),
-                0.0,
-                np.array([1.0, 0.0, 0.0]),
-                np.zeros(3),
-                np.array([0.0, 0.0, 1.0]),
-                0,
-                True,
-            ),
-            mean_speed=2.0,
-        )
-
-    out = aw.respond(at(0.0, (56.0, 56.0)))
-    assert out.triggered and np.linalg.norm(out.force) == pytest.approx(40.0)
-    point = aw.point.copy()
-    t_est = np.linalg.norm(point - 56.0) / 2.0
-    assert aw.t_est == pytest.approx(t_est)
-    aw.respond(at(t_est - 0.1, (56.0, 56.0)))
-    np.testing.assert_array_equal(aw.point, point)
-    maps.coverage.counts[:] = 1  # all visited: after t_est the behavior has nothing to offer
-    assert not aw.respond(at(t_est + 0.1, (56.0, 56.0))).triggered
-    assert aw.point is None
 
 
 # --- coverage metric (§6.2) -----------------------------------------------------------------

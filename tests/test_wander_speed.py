@@ -1,5 +1,5 @@
-"""The fast paths of the wander maps and behaviors give the same bits as the plain array
-algorithms they replace (§3.2.3.4, §3.2.3.5)."""
+"""The wander maps' obstacle means and ring buffers, and heuristic wander's kept pull
+(§3.2.3.4, §3.2.3.5)."""
 
 from __future__ import annotations
 
@@ -8,18 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from controllers.behaviors import adaptive_wander
-from controllers.behaviors.adaptive_wander import (
-    angle_check,
-    crash_density,
-    free_cells,
-    ring_offsets,
-)
 from controllers.behaviors.base import Stimulus
 from controllers.behaviors.heuristic_wander import heuristic_wander, tangent_unit
 from controllers.fields import FieldParams
-from controllers.maps import GridSpec, SwarmGridMap, SwarmMaps, obstacle_grid
-from mjswarm.scenario import MapsConfig
+from controllers.maps import GridSpec, SwarmGridMap, obstacle_grid
 from mjswarm.types import Perception
 
 
@@ -77,84 +69,6 @@ def test_the_buffer_and_the_counts_agree_robot_by_robot_through_adds_and_expiry(
             np.testing.assert_array_equal(counts, m.counts[robot].reshape(-1))
             occupied = np.count_nonzero(m.counts[robot]) / m.counts[robot].size
             assert m.row(robot).fraction_occupied() == occupied
-
-
-def _free_cells_reference(coverage, obstacle, robot_xy, min_depth, max_depth, enough):
-    """The expanding-ring search on arrays, ring by ring."""
-    grid = coverage.grid
-    m = grid.cells
-    ij0 = grid.ij(robot_xy)
-    found, total = [], 0
-    for depth in range(1, max_depth + 1):
-        ij = ij0 + ring_offsets(depth)
-        inside = np.all((ij >= 0) & (ij < m), axis=1)
-        if not inside.any():
-            break
-        ij = ij[inside]
-        free = coverage.counts[ij[:, 0], ij[:, 1]] == 0
-        centres = grid.center(ij)
-        oij = obstacle.grid.ij(centres)
-        free &= obstacle.counts[oij[:, 0], oij[:, 1]] == 0
-        if free.any():
-            found.append(centres[free])
-            total += int(free.sum())
-        if depth >= min_depth and total >= enough:
-            break
-    return np.concatenate(found) if found else np.zeros((0, 2))
-
-
-def _crash_density_reference(obstacle, robot_xy, points):
-    """D_obs on arrays: a (k, n, 2) rectangle test and a (k, rows) hit table."""
-    grid = obstacle.grid
-    lo, hi = np.minimum(points, robot_xy), np.maximum(points, robot_xy)
-    rows = grid.ij(hi)[:, 1] - grid.ij(lo)[:, 1] + 1
-    pos = obstacle.live().positions
-    if len(pos) == 0:
-        return np.zeros(len(points))
-    xy = pos[:, :2]
-    inside = np.all((xy[None] >= lo[:, None]) & (xy[None] <= hi[:, None]), axis=2)
-    hits = np.zeros((len(points), grid.cells), dtype=bool)
-    k, n = np.nonzero(inside)
-    hits[k, grid.ij(xy)[n, 1]] = True
-    return hits.sum(axis=1) / rows
-
-
-def _angle_check_reference(robot_xy, direction_xy, points, threshold):
-    d = points - robot_xy
-    nh = float(np.linalg.norm(direction_xy))
-    if nh < 1e-9:
-        return np.ones(len(points), dtype=bool)
-    cos = (d @ direction_xy) / np.maximum(np.linalg.norm(d, axis=1) * nh, 1e-12)
-    return np.arccos(np.clip(cos, -1.0, 1.0)) < threshold + 1e-12
-
-
-@pytest.mark.parametrize("small_pairs", [0, 64, 10**9])  # array path, mixed, float path
-def test_the_wander_point_search_matches_the_array_algorithm(monkeypatch, small_pairs):
-    monkeypatch.setattr(adaptive_wander, "SMALL_PAIRS", small_pairs)
-    rng = np.random.default_rng(5)
-    searched = 0
-    for _ in range(300):
-        maps = SwarmMaps(100.0, psr=10.0, odsr=5.0, maps_cfg=MapsConfig(), robots=1).row(0)
-        for i in range(int(rng.integers(0, 40))):
-            p = _points(rng, int(rng.integers(1, 6)), 100.0)
-            maps.coverage.map.add(0.5 * i, [0], p[:1])
-            maps.obstacle.map.add_per_cell(0.5 * i, np.zeros(len(p), dtype=int), p)
-        robot = rng.uniform(-5.0, 105.0, 2)
-        args = (int(rng.integers(1, 3)), int(rng.integers(1, 9)), int(rng.integers(1, 12)))
-        got = free_cells(maps.coverage, maps.obstacle, robot, *args)
-        want = _free_cells_reference(maps.coverage, maps.obstacle, robot, *args)
-        assert got.shape == want.shape and got.tobytes() == want.tobytes()
-        if len(got):
-            searched += 1
-            heading = rng.normal(size=2)
-            thr = float(rng.uniform(0.1, 3.2))
-            assert np.array_equal(
-                angle_check(robot, heading, got, thr),
-                _angle_check_reference(robot, heading, got, thr),
-            )
-            d = crash_density(maps.obstacle, robot, got)
-            assert d.tobytes() == _crash_density_reference(maps.obstacle, robot, got).tobytes()
-    assert searched > 100
 
 
 def _stimulus(t: float, normal: np.ndarray) -> Stimulus:

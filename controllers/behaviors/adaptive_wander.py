@@ -1,243 +1,206 @@
-"""Adaptive wander behavior (thesis §3.2.2.5, §3.2.3.5.2): fuse the time-varying maps into the
-next wander point and pull towards it with the constant Table 1 magnitude (F1 = 40).
+"""Adaptive wander behavior (thesis §3.2.2.5, §3.2.3.5.2) of a whole swarm, one row per robot:
+fuse each robot's time-varying maps into its next wander point and pull towards it with the
+constant Table 1 magnitude (F1 = 40).
 
-Next wander point (the algorithm "Adaptive Next Wander Direction Generation", no target map):
+A robot without a point searches its maps for one (steps 1-4 of "Adaptive Next Wander
+Direction Generation": :func:`controllers.behaviors.wander_point.next_wander_point`), then
+goes there (step 5) for t_est = |P_r − P_wp| / E{v_r}, or until within ``arrive`` m of it, and
+searches again. When no candidate survives the behavior is not triggered for now (heuristic
+wander takes over, Evaluator 3); it searches again after ``retry`` s (the maps only change at
+their updates).
 
-1. free cells: expanding-ring search of the coverage map around the robot's cell (depth 1, 2, …,
-   Fig 26; rings are clipped at the region boundary) for cells with no entry whose obstacle-map
-   cell (the one holding the cell centre) is also empty, until ``enough`` were found at a depth
-   ≥ ``min_depth`` or ``max_depth`` is searched; the candidates are the cell centres;
-2. angle check: keep candidates within α_w_thr of the robot's current direction (Fig 31);
-3. obstacle crash check: in the robot–wander-point rectangle (RWPR, Fig 29) count the
-   obstacle-map rows holding an obstacle entry inside the rectangle; drop the candidate when
-   susceptible rows / rows exceeds the threshold (Fig 30);
-4. pick one of the rest uniformly at random;
-5. go there for t_est = |P_r − P_wp| / E{v_r}, or until within ``arrive`` m of it, then repeat.
-
-When no candidate survives the behavior is not triggered for now (heuristic wander takes over,
-Evaluator 3); it searches again after ``retry`` s (the maps only change at their updates).
+Arrays: :class:`SwarmAdaptiveWander` holds n robots' wander points (n, 2) m, whether each
+holds one, when it was chosen and its t_est (n,) s, when a failed search may be retried (n,) s
+and the last search's counts (n, 2). :meth:`SwarmAdaptiveWander.respond` answers the rows that
+run this tick in one pass: the expiry test, t_est and the pulls as arrays; only the rows that
+search go one by one (each in its own robot's maps, its pick one draw from its own
+generator). A robot runs the behavior on the ticks its state evaluation does not suppress it,
+so the swarm passes the rows that run; each brain's unit holds its
+:class:`AdaptiveWanderRow`. One robot is a swarm of n = 1.
 """
 
 from __future__ import annotations
 
-import functools
 import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from controllers.behaviors.base import Behavior, BehaviorOutput, Stimulus
-from controllers.fields import FieldParams, point_distances, vector_length
-from controllers.maps import MapRow, RobotMaps
+from controllers.behaviors.wander_point import next_wander_point
+from controllers.fields import FieldParams
+from controllers.maps import RobotMaps
+from controllers.swarm_rows import SwarmRow, row_generators
+from mjswarm.types import Perception
+
+if TYPE_CHECKING:
+    from mjswarm.scenario_behaviors import BehaviorsConfig
 
 
-@functools.lru_cache(maxsize=256)
-def ring_offsets(depth: int) -> np.ndarray:
-    """Cell offsets (8·depth, 2) at Chebyshev distance ``depth`` (one square search ring)."""
-    r = np.arange(-depth, depth + 1)
-    top = np.stack([r, np.full_like(r, depth)], axis=1)
-    bottom = np.stack([r, np.full_like(r, -depth)], axis=1)
-    inner = np.arange(-depth + 1, depth)
-    left = np.stack([np.full_like(inner, -depth), inner], axis=1)
-    right = np.stack([np.full_like(inner, depth), inner], axis=1)
-    out = np.concatenate([top, right, bottom, left])
-    out.flags.writeable = False
-    return out
-
-
-@functools.lru_cache(maxsize=256)
-def ring_cells(depth: int) -> tuple[tuple[int, int], ...]:
-    """:func:`ring_offsets` as (di, dj) int pairs, in the same order."""
-    return tuple((di, dj) for di, dj in ring_offsets(depth).tolist())
-
-
-def free_cells(
-    coverage: MapRow,
-    obstacle: MapRow,
-    robot_xy: np.ndarray,
-    min_depth: int,
-    max_depth: int,
-    enough: int,
-    target: MapRow | None = None,
-) -> np.ndarray:
-    """Centres (k, 2) m of free cells found by the expanding-ring search (step 1) in one
-    robot's maps (its rows).
-
-    Cell by cell in plain ints and floats (a ring has 8·depth cells of a small grid): the
-    candidates come in ring order, depth by depth.
-    """
-    grid, ogrid = coverage.grid, obstacle.grid
-    m = grid.cells
-    x, y = np.asarray(robot_xy, dtype=float)[:2].tolist()
-    i0, j0 = grid.index_one(x), grid.index_one(y)
-    cov, obs = coverage.counts, obstacle.counts
-    tar = None if target is None else target.counts
-    found: list[tuple[float, float]] = []
-    for depth in range(1, max_depth + 1):
-        inside = False
-        for di, dj in ring_cells(depth):
-            i, j = i0 + di, j0 + dj
-            if not (0 <= i < m and 0 <= j < m):
-                continue  # rings are clipped at the region boundary
-            inside = True
-            if cov.item(i, j) != 0 or (tar is not None and tar.item(i, j) != 0):
-                continue
-            cx, cy = grid.center_one(i, j)
-            if obs.item(ogrid.index_one(cx), ogrid.index_one(cy)) == 0:
-                found.append((cx, cy))
-        if not inside:
-            break  # the whole grid has been searched
-        if depth >= min_depth and len(found) >= enough:
-            break
-    return np.array(found) if found else np.zeros((0, 2))
-
-
-def angle_check(
-    robot_xy: np.ndarray, direction_xy: np.ndarray, points: np.ndarray, threshold: float
-) -> np.ndarray:
-    """Mask of ``points`` (k, 2) whose bearing from the robot is within ``threshold`` rad of
-    ``direction_xy`` (2,) (step 2)."""
-    d = points - robot_xy
-    nd = point_distances(d)  # = np.linalg.norm(d, axis=1), without its overhead
-    nh = vector_length(np.asarray(direction_xy, dtype=float).ravel())  # = np.linalg.norm
-    if nh < 1e-9:
-        return np.ones(len(points), dtype=bool)
-    cos = (d @ direction_xy) / np.maximum(nd * nh, 1e-12)
-    cos = np.minimum(np.maximum(cos, -1.0), 1.0)  # = np.clip(cos, -1, 1)
-    return np.arccos(cos) < threshold + 1e-12
-
-
-#: Up to this many (rectangle, entry) pairs the crash check runs on floats, beyond on arrays.
-SMALL_PAIRS = 64
-
-
-def crash_density(obstacle: MapRow, robot_xy: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Obstacle density D_obs (k,) of each robot–wander-point rectangle (step 3).
-
-    The rectangle spans the robot position and the point; its rows are the obstacle-map rows it
-    overlaps; a row is crash susceptible when an obstacle-map entry lies in the rectangle there.
-    """
-    grid = obstacle.grid
-    lo = np.minimum(points, robot_xy)
-    hi = np.maximum(points, robot_xy)
-    row = grid.index_one
-    ys = zip(lo[:, 1].tolist(), hi[:, 1].tolist(), strict=True)
-    rows = np.array([row(y1) - row(y0) + 1 for y0, y1 in ys])  # rows the rectangle overlaps
-    _, pos, cells = obstacle.live()
-    if len(pos) == 0:
-        return np.zeros(len(points))
-    entry_row = cells % grid.cells  # the j of each entry's cell
-    if len(pos) * len(points) <= SMALL_PAIRS:
-        return np.array(_rows_hit_small(lo, hi, pos, entry_row)) / rows
-    x, y = pos[:, 0], pos[:, 1]
-    inside = (x >= lo[:, :1]) & (x <= hi[:, :1]) & (y >= lo[:, 1:]) & (y <= hi[:, 1:])  # (k, n)
-    hits = np.zeros((len(points), grid.cells), dtype=bool)
-    k, n = np.nonzero(inside)
-    hits[k, entry_row[n]] = True
-    return hits.sum(axis=1) / rows
-
-
-def _rows_hit_small(
-    lo: np.ndarray, hi: np.ndarray, pos: np.ndarray, entry_row: np.ndarray
-) -> list[int]:
-    """Per rectangle [lo, hi] (k, 2) m: how many distinct rows ``entry_row`` (n,) hold an entry
-    ``pos`` (n, ≥2) m inside it (the same comparisons as the array path, on floats)."""
-    entries = list(zip(pos[:, 0].tolist(), pos[:, 1].tolist(), entry_row.tolist(), strict=True))
-    return [
-        len({r for x, y, r in entries if x0 <= x <= x1 and y0 <= y <= y1})
-        for (x0, y0), (x1, y1) in zip(lo.tolist(), hi.tolist(), strict=True)
-    ]
-
-
-def next_wander_point(
-    maps: RobotMaps,
-    robot_xy: np.ndarray,
-    direction_xy: np.ndarray,
-    rng: np.random.Generator,
-    cfg,
-    angle_threshold: float,
-) -> tuple[np.ndarray | None, dict[str, float]]:
-    """Steps 1-4 in the robot's ``maps``: the next wander point (2,) m or None, and the
-    candidate counts per step."""
-    target = maps.target if cfg.adaptive_use_target_map else None
-    free = free_cells(
-        maps.coverage,
-        maps.obstacle,
-        robot_xy,
-        cfg.adaptive_min_depth,
-        cfg.adaptive_max_depth,
-        cfg.adaptive_enough_cells,
-        target,
-    )
-    passed = free[angle_check(robot_xy, direction_xy, free, angle_threshold)] if len(free) else free
-    if len(passed):
-        passed = passed[
-            crash_density(maps.obstacle, robot_xy, passed) <= cfg.adaptive_row_density + 1e-12
-        ]
-    info = {"free": float(len(free)), "candidates": float(len(passed))}
-    if len(passed) == 0:
-        return None, info
-    return passed[int(rng.integers(len(passed)))], info
-
-
-class AdaptiveWander(Behavior):
-    """Map-fusing wander towards a chosen wander point (step 5 holds it for t_est).
-
-    ``maps``: the robot's rows of the swarm's maps; ``cfg`` is the scenario's
-    ``BehaviorsConfig``; ``retry`` s between failed searches.
-    """
+class SwarmAdaptiveWander:
+    """Map-fusing wander towards a chosen wander point for the robots whose maps are ``maps``
+    (row r: ``maps[r]``, the robot's rows of the swarm's maps); see the module docstring.
+    ``cfg``: the scenario's behaviors section (its ``adaptive_*`` settings); ``retry`` s
+    between failed searches; ``rngs``: each robot's generator (set later through
+    :attr:`AdaptiveWanderRow.rng` when None)."""
 
     name = "adaptive_wander"
 
     def __init__(
-        self, params: FieldParams, maps: RobotMaps, rng: np.random.Generator, cfg, retry: float
+        self,
+        params: FieldParams,
+        maps: Sequence[RobotMaps],
+        cfg: BehaviorsConfig,
+        retry: float,
+        rngs: Sequence[np.random.Generator | None] | None = None,
     ) -> None:
         self.params = params
-        self.maps = maps
-        self.rng = rng
+        self.maps = list(maps)
+        self.robots = n = len(self.maps)
         self.cfg = cfg
-        self.angle = math.radians(cfg.adaptive_angle_threshold)
+        self.angle = math.radians(cfg.adaptive_angle_threshold)  # rad
+        self.arrive = cfg.adaptive_arrive_distance  # m
         self.retry = retry
-        self.reset()
+        self.rngs = row_generators(rngs, n)
+        self.point = np.zeros((n, 2))  # m, each robot's wander point (where holding)
+        self.holding = np.zeros(n, dtype=bool)
+        self.since = np.full(n, -math.inf)  # s, when the point was chosen
+        self.t_est = np.zeros(n)  # s, how long it is held at most
+        self.next_search = np.full(n, -math.inf)  # s, no search before (after a failed one)
+        self.searched = np.zeros(n, dtype=bool)  # a search ran since the last reset
+        self.counts = np.zeros((n, 2))  # the last search's free cells and candidates
+
+    def row(self, robot: int) -> AdaptiveWanderRow:
+        """Robot ``robot``'s view (the behavior its unit runs)."""
+        return AdaptiveWanderRow(self, robot)
+
+    def reset(self, rows: np.ndarray) -> None:
+        """The reset line of robots ``rows``: no point, and a search on their next response."""
+        self.holding[rows] = False
+        self.since[rows] = -math.inf
+        self.t_est[rows] = 0.0
+        self.next_search[rows] = -math.inf
+        self.searched[rows] = False
+
+    def respond(
+        self, rows: np.ndarray, perceptions: Sequence[Perception], mean_speeds: Sequence[float]
+    ) -> list[BehaviorOutput]:
+        """The responses of robots ``rows`` (k,) to their ``perceptions`` (k, all at one time)
+        with their mean speeds E{v_r} ``mean_speeds`` (k,) m/s, in order: a held point is
+        dropped once its t_est is over or the robot is within ``arrive`` m of it; a robot
+        without one searches (when its retry time has come); a robot with one is pulled
+        towards it (``info``: the last search's ``free`` and ``candidates``, ``distance`` m
+        to the point and its ``t_est`` s)."""
+        rows = np.asarray(rows, dtype=np.int64)
+        k = len(rows)
+        if k == 0:
+            return []
+        t = perceptions[0].time
+        xy = np.array([p.position[:2] for p in perceptions], dtype=float).reshape(k, 2)
+        point = self.point[rows]
+        dist = _lengths(point - xy)
+        holding = self.holding[rows]
+        holding &= ~((t - self.since[rows] >= self.t_est[rows]) | (dist < self.arrive))
+        search = ~holding & (t >= self.next_search[rows] - 1e-9)
+        fresh = np.zeros(k, dtype=bool)
+        for j in np.flatnonzero(search).tolist():
+            r = rows.item(j)
+            found, info = next_wander_point(
+                self.maps[r],
+                xy[j],
+                perceptions[j].heading[:2],
+                self.rngs[r],
+                self.cfg,
+                self.angle,
+            )
+            self.searched[r] = True
+            self.counts[r] = info["free"], info["candidates"]
+            if found is None:
+                self.next_search[r] = t + self.retry
+            else:
+                point[j] = found
+                fresh[j] = True
+        d = point - xy  # (k, 2) m to each point
+        if fresh.any():
+            dist = _lengths(d)
+            new = rows[fresh]
+            self.point[new] = point[fresh]
+            self.since[new] = t
+            speed = np.maximum(np.asarray(mean_speeds, dtype=float)[fresh], 1e-6)
+            self.t_est[new] = dist[fresh] / speed
+            holding |= fresh
+        self.holding[rows] = holding
+        return self._outputs(rows, holding, d, dist)
+
+    def _outputs(
+        self, rows: np.ndarray, holding: np.ndarray, d: np.ndarray, dist: np.ndarray
+    ) -> list[BehaviorOutput]:
+        """Each row's answer: the pull along ``d`` (k, 2) m (lengths ``dist`` (k,) m) where
+        ``holding``, else no force; its info."""
+        on = np.flatnonzero(holding)
+        pulls: list = []
+        triggered: list[bool] = []
+        if len(on):
+            h = dist[on]
+            mag = np.asarray(self.params.magnitude(h), dtype=float)
+            s = mag / np.maximum(h, 1e-9)
+            force = np.empty((len(on), 3))
+            force[:, 0] = d[on, 0] * s
+            force[:, 1] = d[on, 1] * s
+            force[:, 2] = 0.0 * s
+            force.flags.writeable = False  # its rows are handed out: never written again
+            pulls, triggered = list(force), (mag > 0.0).tolist()
+        counts, searched = self.counts[rows].tolist(), self.searched[rows].tolist()
+        t_est, lengths = self.t_est[rows].tolist(), dist.tolist()
+        out: list[BehaviorOutput] = []
+        held = 0
+        for j, hold in enumerate(holding.tolist()):
+            info = {"free": counts[j][0], "candidates": counts[j][1]} if searched[j] else {}
+            if hold:
+                info["distance"] = lengths[j]
+                info["t_est"] = t_est[j]
+                out.append(BehaviorOutput(pulls[held], triggered[held], info))
+                held += 1
+            else:
+                out.append(BehaviorOutput(info=info))
+        return out
+
+
+def _lengths(d: np.ndarray) -> np.ndarray:
+    """Row lengths (k,) m of ``d`` (k, 2): the same arithmetic as ``vector_length`` of each
+    2-vector (its dot product adds the two squares, then the square root)."""
+    dx, dy = d[:, 0], d[:, 1]
+    return np.sqrt(dx * dx + dy * dy)
+
+
+class AdaptiveWanderRow(SwarmRow, Behavior):
+    """One robot's adaptive wander: its row of a :class:`SwarmAdaptiveWander`, run as a
+    behavior (a pass of one) or handed its answer from the swarm's pass; ``maps`` the robot's
+    maps it searches, ``rng`` its generator."""
+
+    name = "adaptive_wander"
+    swarm: SwarmAdaptiveWander
+
+    def __init__(self, swarm: SwarmAdaptiveWander, robot: int) -> None:
+        super().__init__(swarm, robot)
+        self.params = swarm.params
+        self.maps = swarm.maps[robot]
+
+    @property
+    def point(self) -> np.ndarray | None:
+        """The wander point (2,) m held (a copy), None when there is none."""
+        s, r = self.swarm, self.robot
+        return s.point[r].copy() if s.holding.item(r) else None
+
+    @property
+    def t_est(self) -> float:
+        """How long (s) the point is held at most, from when it was chosen."""
+        return self.swarm.t_est.item(self.robot)
 
     def reset(self) -> None:
-        self.point: np.ndarray | None = None
-        self.since = -math.inf
-        self.t_est = 0.0
-        self.next_search = -math.inf
-        self.last_info: dict[str, float] = {}
+        self.swarm.reset(np.array([self.robot]))
 
     def respond(self, stimulus: Stimulus) -> BehaviorOutput:
-        p = stimulus.perception
-        xy = p.position[:2]
-        if self.point is not None:
-            d = self.point - xy  # (2,) m to the wander point, reused for the pull below
-            dist = vector_length(d)
-            if p.time - self.since >= self.t_est or dist < self.cfg.adaptive_arrive_distance:
-                self.point = None
-        if self.point is None:
-            if p.time >= self.next_search - 1e-9:
-                self._search(stimulus, xy)
-            if self.point is None:
-                return BehaviorOutput(info=dict(self.last_info))
-            d = self.point - xy
-            dist = vector_length(d)
-            self.t_est = dist / max(stimulus.mean_speed, 1e-6)
-        mag = self.params.at(dist)
-        s = mag / max(dist, 1e-9)
-        dx, dy = d.tolist()
-        force = np.array([dx * s, dy * s, 0.0 * s])  # (d, 0) · s
-        info = {**self.last_info, "distance": dist, "t_est": self.t_est}
-        return BehaviorOutput(force, mag > 0.0, info)
-
-    def _search(self, stimulus: Stimulus, xy: np.ndarray) -> None:
-        """Steps 1-4 from the robot at ``xy`` (2,) m: hold the new point from now (``t_est`` is
-        set by the caller), or search again after ``retry`` s when there is none."""
-        p = stimulus.perception
-        point, self.last_info = next_wander_point(
-            self.maps, xy, p.heading[:2], self.rng, self.cfg, self.angle
-        )
-        if point is None:
-            self.next_search = p.time + self.retry
-        else:
-            self.point = point
-            self.since = p.time
+        r = np.array([self.robot])
+        return self.swarm.respond(r, [stimulus.perception], [stimulus.mean_speed])[0]

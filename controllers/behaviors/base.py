@@ -126,10 +126,10 @@ class BehaviorUnit:
         self.raw = QUIET if suppress else self.behavior.respond(stimulus)
         return self.raw
 
-    def receive(self, out: BehaviorOutput) -> BehaviorOutput:
-        """The input side run elsewhere (the swarm's pass, not reset nor suppressed): ``out``
-        is the behavior's response this tick."""
-        self.suppressed = False
+    def receive(self, out: BehaviorOutput, *, suppressed: bool = False) -> BehaviorOutput:
+        """The input side run elsewhere (the swarm's pass, its reset line already acted on):
+        ``out`` is the behavior's response this tick (QUIET when ``suppressed``)."""
+        self.suppressed = suppressed
         self.raw = out
         return out
 

@@ -19,11 +19,13 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
    (:class:`controllers.behaviors.physical_situation.SwarmSituation`), which
    :mod:`controllers.swarm` advances for all robots at once once every brain has planned
    (:meth:`Brain.step` alone advances its own row: a pass of one); then the state evaluation
-   (bus lines), the behaviors and the coordination of ``controller.strategy`` to one force
-   (adaptive wander and heuristic wander, the last behavior, are the brain's rows of the
-   swarm's :class:`~controllers.behaviors.adaptive_wander.SwarmAdaptiveWander` and
-   :class:`~controllers.behaviors.heuristic_wander.SwarmHeuristicWander`, answered for all
-   robots at once by :mod:`controllers.swarm`, alone by :meth:`Brain.step`);
+   (bus lines), the behaviors (:meth:`Brain.respond`) and the coordination of
+   ``controller.strategy`` to one force: the brain's rows of the swarm's
+   :class:`~controllers.coordination.SwarmCoordination`, of its
+   :class:`~controllers.behaviors.adaptive_wander.SwarmAdaptiveWander` and of its
+   :class:`~controllers.behaviors.heuristic_wander.SwarmHeuristicWander` (the last
+   behavior), run for all robots at once by :func:`controllers.coordination_pass.coordinate`
+   from :mod:`controllers.swarm`, alone (a pass of one) by :meth:`Brain.step`;
 5. turns the force into wheel speeds with :mod:`controllers.lowlevel` (zero while holding;
    :mod:`controllers.swarm` turns every brain's force in one pass) and passes on the
    planner's outbox, task, role and fitness terms.
@@ -40,8 +42,8 @@ from controllers.behaviors.adaptive_wander import AdaptiveWanderRow
 from controllers.behaviors.base import (
     NOTHING_PRECOMPUTED,
     QUIET,
+    Behavior,
     BehaviorOutput,
-    BehaviorUnit,
     PerceptionBehavior,
     Stimulus,
 )
@@ -51,16 +53,17 @@ from controllers.behaviors.heuristic_wander import HeuristicWanderRow
 from controllers.behaviors.obstacle_avoidance import ObstacleAvoidance
 from controllers.behaviors.physical_situation import NOT_STUCK, SituationRow
 from controllers.behaviors.robot_separation import RobotSeparation
-from controllers.behaviors.state_evaluation import StateEvaluation
 from controllers.behaviors.target_reaching import TargetReaching, nearest_target
 from controllers.brain_states import (
     field_parameters,
     swarm_adaptive_wander,
+    swarm_coordination,
     swarm_heuristic_wander,
     swarm_maps,
     swarm_situation,
 )
-from controllers.coordination import ADAPTIVE, CoordinationResult, Coordinator
+from controllers.coordination import OTHERS, CoordinationRow
+from controllers.coordination_pass import Coordinated, coordinate, rows_of
 from controllers.fields import vector_length
 from controllers.lowlevel import command_from_force
 from controllers.maps import RobotMaps
@@ -97,24 +100,15 @@ class Planned(NamedTuple):
     coverage: float
 
 
-class Coordinated(NamedTuple):
-    """One brain's tick up to the final force (:meth:`Brain.coordinate`): the planner's
-    output, the coordination result (``force``), whether the robot holds at its task, its
-    physical situation's ``stuck`` code and its fitness coverage (0-1)."""
-
-    planner_output: PlannerOutput
-    result: CoordinationResult
-    hold: bool
-    stuck: int
-    coverage: float
-
-
 class Brain:
     """The per-robot controller the simulator calls every control tick. ``maps``: its row of
     the swarm's maps (:func:`swarm_maps`), ``situation`` its row of the swarm's physical
     situation (:func:`swarm_situation`), ``heuristic_wander`` and ``adaptive_wander`` its rows
     of the swarm's wanders (:func:`swarm_heuristic_wander`, :func:`swarm_adaptive_wander`: the
-    latter's row searches ``maps``); by default a swarm of its own each (n = 1)."""
+    latter's row searches ``maps``), ``coordination`` its row of the swarm's coordination and
+    state evaluation (:func:`swarm_coordination`); by default a swarm of its own each (n = 1).
+    ``behaviors``: its behaviors by name, in the order of
+    :data:`controllers.behaviors.state_evaluation.UNITS`."""
 
     def __init__(
         self,
@@ -127,6 +121,7 @@ class Brain:
         situation: SituationRow | None = None,
         heuristic_wander: HeuristicWanderRow | None = None,
         adaptive_wander: AdaptiveWanderRow | None = None,
+        coordination: CoordinationRow | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.drive = drive
@@ -166,15 +161,11 @@ class Brain:
             self.adaptive_wander,
             self.heuristic_wander,
         ]
-        self.units = {b.name: BehaviorUnit(b) for b in behaviors}
-        self.coordinator = Coordinator(
-            self.units,
-            scenario.controller.strategy,
-            goal_exception=cfg.evaluator1_goal_exception,
-            goal_inhibits_heuristic=cfg.evaluator3_goal_inhibits,
-            goal_clearance=cfg.evaluator1_goal_clearance,
+        self.behaviors: dict[str, Behavior] = {b.name: b for b in behaviors}
+        self._others = [self.behaviors[name] for name in OTHERS]
+        self.coordination = (
+            coordination if coordination is not None else swarm_coordination(scenario, 1).row(0)
         )
-        self.state_evaluation = StateEvaluation(cfg.disabled)
         self.situation = (
             situation if situation is not None else swarm_situation(scenario, drive, 1).row(0)
         )
@@ -215,9 +206,7 @@ class Brain:
     def perception_behaviors(self) -> list[PerceptionBehavior]:
         """The behaviors whose responses :mod:`controllers.swarm` may compute for all robots
         together (functions of the tick's perception only)."""
-        return [
-            u.behavior for u in self.units.values() if isinstance(u.behavior, PerceptionBehavior)
-        ]
+        return [b for b in self.behaviors.values() if isinstance(b, PerceptionBehavior)]
 
     def step(
         self,
@@ -228,16 +217,14 @@ class Brain:
         """One control tick: perception and messages in, wheel command and messages out.
         ``precomputed``: responses of this robot's :meth:`perception_behaviors` to
         ``perception``, by name, when they were computed with other robots' (the rest are
-        computed here). The robot's maps and physical situation are updated here, alone (a
-        pass of one each)."""
+        computed here). The robot's maps, physical situation, coordination and wander rows
+        are stepped here, alone (a pass of one each)."""
         self.maps.update(perception)
         planned = self.plan(perception, inbox)
         self.situation.update(perception, planned.exempt, planned.reaching)
-        tick = self.coordinate(planned, perception, precomputed)
-        wheels = (
-            HALT if tick.hold else command_from_force(tick.result.force, perception, self.drive)
-        )
-        return self.finish(tick, perception, wheels)
+        (tick,) = coordinate([self], [planned], [perception], [precomputed], rows_of([self]))
+        wheels = HALT if planned.hold else command_from_force(tick.force, perception, self.drive)
+        return self.finish(planned, tick, perception, wheels)
 
     def plan(self, perception: Perception, inbox: Sequence) -> Planned:
         """:meth:`step` up to the physical situation, once this tick's map update is done: the
@@ -256,79 +243,43 @@ class Brain:
         at_goal, reaching = self._goal_status(p.position, target_goal, comm_goal)
         return Planned(out, target_goal, comm_goal, hold, hold or at_goal, reaching, coverage)
 
-    def coordinate(
+    def respond(
         self,
         planned: Planned,
         perception: Perception,
-        precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
-    ) -> Coordinated:
-        """:meth:`step` up to the final force, once this tick's physical situation is updated:
-        :meth:`evaluate`, adaptive wander run alone (a pass of one), :meth:`begin_coordination`,
-        heuristic wander run alone and :meth:`end_coordination` (step 4)."""
-        request = self.evaluate(planned, perception, precomputed)
-        adaptive = QUIET
-        if request is not None:
-            if request:
-                self.adaptive_wander.reset()
-            adaptive = self.adaptive_wander.respond(self._stimulus)
-        wander = self.coordinator.wander(self._stimulus, self.begin_coordination(adaptive))
-        return self.end_coordination(planned, wander)
-
-    def evaluate(
-        self,
-        planned: Planned,
-        perception: Perception,
-        precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
-    ) -> bool | None:
-        """The physical situation's verdict, the state evaluation (this tick's bus lines) and
-        the behaviors' stimulus; returns whether adaptive wander runs this tick (None: it is
-        suppressed, its reset line acted on here if raised; True: reset first)."""
-        situation = self.situation.verdict()
-        self._situation = situation
-        self._buses = buses = self.state_evaluation.evaluate(planned.hold, situation)
-        self._stimulus = Stimulus(
-            perception, planned.target_goal, planned.comm_goal, self.mean_speed, precomputed
-        )
-        reset = ADAPTIVE in buses.reset
-        if ADAPTIVE in buses.suppress:
-            if reset:
-                self.adaptive_wander.reset()
-            return None
-        return reset
-
-    def begin_coordination(self, adaptive: BehaviorOutput) -> bool | None:
-        """The coordination up to heuristic wander once :meth:`evaluate` is done, with adaptive
-        wander's response ``adaptive`` (QUIET when it did not run); returns whether heuristic
-        wander runs this tick (None: it does not; True: reset first), :meth:`Coordinator.begin`."""
-        return self.coordinator.begin(self._stimulus, self._buses, {ADAPTIVE: adaptive})
-
-    def end_coordination(self, planned: Planned, wander: BehaviorOutput | None) -> Coordinated:
-        """The rest of :meth:`begin_coordination`'s tick with heuristic wander's response
-        ``wander`` (None when it did not run): the final force with the situation's noise."""
-        situation = self._situation
-        result = self.coordinator.end(wander, situation.noise)
-        return Coordinated(
-            planned.planner_output, result, planned.hold, situation.stuck, planned.coverage
-        )
+        precomputed: Mapping[str, BehaviorOutput],
+        suppress: Sequence[bool],
+    ) -> list[BehaviorOutput]:
+        """The responses of the behaviors the swarm does not answer in a pass of their own
+        (:data:`controllers.coordination.OTHERS`, in order; they keep no state) under this
+        tick's ``suppress`` lines (per behavior, in the order of
+        :data:`~controllers.behaviors.state_evaluation.UNITS`): a suppressed one gets no input
+        and answers nothing."""
+        goals = planned.target_goal, planned.comm_goal
+        stimulus = Stimulus(perception, *goals, precomputed=precomputed)  # no mean speed read
+        return [
+            QUIET if quiet else behavior.respond(stimulus)
+            for behavior, quiet in zip(self._others, suppress, strict=False)  # lines: 7
+        ]
 
     def finish(
-        self, tick: Coordinated, perception: Perception, wheels: WheelCommand
+        self, planned: Planned, tick: Coordinated, perception: Perception, wheels: WheelCommand
     ) -> ControlOutput:
         """:meth:`step` once the wheel command for the force of ``tick`` is known (step 5):
         the robot's mean-speed record and its :class:`ControlOutput`."""
-        if not tick.hold:
+        if not planned.hold:
             self._speed_sum += vector_length(perception.velocity)
             self._speed_n += 1
-        out, result = tick.planner_output, tick.result
-        activity = result.activity  # the coordinator's fresh dict of this tick, extended
+        out = planned.planner_output
+        activity = tick.activity  # the coordination's fresh dict of this tick, extended
         activity["physical_situation"] = float(tick.stuck)
-        activity["state_evaluation"] = float(tick.hold)
-        activity["fitness_coverage"] = tick.coverage
+        activity["state_evaluation"] = float(planned.hold)
+        activity["fitness_coverage"] = planned.coverage
         return ControlOutput(
             wheels=wheels,
             outbox=tuple(out.outbox),
-            force=result.force,
-            behavior_forces=result.behavior_forces,
+            force=tick.force,
+            behavior_forces=tick.behavior_forces,
             activity=activity,
             engaged_task=out.engaged_task,
             role=out.role,

@@ -1,6 +1,7 @@
 """What a scenario's brains share, built from the scenario: the Table 1 field parameters and
 the swarm-wide states, one row per brain — the time-varying maps (§3.2.3.5), the physical
-situation (§3.2.2.9), heuristic wander (§3.2.3.4) and adaptive wander (§3.2.3.5.2).
+situation (§3.2.2.9), heuristic wander (§3.2.3.4), adaptive wander (§3.2.3.5.2) and the
+coordination with the state evaluation (§3.2.1.1, §3.2.2.8).
 
 Each :class:`controllers.brain.Brain` reads its rows (a brain built alone has a swarm of one
 of each); :mod:`controllers.registration` builds one of each for the whole swarm.
@@ -15,6 +16,7 @@ from typing import TYPE_CHECKING
 from controllers.behaviors.adaptive_wander import SwarmAdaptiveWander
 from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
 from controllers.behaviors.physical_situation import SwarmSituation
+from controllers.coordination import SwarmCoordination
 from controllers.fields import FieldParams, table1, with_overrides
 from controllers.maps import RobotMaps, SwarmMaps
 from mjswarm.types import DiffDriveParams
@@ -75,6 +77,20 @@ def swarm_adaptive_wander(scenario: Scenario, maps: Sequence[RobotMaps]) -> Swar
         maps,
         scenario.behaviors,
         retry=scenario.maps.update_period,
+    )
+
+
+def swarm_coordination(scenario: Scenario, robots: int) -> SwarmCoordination:
+    """The coordination (§3.2.1.1) and state evaluation (§3.2.2.8) of ``robots`` brains of
+    ``scenario`` under ``controller.strategy``, one row each."""
+    cfg = scenario.behaviors
+    return SwarmCoordination(
+        robots,
+        scenario.controller.strategy,
+        cfg.disabled,
+        goal_exception=cfg.evaluator1_goal_exception,
+        goal_inhibits_heuristic=cfg.evaluator3_goal_inhibits,
+        goal_clearance=cfg.evaluator1_goal_clearance,
     )
 
 

@@ -1,4 +1,4 @@
-"""Behavior coordination (thesis §3.2.1.1, Figs 9-11; strategies of §5.3).
+"""Behavior coordination (thesis §3.2.1.1, Figs 9-11; strategies of §5.3) of many robots at once.
 
 ``hybrid`` (the thesis's architecture):
 
@@ -19,75 +19,124 @@
 ``subsumption``: evaluators off, one behavior at a time by fixed priority (``PRIORITY``).
 ``motor_schema``: evaluators off, the sum of every active behavior.
 
-In every strategy the state evaluation's bus lines (suppress, inhibit, reset) act first.
-Heuristic wander is run only when it can act and is reset when it starts acting again (it
-"generates a new wander direction at the beginning of the behavior", §3.2.3.4). It is the last
-behavior of every strategy, so a tick is :meth:`Coordinator.begin` (every other unit, and
-whether heuristic wander runs), its response, and :meth:`Coordinator.end`: alone
-(:meth:`Coordinator.step`) or for the whole swarm at once (:mod:`controllers.swarm`). A unit's
-answer may also be given to :meth:`Coordinator.begin` (the swarm answers every robot's
-adaptive wander in one pass, its bus lines applied there).
+In every strategy the state evaluation's bus lines (suppress, inhibit, reset; thesis Fig 12:
+suppress blanks a behavior's input, inhibit blocks its output, reset returns it to its initial
+state) act first. Heuristic wander is run only when it can act and is reset when it starts
+acting again (it "generates a new wander direction at the beginning of the behavior",
+§3.2.3.4). It is the last behavior of every strategy, so a tick is :meth:`SwarmCoordination.
+begin` (every other behavior, and which robots run heuristic wander), its responses (one pass
+over those robots) and :meth:`SwarmCoordination.end`.
+
+Everything here is written for k robots of a swarm of n at once: responses are (6, k) columns
+(:class:`Raw`, one row per behavior of :data:`UNITS` but heuristic wander), the evaluators and
+gates are boolean arrays, the sums add each robot's forces in the order the thesis's layers
+name them (the same IEEE additions as one robot's, so a robot's force does not depend on the
+others in the pass); one robot is k = 1. Each robot's state (Evaluator 2's last winner,
+whether heuristic wander ran, whether it held) is its element of an (n,) array.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
-from controllers.behaviors.base import (
-    NOTHING_PRECOMPUTED,
-    QUIET,
-    ZERO3,
-    BehaviorOutput,
-    BehaviorUnit,
-    Stimulus,
+from controllers.behaviors.base import BehaviorOutput
+from controllers.behaviors.state_evaluation import (
+    ADAPTIVE,
+    COLUMN,
+    COMMUNICATION,
+    HEURISTIC,
+    MONITOR,
+    OBSTACLE,
+    SEPARATION,
+    TARGET,
+    UNITS,
+    Lines,
+    bus_lines,
+    unit_mask,
 )
-from controllers.behaviors.state_evaluation import Buses
 from controllers.fields import vector_length
-
-OBSTACLE, MONITOR, SEPARATION = "obstacle_avoidance", "environment_monitor", "robot_separation"
-COMMUNICATION, TARGET = "communication", "target_reaching"
-ADAPTIVE, HEURISTIC = "adaptive_wander", "heuristic_wander"
+from mjswarm.types import Perception
 
 #: Fixed priority of the pure subsumption strategy, highest first.
 PRIORITY = (OBSTACLE, MONITOR, SEPARATION, COMMUNICATION, TARGET, ADAPTIVE, HEURISTIC)
-assert PRIORITY[-1] == HEURISTIC  # run last: the swarm answers it for all robots at once
-BEHAVIORS = PRIORITY
+assert PRIORITY[-1] == UNITS[-1] == HEURISTIC  # run last: the swarm answers it in one pass
 STRATEGIES = ("hybrid", "subsumption", "motor_schema")
-#: ``activity["evaluator2"]`` for Evaluator 2's winner.
+#: ``activity["evaluator2"]`` for Evaluator 2's winner (also the winner's code in arrays).
+NONE, TARGET_WINS, COMMUNICATION_WINS = 0, 1, 2
 WINNER_CODE = {None: 0.0, TARGET: 1.0, COMMUNICATION: 2.0}
-#: The behaviors the hybrid strategy senses every tick, in this order (heuristic wander is run
-#: only when Evaluator 3 lets it act).
-HYBRID_SENSED = (OBSTACLE, MONITOR, SEPARATION, TARGET, COMMUNICATION, ADAPTIVE)
+EVALUATORS = ("evaluator1", "evaluator2", "evaluator3")
+#: The keys of a tick's activity, in order: every behavior, then the evaluators.
+ACTIVITY = (*UNITS, *EVALUATORS)
+SENSED = UNITS[:-1]  # the behaviors run before heuristic wander, in the columns of Raw
+OTHERS = SENSED[:-1]  # those each brain answers (adaptive wander: the swarm, in one pass)
+O, M, S, T, C, A, H = (COLUMN[n] for n in UNITS)  # noqa: E741 (the column of each behavior)
+_BY_PRIORITY = [COLUMN[n] for n in PRIORITY[:-1]]
 
 
-def sum_forces(forces: Iterable[np.ndarray]) -> np.ndarray:
-    """``f1 + f2 + …`` of (3,) force vectors, added left to right, as a new (3,) array.
+class Raw(NamedTuple):
+    """k robots' ungated responses of the behaviors of :data:`SENSED` (one row per behavior):
+    ``force`` (6, k, 3), ``triggered`` (6, k) bool, ``distance`` (6, k) m (``info["distance"]``:
+    the goal behaviors' distance to their goal) and ``nearest`` (6, k) m (``info["nearest"]``,
+    obstacle avoidance's and environment monitor's nearest point); inf where absent."""
 
-    The sum runs on Python floats: the same IEEE additions in the same order as numpy's
-    ``f1 + f2 + …`` (bit for bit, signed zeros included) without a ufunc call per term.
-    """
-    it = iter(forces)
-    x, y, z = next(it).tolist()
-    for f in it:
-        a, b, c = f.tolist()
-        x += a
-        y += b
-        z += c
-    return np.array((x, y, z))
-
-
-@dataclass(frozen=True)
-class Evaluator1Out:
-    """Evaluator 1: ``active`` when obstacle avoidance or environment monitor is; ``force`` is
-    their summed response (the subsumption layer's output then); ``inhibits_goal`` whether it
-    inhibits target reaching and communication (adaptive wander is inhibited whenever active)."""
-
-    active: bool
     force: np.ndarray
-    inhibits_goal: bool
+    triggered: np.ndarray
+    distance: np.ndarray
+    nearest: np.ndarray
+
+
+def raw_responses(columns: Sequence[Sequence[BehaviorOutput]]) -> Raw:
+    """:class:`Raw` from ``columns[b][j]``: behavior ``SENSED[b]``'s response for robot ``j``."""
+    if len(columns) != len(SENSED):
+        raise ValueError(f"{len(columns)} columns for the {len(SENSED)} behaviors {SENSED}")
+    k = len(columns[0])
+    force = np.array([[o.force for o in col] for col in columns], dtype=float).reshape(6, k, 3)
+    triggered = np.array([[o.triggered for o in col] for col in columns], dtype=bool).reshape(6, k)
+    distance = np.full((6, k), np.inf)
+    nearest = np.full((6, k), np.inf)
+    for b in (T, C):
+        distance[b] = [o.info.get("distance", np.inf) for o in columns[b]]
+    for b in (O, M):
+        nearest[b] = [o.info.get("nearest", np.inf) for o in columns[b]]
+    return Raw(force, triggered, distance, nearest)
+
+
+class Coordination(NamedTuple):
+    """The coordinated tick of k robots: ``force`` (k, 3) the final force; ``active`` (7, k)
+    bool whether each behavior of :data:`UNITS` reached the output bus (fired and not gated);
+    ``forces`` (7, k, 3) what each put on it (zero where gated); ``evaluators`` (3, k) the
+    activity of Evaluators 1-3 (Evaluator 2: its winner's code); ``noisy`` (k,) bool whether
+    the physical situation's ``noise`` (k, 3) was added."""
+
+    force: np.ndarray
+    active: np.ndarray
+    forces: np.ndarray
+    evaluators: np.ndarray
+    noisy: np.ndarray
+    noise: np.ndarray
+
+    def activity(self) -> list[dict[str, float]]:
+        """Each robot's activity: behavior / evaluator name → value (1/0; Evaluator 2 0 none,
+        1 target, 2 communication), in the order of :data:`ACTIVITY` (fresh dicts)."""
+        values = np.concatenate((self.active, self.evaluators)).T.astype(float).tolist()
+        return [dict(zip(ACTIVITY, row, strict=True)) for row in values]
+
+    def behavior_forces(self) -> list[dict[str, np.ndarray]]:
+        """Each robot's active forces: behavior name → (3,), with ``physical_situation`` its
+        noise when added (fresh dicts of read-only rows)."""
+        out = []
+        forces, noise = self.forces, self.noise
+        for j, (row, noisy) in enumerate(
+            zip(self.active.T.tolist(), self.noisy.tolist(), strict=True)
+        ):
+            d = {n: forces[b, j] for b, (n, on) in enumerate(zip(UNITS, row, strict=True)) if on}
+            if noisy:
+                d["physical_situation"] = noise[j]
+            out.append(d)
+        return out
 
 
 def path_clear(
@@ -109,93 +158,84 @@ def path_clear(
     return not bool(((along > 0.0) & (along < length) & (across < half_width)).any())
 
 
-def evaluator1(
-    obstacle: BehaviorOutput,
-    monitor: BehaviorOutput,
-    goal_distance: float | None = None,
-    goal_exception: bool = False,
-    goal_path_clear: bool = False,
-) -> Evaluator1Out:
-    """Cooperative fusion of the two equal-priority top behaviors (§3.2.1.1).
-
-    With ``goal_exception`` a goal ``goal_distance`` m away is not inhibited when nothing lies
-    between the robot and it (a documented choice, thesis-notes): it is nearer than the nearest
-    slope point / banned region (environment monitor's ``info["nearest"]``) and either nearer
-    than the nearest obstacle particle or ``goal_path_clear`` (no particle near the straight
-    path to it, :func:`path_clear`).
-    """
-    active = obstacle.triggered or monitor.triggered
-    if not active:
-        return Evaluator1Out(False, np.zeros(3), False)
-    inhibits = not (
-        goal_exception
-        and goal_distance is not None
-        and goal_spared(obstacle, monitor, goal_distance, lambda: goal_path_clear)
-    )
-    return Evaluator1Out(True, obstacle.force + monitor.force, inhibits)
+def evaluator2(
+    target: np.ndarray,
+    communication: np.ndarray,
+    target_distance: np.ndarray,
+    communication_distance: np.ndarray,
+    previous: np.ndarray,
+) -> np.ndarray:
+    """Evaluator 2 (Fig 11) of k robots: the winner's code (k,) (:data:`NONE`,
+    :data:`TARGET_WINS`, :data:`COMMUNICATION_WINS`) from whether ``target`` reaching and
+    ``communication`` act (k,) bool, their goals' distances (k,) m and each robot's
+    ``previous`` winner. Communication keeps priority if it won at the previous step;
+    otherwise, when both act, the nearer goal wins (ties: target reaching)."""
+    keeps = communication & ((previous == COMMUNICATION_WINS) | ~target)
+    nearer = np.where(communication_distance < target_distance, COMMUNICATION_WINS, TARGET_WINS)
+    both = np.where(communication, nearer, TARGET_WINS)
+    return np.where(keeps, COMMUNICATION_WINS, np.where(target, both, NONE)).astype(np.int8)
 
 
 def goal_spared(
-    obstacle: BehaviorOutput,
-    monitor: BehaviorOutput,
-    goal_distance: float,
-    path_clear: Callable[[], bool],
-) -> bool:
-    """Evaluator 1's goal exception: True when a goal ``goal_distance`` m away is nearer than
-    the nearest slope point / banned region and either nearer than the nearest obstacle
-    particle or ``path_clear()`` (called only when the distances alone do not decide)."""
-    near_obstacle = obstacle.info.get("nearest", np.inf) if obstacle.triggered else np.inf
-    near_monitor = monitor.info.get("nearest", np.inf) if monitor.triggered else np.inf
-    return goal_distance < near_monitor and (goal_distance < near_obstacle or path_clear())
+    goal_distance: np.ndarray,
+    near_obstacle: np.ndarray,
+    near_monitor: np.ndarray,
+    candidates: np.ndarray,
+    path_clear_at: Callable[[int], bool],
+) -> np.ndarray:
+    """Evaluator 1's goal exception of k robots: True where a ``candidates`` robot's goal
+    ``goal_distance`` (k,) m away is nearer than its nearest slope point / banned region
+    (``near_monitor``) and either nearer than its nearest obstacle particle (``near_obstacle``)
+    or ``path_clear_at(j)`` (called only for the robots ``j`` the distances do not decide)."""
+    within = candidates & (goal_distance < near_monitor)
+    nearer = goal_distance < near_obstacle
+    spared = within & nearer
+    for j in np.flatnonzero(within & ~nearer).tolist():
+        spared[j] = path_clear_at(j)
+    return spared
 
 
-def evaluator2(
-    target: BehaviorOutput, communication: BehaviorOutput, previous: str | None
-) -> str | None:
-    """Evaluator 2 (Fig 11): which of ``"communication"`` / ``"target_reaching"`` acts, or None.
-
-    Communication keeps priority if it won at the previous step; otherwise, when both are
-    active, the one with the smaller ``info["distance"]`` (m) wins (ties: target reaching).
-    """
-    if communication.triggered and (previous == COMMUNICATION or not target.triggered):
-        return COMMUNICATION
-    if not target.triggered:
-        return None
-    if not communication.triggered:
-        return TARGET
-    dc = communication.info.get("distance", np.inf)
-    dt = target.info.get("distance", np.inf)
-    return COMMUNICATION if dc < dt else TARGET
+def evaluator3(adaptive_active: np.ndarray, goal_active: np.ndarray) -> np.ndarray:
+    """Evaluator 3 of k robots (k,) bool: heuristic wander may act where adaptive wander is not
+    active (no wander point, or inhibited) and no level-2 goal is being pursued (§3.2.1.1)."""
+    return ~adaptive_active & ~goal_active
 
 
-def evaluator3(adaptive_active: bool, goal_active: bool) -> bool:
-    """Evaluator 3: True when heuristic wander may act — adaptive wander is not active (no
-    wander point, or inhibited) and no level-2 goal is being pursued (§3.2.1.1)."""
-    return not adaptive_active and not goal_active
+class CoordinationRow(NamedTuple):
+    """One robot's row ``robot`` of a :class:`SwarmCoordination` ``swarm``."""
+
+    swarm: SwarmCoordination
+    robot: int
 
 
-@dataclass(frozen=True)
-class CoordinationResult:
-    """Final ``force`` (3,), each active behavior's force by name, and the activity of the
-    behaviors and evaluators (name → 0/1, ``evaluator2``: 0 none, 1 target, 2 communication)."""
+class _Pass(NamedTuple):
+    """:meth:`SwarmCoordination.begin`'s partial tick for :meth:`SwarmCoordination.end`."""
 
-    force: np.ndarray
-    behavior_forces: dict[str, np.ndarray] = field(default_factory=dict)
-    activity: dict[str, float] = field(default_factory=dict)
+    passes: np.ndarray  # (6, k) bool: the behavior's output port is open
+    raw: Raw
+    layer: np.ndarray | None  # (k, 3): the sum so far (hybrid, motor schema)
+    separation: np.ndarray | None  # (k, 3): robot separation's gated force (hybrid)
+    e1: np.ndarray  # (k,) bool
+    winner: np.ndarray  # (k,) int8
+    chosen: np.ndarray | None  # (k,) int: subsumption's behavior column, -1 none
 
 
-class Coordinator:
-    """Runs the behavior units of one robot under a coordination ``strategy``.
+class SwarmCoordination:
+    """The coordination of ``robots`` robots under one ``strategy`` (see the module docstring).
 
-    ``goal_exception`` and ``goal_clearance`` (m, half-width of the path checked by
-    :func:`path_clear`; 0 turns the path check off) shape Evaluator 1's goal exception;
-    ``goal_inhibits_heuristic`` is Evaluator 3's goal rule.
+    ``disabled``: the behaviors the scenario disables (always inhibited); ``goal_exception``
+    and ``goal_clearance`` (m, half-width of the path checked by :func:`path_clear`; 0 turns
+    the path check off) shape Evaluator 1's goal exception; ``goal_inhibits_heuristic`` is
+    Evaluator 3's goal rule. Per robot: ``previous_winner`` (n,) Evaluator 2's last winner,
+    ``heuristic_was_on`` (n,) whether heuristic wander ran the tick before, ``was_holding``
+    (n,) whether the robot held at its task.
     """
 
     def __init__(
         self,
-        units: Mapping[str, BehaviorUnit],
+        robots: int,
         strategy: str = "hybrid",
+        disabled: Iterable[str] = (),
         *,
         goal_exception: bool = True,
         goal_inhibits_heuristic: bool = True,
@@ -203,184 +243,147 @@ class Coordinator:
     ) -> None:
         if strategy not in STRATEGIES:
             raise ValueError(f"unknown strategy {strategy!r}; expected one of {STRATEGIES}")
-        missing = set(BEHAVIORS) - set(units)
-        if missing:
-            raise ValueError(f"missing behavior units: {sorted(missing)}")
-        self.units = dict(units)
+        unknown = set(disabled) - set(UNITS)
+        if unknown:
+            raise ValueError(f"unknown behaviors {sorted(unknown)}; expected some of {UNITS}")
+        self.robots = n = int(robots)
         self.strategy = strategy
-        self.previous_winner: str | None = None
-        self.heuristic_was_on = False
+        self.disabled = unit_mask(disabled)
         self.goal_exception = goal_exception
         self.goal_inhibits_heuristic = goal_inhibits_heuristic
         self.goal_clearance = goal_clearance
-        self._pending: object = None  # begin's partial result for end
-        self._given: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED  # begin's given answers
+        self.previous_winner = np.zeros(n, dtype=np.int8)
+        self.heuristic_was_on = np.zeros(n, dtype=bool)
+        self.was_holding = np.zeros(n, dtype=bool)
+        self._pending: _Pass | None = None
 
-    def _sense(self, names: Iterable[str], stimulus: Stimulus, buses: Buses) -> None:
-        """Run the input side of the units ``names``, in order, with their bus lines; a unit
-        whose answer was given to :meth:`begin` receives it instead."""
-        units, suppress, reset, given = self.units, buses.suppress, buses.reset, self._given
-        for name in names:
-            out = given.get(name)
-            if out is None:
-                units[name].sense(stimulus, suppress=name in suppress, reset=name in reset)
-            else:
-                units[name].receive(out, suppressed=name in suppress)
+    def row(self, robot: int) -> CoordinationRow:
+        """Robot ``robot``'s row."""
+        if not 0 <= robot < self.robots:
+            raise ValueError(f"robot {robot} not in 0..{self.robots - 1}")
+        return CoordinationRow(self, robot)
 
-    def _heuristic_request(self, on: bool, buses: Buses) -> bool | None:
-        """Whether heuristic wander runs this tick (``on``: Evaluator 3 or the strategy lets it;
-        its bus lines may still stop it): None when it does not (its unit idles), else whether
-        it starts afresh (its reset line, or it did not run the tick before)."""
-        on = on and HEURISTIC not in buses.inhibit and HEURISTIC not in buses.suppress
-        if not on:
-            self.units[HEURISTIC].idle()
-            self.heuristic_was_on = False
-            return None
-        fresh = HEURISTIC in buses.reset or not self.heuristic_was_on
-        self.heuristic_was_on = True
-        return fresh
-
-    def step(
-        self, stimulus: Stimulus, buses: Buses, noise: np.ndarray | None = None
-    ) -> CoordinationResult:
-        """Coordinate one tick (:meth:`begin`, heuristic wander run here, :meth:`end`);
-        ``noise`` (3,) is added to the final response."""
-        return self.end(self.wander(stimulus, self.begin(stimulus, buses)), noise)
-
-    def wander(self, stimulus: Stimulus, request: bool | None) -> BehaviorOutput | None:
-        """Heuristic wander's response for :meth:`begin`'s ``request`` (reset first when it is
-        True), run by its unit's behavior alone; None when it does not run."""
-        if request is None:
-            return None
-        behavior = self.units[HEURISTIC].behavior
-        if request:
-            behavior.reset()
-        return behavior.respond(stimulus)
+    def lines(
+        self, rows: np.ndarray, hold: np.ndarray, stuck: np.ndarray, onset: np.ndarray
+    ) -> Lines:
+        """The state evaluation of robots ``rows`` (k,): their bus lines this tick from
+        whether each holds (k,) bool and its physical situation (``stuck`` codes, ``onset``)."""
+        lines = bus_lines(hold, stuck, onset, self.was_holding[rows], self.disabled)
+        self.was_holding[rows] = hold
+        return lines
 
     def begin(
         self,
-        stimulus: Stimulus,
-        buses: Buses,
-        given: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
-    ) -> bool | None:
-        """Coordinate the tick up to heuristic wander, the strategy's last behavior: every
-        other unit runs, or receives its answer from ``given`` (by name: run elsewhere, its
-        reset line already acted on, QUIET when suppressed); returns whether heuristic wander
-        runs (see :meth:`_heuristic_request`). Its response goes to :meth:`end`."""
-        self._given = given
+        rows: np.ndarray,
+        lines: Lines,
+        raw: Raw,
+        perceptions: Sequence[Perception] = (),
+        goals: Sequence[tuple[np.ndarray | None, np.ndarray | None]] = (),
+    ) -> np.ndarray:
+        """Coordinate the tick of robots ``rows`` (k,) up to heuristic wander, from their
+        ``lines`` and their responses ``raw`` (computed under those lines: suppressed ones
+        blank, reset ones reset first). Each robot's perception (position, obstacle points)
+        and ``goals`` (target, communication: (3,) m or None) serve Evaluator 1's path check
+        (read only where it runs: ``goal_clearance`` > 0). Returns (k,) int8 whether heuristic
+        wander runs: -1 no, 0 yes, 1 yes and afresh (reset first). Its responses go to
+        :meth:`end`."""
+        inh = lines.inhibit.T  # (7, k)
+        passes = ~inh[:H]
+        trig = raw.triggered
+        k = len(rows)
+        e1 = np.zeros(k, dtype=bool)
+        winner = np.zeros(k, dtype=np.int8)
+        layer = separation = chosen = None
         if self.strategy == "hybrid":
-            self._pending, on = self._hybrid(stimulus, buses)
+            tr, cm = trig[T] & passes[T], trig[C] & passes[C]
+            winner = evaluator2(
+                tr, cm, raw.distance[T], raw.distance[C], self.previous_winner[rows]
+            )
+            self.previous_winner[rows] = winner
+            o, m = trig[O] & passes[O], trig[M] & passes[M]
+            e1 = o | m
+            has_goal = winner != NONE
+            goal_distance = np.where(winner == TARGET_WINS, raw.distance[T], raw.distance[C])
+
+            def clear(j: int) -> bool:
+                goal = goals[j][0 if winner[j] == TARGET_WINS else 1]
+                p = perceptions[j]
+                return (
+                    self.goal_clearance > 0
+                    and goal is not None
+                    and path_clear(p.position, goal, p.obstacle_points, self.goal_clearance)
+                )
+
+            spared = goal_spared(
+                goal_distance,
+                np.where(o, raw.nearest[O], np.inf),
+                np.where(m, raw.nearest[M], np.inf),
+                e1 & has_goal & self.goal_exception,
+                clear,
+            )
+            inhibits_goal = e1 & ~spared
+            goal_active = has_goal & ~inhibits_goal
+            passes[T] = (winner == TARGET_WINS) & ~inhibits_goal
+            passes[C] = (winner == COMMUNICATION_WINS) & ~inhibits_goal
+            passes[A] &= ~e1 & ~goal_active
+            gated = np.where(passes[:, :, None], raw.force, 0.0)
+            layer = np.where(e1[:, None], gated[O] + gated[M], 0.0)
+            win = np.where((winner == TARGET_WINS)[:, None], gated[T], gated[C])
+            layer = np.where(goal_active[:, None], layer + win, layer)
+            layer = layer + gated[A]
+            separation = gated[S]
+            on = evaluator3(trig[A] & passes[A], goal_active & self.goal_inhibits_heuristic)
         elif self.strategy == "subsumption":
-            self._pending, on = self._subsumption(stimulus, buses)
+            acting = (trig & passes)[_BY_PRIORITY]
+            seen = np.logical_or.accumulate(acting, axis=0)
+            before = np.zeros_like(seen)
+            before[1:] = seen[:-1]
+            passes[_BY_PRIORITY] &= ~before
+            first = np.argmax(acting, axis=0)
+            chosen = np.where(seen[-1], np.array(_BY_PRIORITY)[first], -1)
+            on = ~seen[-1]
         else:
-            self._pending, on = self._motor_schema(stimulus, buses)
-        return self._heuristic_request(on, buses)
+            gated = np.where(passes[:, :, None], raw.force, 0.0)
+            layer = np.zeros((k, 3))
+            for b in _BY_PRIORITY:
+                layer = layer + gated[b]
+            on = np.ones(k, dtype=bool)
+        self._pending = _Pass(passes, raw, layer, separation, e1, winner, chosen)
+        on &= ~inh[H] & ~lines.suppress[:, H]
+        fresh = lines.reset[:, H] | ~self.heuristic_was_on[rows]
+        self.heuristic_was_on[rows] = on
+        return np.where(on, fresh.astype(np.int8), np.int8(-1))
 
     def end(
-        self, wander: BehaviorOutput | None, noise: np.ndarray | None = None
-    ) -> CoordinationResult:
-        """Finish the tick :meth:`begin` started with heuristic wander's response ``wander``
-        (None when it did not run); ``noise`` (3,) is added to the final response."""
-        unit = self.units[HEURISTIC]
-        hw = QUIET
-        if wander is not None:
-            unit.receive(wander)
-            hw = unit.emit()
-        e1 = e2 = e3 = 0.0
+        self, heuristic: Sequence[BehaviorOutput | None], noise: np.ndarray | None = None
+    ) -> Coordination:
+        """Finish the tick :meth:`begin` started with heuristic wander's responses (one per
+        robot, None where it did not run); ``noise`` (k, 3) is added to the final forces."""
+        p = self._pending
+        self._pending = None
+        k = len(heuristic)
+        hw_force = np.zeros((k, 3))
+        hw_on = np.zeros(k, dtype=bool)
+        for j, out in enumerate(heuristic):
+            if out is not None:
+                hw_force[j] = out.force
+                hw_on[j] = out.triggered
+        gated = np.zeros((7, k, 3))
+        gated[:H] = np.where(p.passes[:, :, None], p.raw.force, 0.0)
+        gated[H] = hw_force
+        active = np.empty((7, k), dtype=bool)
+        active[:H] = p.raw.triggered & p.passes
+        active[H] = hw_on
+        evaluators = np.zeros((3, k))
         if self.strategy == "hybrid":
-            layer, separation, e1_active, winner = self._pending
-            force = sum_forces((*layer, separation, hw.force))
-            e1, e2, e3 = float(e1_active), WINNER_CODE[winner], float(hw.triggered)
+            force = p.layer + p.separation + hw_force
+            evaluators[0], evaluators[1], evaluators[2] = p.e1, p.winner, hw_on
         elif self.strategy == "subsumption":
-            chosen = self._pending
-            if chosen is None and hw.triggered:
-                chosen = HEURISTIC
-            force = self.units[chosen].out.force if chosen else np.zeros(3)
+            chosen = np.where((p.chosen < 0) & hw_on, H, p.chosen)
+            force = np.where((chosen >= 0)[:, None], gated[chosen, np.arange(k)], 0.0)
         else:
-            force = sum_forces((*self._pending, hw.force))
-        forces: dict[str, np.ndarray] = {}
-        activity: dict[str, float] = {}
-        for n, u in self.units.items():  # one pass: active forces and every unit's activity
-            out = u.out
-            if out.triggered:
-                activity[n] = 1.0
-                forces[n] = out.force
-            else:
-                activity[n] = 0.0
-        activity["evaluator1"] = e1
-        activity["evaluator2"] = e2
-        activity["evaluator3"] = e3
-        if noise is not None:
-            noise = np.asarray(noise, dtype=float)
-            if any(noise.tolist()):  # noise.any() of the (3,) vector, without a reduction
-                force = force + noise
-                forces["physical_situation"] = noise
-        return CoordinationResult(np.asarray(force, dtype=float), forces, activity)
-
-    def _hybrid(self, stimulus: Stimulus, buses: Buses) -> tuple[tuple, bool]:
-        """The hybrid coordination up to heuristic wander: (the subsumption layer's forces,
-        robot separation's force, Evaluator 1's activity, Evaluator 2's winner) and whether
-        Evaluator 3 lets heuristic wander act."""
-        u, inh = self.units, buses.inhibit
-        self._sense(HYBRID_SENSED, stimulus, buses)
-        # level 2 decision first (Evaluator 2 over what the state evaluation lets through)
-        tr = QUIET if TARGET in inh else u[TARGET].raw
-        cm = QUIET if COMMUNICATION in inh else u[COMMUNICATION].raw
-        winner = evaluator2(tr, cm, self.previous_winner)
-        self.previous_winner = winner
-        goal_distance = None if winner is None else u[winner].raw.info.get("distance")
-        # level 1: Evaluator 1 (as :func:`evaluator1`; its force is summed below)
-        obstacle = u[OBSTACLE].emit(inhibit=OBSTACLE in inh)
-        monitor = u[MONITOR].emit(inhibit=MONITOR in inh)
-        e1_active = obstacle.triggered or monitor.triggered
-        inhibits_goal = e1_active and not (
-            self.goal_exception
-            and goal_distance is not None
-            and goal_spared(
-                obstacle, monitor, goal_distance, lambda: self._goal_path_clear(stimulus, winner)
-            )
-        )
-        u[TARGET].emit(inhibit=winner != TARGET or inhibits_goal)
-        u[COMMUNICATION].emit(inhibit=winner != COMMUNICATION or inhibits_goal)
-        goal_active = winner is not None and not inhibits_goal
-        # level 3: adaptive wander, subsumed by both levels above
-        adaptive = u[ADAPTIVE].emit(inhibit=ADAPTIVE in inh or e1_active or goal_active)
-        layer = [obstacle.force, monitor.force] if e1_active else [ZERO3]
-        if goal_active:
-            layer.append(u[winner].out.force)
-        layer.append(adaptive.force)
-        # motor-schema layer: robot separation + heuristic wander through Evaluator 3
-        sep = u[SEPARATION].emit(inhibit=SEPARATION in inh)
-        hw_on = evaluator3(adaptive.triggered, goal_active and self.goal_inhibits_heuristic)
-        return (layer, sep.force, e1_active, winner), hw_on
-
-    def _goal_path_clear(self, stimulus: Stimulus, winner: str | None) -> bool:
-        """:func:`path_clear` to the goal of Evaluator 2's ``winner`` (False when the check is
-        off, ``goal_clearance`` 0, or there is no goal)."""
-        goal = stimulus.target_goal if winner == TARGET else stimulus.communication_goal
-        p = stimulus.perception
-        return (
-            self.goal_clearance > 0
-            and goal is not None
-            and path_clear(p.position, goal, p.obstacle_points, self.goal_clearance)
-        )
-
-    def _subsumption(self, stimulus: Stimulus, buses: Buses) -> tuple[str | None, bool]:
-        """Up to heuristic wander (the lowest priority): the behavior chosen so far, and
-        whether heuristic wander may act (none was)."""
-        chosen: str | None = None
-        units, inh = self.units, buses.inhibit
-        for name in PRIORITY[:-1]:  # lower priorities still run (their state advances)
-            self._sense((name,), stimulus, buses)
-            out = units[name].emit(inhibit=name in inh or chosen is not None)
-            if chosen is None and out.triggered:
-                chosen = name
-        return chosen, chosen is None
-
-    def _motor_schema(self, stimulus: Stimulus, buses: Buses) -> tuple[list, bool]:
-        """Up to heuristic wander (the last term): the forces so far; it may always act."""
-        forces = [ZERO3]
-        for name in PRIORITY[:-1]:
-            self._sense((name,), stimulus, buses)
-            forces.append(self.units[name].emit(inhibit=name in buses.inhibit).force)
-        return forces, True
+            force = p.layer + hw_force
+        noise = np.zeros((k, 3)) if noise is None else np.asarray(noise, dtype=float)
+        noisy = noise.any(axis=1)
+        force = np.where(noisy[:, None], force + noise, force)
+        return Coordination(force, active, gated, evaluators, noisy, noise)

@@ -26,6 +26,7 @@ import numpy as np
 from controllers.brain import Brain
 from controllers.brain_states import (
     swarm_adaptive_wander,
+    swarm_coordination,
     swarm_heuristic_wander,
     swarm_maps,
     swarm_situation,
@@ -120,6 +121,7 @@ def behavior(setup: SwarmSetup) -> ControlledSwarm:
     situation = swarm_situation(setup.scenario, setup.drive, setup.n)  # (§3.2.2.9)
     wander = swarm_heuristic_wander(setup.scenario, setup.n)  # (§3.2.3.4)
     adaptive = swarm_adaptive_wander(setup.scenario, map_rows)  # (§3.2.3.5.2)
+    coordination = swarm_coordination(setup.scenario, setup.n)  # (§3.2.1.1, §3.2.2.8)
     brains: list[Controller] = [
         Brain(
             i,
@@ -131,6 +133,7 @@ def behavior(setup: SwarmSetup) -> ControlledSwarm:
             situation=situation.row(i),
             heuristic_wander=wander.row(i),
             adaptive_wander=adaptive.row(i),
+            coordination=coordination.row(i),
         )
         for i in range(setup.n)
     ]

@@ -12,30 +12,30 @@ over the swarm:
   :class:`controllers.behaviors.physical_situation.SwarmSituation` (position windows as
   (n, capacity) rings, escape timers and the goal watch as (n,) arrays), advanced once per
   tick for all its robots after every brain has planned (:meth:`Brain.plan`: it needs the
-  planner's goal and hold) and before any coordinates (:meth:`Brain.coordinate` reads its
-  row's verdict); each robot's noise comes from its own generator, as alone;
-- adaptive wander (§3.2.3.5.2): the brains' adaptive wanders are rows of one
+  planner's goal and hold) and before any coordinates (the coordination reads its rows'
+  verdicts); each robot's noise comes from its own generator, as alone;
+- the coordination (§3.2.1.1) with the state evaluation (§3.2.2.8) and the wanders: the
+  brains' coordinations are rows of one :class:`controllers.coordination.SwarmCoordination`
+  (each robot's state as (n,) arrays), their adaptive wanders (§3.2.3.5.2) rows of one
   :class:`controllers.behaviors.adaptive_wander.SwarmAdaptiveWander` (wander points, their
-  times and t_est as (n, 2) / (n,) arrays; row r searches robot r's maps). Each brain
-  evaluates its state (:meth:`Brain.evaluate`: the situation's verdict and the bus lines,
-  whether adaptive wander runs and whether afresh), the swarm resets and answers those rows in
-  one pass (a row that searches draws from its robot's own generator), and each brain
-  coordinates with its row's answer (:meth:`Brain.begin_coordination`);
-- heuristic wander (§3.2.3.4): the brains' wanders are rows of one
+  times and t_est as (n, 2) / (n,) arrays; row r searches robot r's maps), their heuristic
+  wanders (§3.2.3.4) rows of one
   :class:`controllers.behaviors.heuristic_wander.SwarmHeuristicWander` (held directions, draw
-  times and pulls as (n, 3) / (n,) arrays). It is the last behavior of every coordination
-  strategy and runs only when a robot's coordination lets it, so each brain coordinates up to
-  it (:meth:`Brain.begin_coordination`: whether it runs, and whether afresh), the swarm resets
-  and answers those rows in one pass, and each brain finishes its force with its row's
-  answer (:meth:`Brain.end_coordination`);
+  times and pulls as (n, 3) / (n,) arrays). For the brains that share all of these and their
+  situation, :func:`controllers.coordination_pass.coordinate` raises every robot's bus lines
+  at once, resets and answers the adaptive-wander rows in one pass (a row that searches draws
+  from its robot's own generator), has each brain answer its other behaviors under the lines
+  (:meth:`Brain.respond`), runs the evaluators and gates as arrays up to heuristic wander
+  (the last behavior of every strategy, run only where a robot's coordination lets it),
+  answers those wander rows in one pass and adds every robot's forces;
 - the behaviors whose response is a function of the tick's perception alone
   (:class:`~controllers.behaviors.base.PerceptionBehavior`: obstacle avoidance, robot
   separation) answer for all robots together (``respond_all``), and each brain finds its
   robot's answer in ``Stimulus.precomputed``;
-- the low-level controller: each brain coordinates its force (:meth:`Brain.coordinate`), the
-  wheel commands of all of them come from :func:`controllers.lowlevel.wheel_commands`, and
+- the low-level controller: the wheel commands of every coordinated force come from
+  :func:`controllers.lowlevel.wheel_commands`, and
   each brain finishes its output (:meth:`Brain.finish`). Brains do not share state (each
-  reads only its own rows of the maps and the situation, and draws from its own
+  reads only its own rows of the swarm's states, and draws from its own
   generators), so planning all of them before coordinating any, and coordinating all before
   finishing any, changes nothing but the order of the work.
 
@@ -52,11 +52,17 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.behaviors.adaptive_wander import SwarmAdaptiveWander
-from controllers.behaviors.base import QUIET, BehaviorOutput, PerceptionBehavior
-from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
+from controllers.behaviors.base import BehaviorOutput, PerceptionBehavior
 from controllers.behaviors.physical_situation import SwarmSituation
 from controllers.brain import HALT, Brain
+from controllers.coordination_pass import (
+    SHARED,
+    Coordinated,
+    Rows,
+    coordinate,
+    rows_of,
+    shared_states,
+)
 from controllers.lowlevel import wheel_commands
 from controllers.maps import SwarmMaps
 from mjswarm.types import ControlOutput, DiffDriveParams, Perception, WheelCommand
@@ -73,8 +79,8 @@ class Swarm:
         self._drives: list[tuple[DiffDriveParams, list[int]]] = []
         self._maps: list[tuple[SwarmMaps, list[int], np.ndarray]] = []
         self._situations: list[tuple[SwarmSituation, list[int], np.ndarray]] = []
-        self._wanders: list[tuple[SwarmHeuristicWander, list[int], np.ndarray]] = []
-        self._adaptive: list[tuple[SwarmAdaptiveWander, list[int], np.ndarray]] = []
+        # brains sharing their coordination, situation and wanders, and their rows there
+        self._passes: list[tuple[list[int], Rows]] = []
         self._brains: list[int] = []
 
     def _plan(self, controllers: Sequence) -> None:
@@ -82,8 +88,7 @@ class Swarm:
         drives: dict[DiffDriveParams, list[int]] = {}
         maps: dict[int, tuple[SwarmMaps, list[tuple[int, int]]]] = {}
         situations: dict[int, tuple[SwarmSituation, list[tuple[int, int]]]] = {}
-        wanders: dict[int, tuple[SwarmHeuristicWander, list[tuple[int, int]]]] = {}
-        adaptive: dict[int, tuple[SwarmAdaptiveWander, list[tuple[int, int]]]] = {}
+        passes: dict[tuple[int, ...], list[int]] = {}
         self._brains = []
         for i, c in enumerate(controllers):
             if isinstance(c, Brain):
@@ -95,16 +100,19 @@ class Swarm:
                 maps.setdefault(id(swarm_maps), (swarm_maps, []))[1].append((c.maps.robot, i))
                 sit = c.situation.swarm
                 situations.setdefault(id(sit), (sit, []))[1].append((c.situation.robot, i))
-                hw = c.heuristic_wander
-                wanders.setdefault(id(hw.swarm), (hw.swarm, []))[1].append((hw.robot, i))
-                aw = c.adaptive_wander
-                adaptive.setdefault(id(aw.swarm), (aw.swarm, []))[1].append((aw.robot, i))
+                shared = tuple(map(id, shared_states(c)))
+                passes.setdefault(shared, []).append(i)
         self._groups = list(groups.values())
         self._drives = list(drives.items())
         self._maps = _by_row(maps.values(), "maps")
         self._situations = _by_row(situations.values(), "physical situation")
-        self._wanders = _by_row(wanders.values(), "heuristic wander")
-        self._adaptive = _by_row(adaptive.values(), "adaptive wander")
+        self._passes = []
+        for members in passes.values():
+            rows = rows_of([controllers[i] for i in members])
+            for what, r in zip(SHARED, rows[1::2], strict=True):
+                if len(set(r.tolist())) != len(r):
+                    raise ValueError(f"two brains share a row of the swarm's {what}")
+            self._passes.append((members, rows))
         self._controllers = tuple(controllers)
 
     def step(
@@ -136,32 +144,24 @@ class Swarm:
             answers = behavior.respond_all([perceptions[i] for i in members])
             for i, out in zip(members, answers, strict=True):
                 precomputed[i][name] = out
-        requests: list = [None] * len(controllers)
-        for i in self._brains:
-            requests[i] = controllers[i].evaluate(planned[i], perceptions[i], precomputed[i])
-        adaptive: list[BehaviorOutput] = [QUIET] * len(controllers)
-        for aw, members, rows in self._adaptive:
-            run, who = _requested(aw, members, rows, requests)
-            if who:
-                speeds = [controllers[i].mean_speed for i in who]
-                answers = aw.respond(run, [perceptions[i] for i in who], speeds)
-                for i, out in zip(who, answers, strict=True):
-                    adaptive[i] = out
-        for i in self._brains:
-            requests[i] = controllers[i].begin_coordination(adaptive[i])
-        wanders: list = [None] * len(controllers)
-        for hw, members, rows in self._wanders:
-            run, who = _requested(hw, members, rows, requests)
-            if who:
-                answers = hw.respond(run, [perceptions[i] for i in who])
-                for i, out in zip(who, answers, strict=True):
-                    wanders[i] = out
+        ticks: list[Coordinated | None] = [None] * len(controllers)
+        for members, rows in self._passes:
+            coordinated = coordinate(
+                [controllers[i] for i in members],
+                [planned[i] for i in members],
+                [perceptions[i] for i in members],
+                [precomputed[i] for i in members],
+                rows,
+            )
+            for i, tick in zip(members, coordinated, strict=True):
+                ticks[i] = tick
         outputs: list = [None] * len(controllers)
         for drive, members in self._drives:
-            ticks = [controllers[i].end_coordination(planned[i], wanders[i]) for i in members]
-            wheels = _wheels(drive, ticks, [perceptions[i] for i in members])
-            for i, tick, w in zip(members, ticks, wheels, strict=True):
-                outputs[i] = controllers[i].finish(tick, perceptions[i], w)
+            holds = [planned[i].hold for i in members]
+            forces = [ticks[i].force for i in members]
+            wheels = _wheels(drive, holds, forces, [perceptions[i] for i in members])
+            for i, w in zip(members, wheels, strict=True):
+                outputs[i] = controllers[i].finish(planned[i], ticks[i], perceptions[i], w)
         for i, (c, p, inbox) in enumerate(zip(controllers, perceptions, inboxes, strict=True)):
             if outputs[i] is None:
                 outputs[i] = c.step(p, inbox)
@@ -181,32 +181,19 @@ def _by_row(shared, what: str) -> list[tuple]:
     return out
 
 
-def _requested(
-    wander: SwarmAdaptiveWander | SwarmHeuristicWander,
-    members: list[int],
-    rows: np.ndarray,
-    requests: Sequence[bool | None],
-) -> tuple[np.ndarray, list[int]]:
-    """The rows of ``wander`` that run this tick (their controllers' ``requests`` are not
-    None), those whose request is True reset first: the rows (k,) and their controllers'
-    indices."""
-    on = [j for j, i in enumerate(members) if requests[i] is not None]
-    run = rows[on]
-    if on:
-        wander.reset(run[np.array([requests[members[j]] for j in on], dtype=bool)])
-    return run, [members[j] for j in on]
-
-
 def _wheels(
-    drive: DiffDriveParams, ticks: list, perceptions: list[Perception]
+    drive: DiffDriveParams,
+    holds: list[bool],
+    forces: list[np.ndarray],
+    perceptions: list[Perception],
 ) -> list[WheelCommand]:
-    """The wheel commands of coordinated brains: their forces through the low-level controller
-    in one pass; a robot holding at its task stops."""
-    moving = [i for i, t in enumerate(ticks) if not t.hold]
-    wheels = [HALT] * len(ticks)
+    """The wheel commands of coordinated brains: their forces (3,) through the low-level
+    controller in one pass; a robot holding at its task stops."""
+    moving = [i for i, hold in enumerate(holds) if not hold]
+    wheels = [HALT] * len(holds)
     if moving:
         commands = wheel_commands(
-            [ticks[i].result.force for i in moving], [perceptions[i] for i in moving], drive
+            [forces[i] for i in moving], [perceptions[i] for i in moving], drive
         )
         for i, w in zip(moving, commands, strict=True):
             wheels[i] = w

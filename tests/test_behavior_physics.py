@@ -23,7 +23,7 @@ import pytest
 
 from controllers.behaviors.base import Stimulus
 from controllers.behaviors.physical_situation import GOAL_MINIMUM, SwarmSituation
-from controllers.behaviors.state_evaluation import StateEvaluation
+from controllers.behaviors.state_evaluation import bus_lines, unit_mask
 from controllers.brain import Brain
 from controllers.coverage import CoverageMeter
 from controllers.lowlevel import DiffDriveParams
@@ -195,8 +195,15 @@ def test_goal_minimum_fires_when_the_goal_gets_no_nearer_and_lets_the_robot_wand
     assert onsets and all(s.stuck == GOAL_MINIMUM for s in circling[onsets[0] : onsets[0] + 200])
     assert 100 <= onsets[0] <= 170  # 10 s after the last 1 m improvement (best ≈ 18 m at t ≈ 0)
     assert np.all(np.abs(circling[onsets[0]].noise) <= 10.0)
-    buses = StateEvaluation().evaluate(False, circling[onsets[0]])
-    assert buses.inhibit == {"target_reaching", "communication"}  # adaptive wander may act
+    onset = circling[onsets[0]]
+    lines = bus_lines(
+        np.array([False]),
+        np.array([onset.stuck]),
+        np.array([True]),
+        np.array([False]),
+        unit_mask(()),
+    )
+    assert lines.names("inhibit") == {"target_reaching", "communication"}  # adaptive may act
     approaching = SwarmSituation(
         1,
         5.0,
@@ -455,7 +462,7 @@ def test_wall_repulsion_does_not_grow_with_the_obstacle_sensor_ray_count():
         )
         sim = Simulation(sc)
         perception = sim.detect(sim.backend.state())[0]
-        avoid = sim.controllers[0].units["obstacle_avoidance"].behavior
+        avoid = sim.controllers[0].behaviors["obstacle_avoidance"]
         out = avoid.respond(Stimulus(perception))
         force = out.force
         assert force[1] > 0 and abs(force[0]) < 0.05 * force[1]  # straight away from the wall

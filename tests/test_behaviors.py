@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.behaviors.base import BehaviorUnit, Stimulus
+from controllers.behaviors.base import Stimulus
 from controllers.behaviors.environment_monitor import EnvironmentMonitor
 from controllers.behaviors.heuristic_wander import heuristic_wander, quantised_angle, rotate_about
 from controllers.behaviors.obstacle_avoidance import (
@@ -24,7 +24,14 @@ from controllers.behaviors.physical_situation import (
     SwarmSituation,
 )
 from controllers.behaviors.robot_separation import RobotSeparation
-from controllers.behaviors.state_evaluation import StateEvaluation
+from controllers.behaviors.state_evaluation import (
+    ADAPTIVE,
+    COMMUNICATION,
+    HEURISTIC,
+    TARGET,
+    bus_lines,
+    unit_mask,
+)
 from controllers.behaviors.target_reaching import TargetReaching, nearest_target
 from controllers.fields import force_magnitude, table1
 from mjswarm.scenario import BannedRegion
@@ -271,35 +278,27 @@ def test_wheels_turning_without_motion_is_physical_stuck_and_moving_robot_is_not
     assert all(x.stuck == NOT_STUCK for x in s3)
 
 
-def test_state_evaluation_raises_the_bus_lines():
-    se = StateEvaluation(disabled=("adaptive_wander",))
+def test_state_evaluation_raises_the_bus_lines_from_the_physical_situation():
+    def lines(hold, verdict, was_holding=False):
+        return bus_lines(
+            np.array([hold]),
+            np.array([verdict.stuck]),
+            np.array([verdict.onset]),
+            np.array([was_holding]),
+            unit_mask([ADAPTIVE]),
+        )
+
     free = _situation().update(perception(), exempt=False)
-    b = se.evaluate(hold=True, situation=free)
-    assert {"target_reaching", "communication", "heuristic_wander"} <= b.suppress
-    assert b.inhibit == {"adaptive_wander"}
-    released = se.evaluate(hold=False, situation=free)
-    assert released.reset == {"adaptive_wander", "heuristic_wander"} and not released.suppress
+    b = lines(True, free)
+    assert {TARGET, COMMUNICATION, HEURISTIC} <= b.names("suppress")
+    assert b.names("inhibit") == {ADAPTIVE}
+    released = lines(False, free, was_holding=True)
+    assert released.names("reset") == {ADAPTIVE, HEURISTIC} and not released.names("suppress")
     ps = _situation(window=0.2)
     stuck = [ps.update(perception(t=0.1 * k), exempt=False) for k in range(3)][-1]
-    b2 = se.evaluate(hold=False, situation=stuck)
-    assert {"target_reaching", "communication", "adaptive_wander"} <= b2.inhibit
-    assert "heuristic_wander" in b2.reset
-
-
-def test_behavior_unit_lines_suppress_input_inhibit_output_and_reset_state():
-    unit = BehaviorUnit(
-        heuristic_wander(T1["heuristic_wander"], np.random.default_rng(0), 1.0, 0.1, 100.0)
-    )
-    unit.sense(Stimulus(perception(t=0.0)))
-    assert unit.emit().triggered and unit.active
-    first = unit.behavior.direction.copy()
-    unit.sense(Stimulus(perception(t=1.0)))
-    assert not unit.emit(inhibit=True).triggered and not unit.active
-    np.testing.assert_allclose(unit.raw.force, 40.0 * first)  # it ran; only its output was blocked
-    unit.sense(Stimulus(perception(t=2.0)), suppress=True)
-    assert not unit.raw.triggered and unit.suppressed
-    unit.sense(Stimulus(perception(heading_deg=180.0, t=3.0)), reset=True)
-    assert unit.behavior.direction[0] < 0  # re-drawn from the new heading
+    b2 = lines(False, stuck)
+    assert {TARGET, COMMUNICATION, ADAPTIVE} <= b2.names("inhibit")
+    assert HEURISTIC in b2.names("reset")
 
 
 # --- field kernels inside the behaviors -----------------------------------------------------

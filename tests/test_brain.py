@@ -321,6 +321,20 @@ def test_hold_stops_the_wheels_at_the_task():
     )
 
 
+def test_a_suppressed_behavior_gets_no_input_and_answers_nothing():
+    planner = Scripted(PlannerOutput(goal=np.array([55.0, 50.0, 0.0]), goal_kind="target"))
+    brain = _brain(planner)
+    p = _perception()
+    planned = brain.plan(p, ())
+    names = ["obstacle_avoidance", "environment_monitor", "robot_separation", "target_reaching"]
+    free = brain.respond(planned, p, {}, [False] * 7)
+    assert [o.triggered for o in free[:4]] == [False, False, False, True]  # open ground
+    assert free[3].info["distance"] == pytest.approx(5.0)
+    held = brain.respond(planned, p, {}, [False, False, False, True, True, True, True])
+    assert not held[3].triggered and not held[3].info  # blank, not a 5 m goal
+    assert len(held) == len(names) + 1  # … and communication; the wanders are the swarm's
+
+
 def test_planner_gets_the_coverage_of_the_last_80_seconds():
     planner = Scripted(PlannerOutput())
     brain = _brain(planner)

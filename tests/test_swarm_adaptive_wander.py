@@ -155,7 +155,7 @@ def test_the_simulator_keeps_one_adaptive_wander_and_each_row_searches_its_brain
     for i, brain in enumerate(sim.controllers):
         row = brain.adaptive_wander
         assert row.swarm is wander and row.robot == i and row.maps is brain.maps
-        assert brain.units["adaptive_wander"].behavior is row
+        assert brain.behaviors["adaptive_wander"] is row
 
 
 # --- the search (steps 1-3) by what it means ------------------------------------------------

@@ -91,4 +91,4 @@ def test_the_simulator_keeps_one_wander_and_each_brain_reads_its_own_row():
     assert wander.robots == 4
     for i, brain in enumerate(sim.controllers):
         assert brain.heuristic_wander.swarm is wander and brain.heuristic_wander.robot == i
-        assert brain.units["heuristic_wander"].behavior is brain.heuristic_wander
+        assert brain.behaviors["heuristic_wander"] is brain.heuristic_wander

@@ -3,5 +3,5 @@
 External (a force each, eq. (1) with Table 1 parameters): target reaching, obstacle avoidance,
 robot separation, heuristic wander, adaptive wander, communication, environment monitor.
 Internal (no force; they drive the suppress/inhibit/reset buses): state evaluation, physical
-situation. ``base`` holds the behavioral unit of Fig 12.
+situation. ``base`` holds what a behavior of Fig 12 takes and gives.
 """

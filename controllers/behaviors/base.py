@@ -1,11 +1,13 @@
-"""The behavioral unit of thesis Fig 12: input port, output port, inhibit, suppress and reset lines.
+"""A behavior of thesis Fig 12: what its input port carries and what its output port gives.
 
 A behavior maps a :class:`Stimulus` (what its input port carries this tick) to a
 :class:`BehaviorOutput` (its motor schema's force, unitless eq. (1) magnitude times a direction,
-plus whether its perceptual schema fired). A :class:`BehaviorUnit` wraps a behavior with the
-three control lines (§3.2.2): *suppress* blanks the input port, *inhibit* blocks the output
-port, *reset* returns the behavior to its initial state. Running a unit has two phases so an
-evaluator can look at a behavior's output before deciding whether to inhibit it.
+plus whether its perceptual schema fired). The unit's three control lines (§3.2.2) act around
+it for the whole swarm at once: *suppress* blanks the input port and *reset* returns the
+behavior to its initial state before it runs (:meth:`controllers.brain.Brain.respond`),
+*inhibit* blocks the output port (:mod:`controllers.coordination`, which looks at every
+behavior's output before deciding what to inhibit); the lines themselves come from the state
+evaluation (:mod:`controllers.behaviors.state_evaluation`).
 """
 
 from __future__ import annotations
@@ -98,55 +100,3 @@ class PerceptionBehavior(Behavior):
     def respond(self, stimulus: Stimulus) -> BehaviorOutput:
         out = stimulus.precomputed.get(self.name)
         return out if out is not None else self.respond_all([stimulus.perception])[0]
-
-
-class BehaviorUnit:
-    """A behavior with its input/output ports and inhibit, suppress and reset lines (Fig 12).
-
-    Call :meth:`sense` (input side: reset and suppress act here) and then :meth:`emit` (output
-    side: inhibit acts here). ``raw`` is the last ungated output, ``out`` the gated one;
-    ``active`` is True when the unit's force reached the output port this tick.
-    """
-
-    def __init__(self, behavior: Behavior) -> None:
-        self.behavior = behavior
-        self.name = behavior.name
-        self.raw: BehaviorOutput = QUIET
-        self.out: BehaviorOutput = QUIET
-        self.suppressed = False
-        self.inhibited = False
-
-    def sense(
-        self, stimulus: Stimulus, *, suppress: bool = False, reset: bool = False
-    ) -> BehaviorOutput:
-        """Run the behavior: ``reset`` first, then with a blank input when ``suppress``."""
-        if reset:
-            self.behavior.reset()
-        self.suppressed = suppress
-        self.raw = QUIET if suppress else self.behavior.respond(stimulus)
-        return self.raw
-
-    def receive(self, out: BehaviorOutput, *, suppressed: bool = False) -> BehaviorOutput:
-        """The input side run elsewhere (the swarm's pass, its reset line already acted on):
-        ``out`` is the behavior's response this tick (QUIET when ``suppressed``)."""
-        self.suppressed = suppressed
-        self.raw = out
-        return out
-
-    def idle(self) -> None:
-        """Mark the unit as not run this tick (no input, no output)."""
-        self.raw = QUIET
-        self.out = QUIET
-        self.suppressed = False
-        self.inhibited = False
-
-    def emit(self, *, inhibit: bool = False) -> BehaviorOutput:
-        """Gate the output port: an inhibited unit outputs no force."""
-        self.inhibited = inhibit
-        self.out = QUIET if inhibit else self.raw
-        return self.out
-
-    @property
-    def active(self) -> bool:
-        """True when the unit's output reached the output bus this tick."""
-        return self.out.triggered

@@ -1,0 +1,138 @@
+"""One tick of coordination for k brains that share their swarm's coordination, physical
+situation and wanders: the state evaluation's lines, adaptive wander's rows in one pass and
+each brain's other responses under them, the coordination up to heuristic wander, heuristic
+wander's rows in one pass and the final forces (:mod:`controllers.coordination`).
+:class:`controllers.swarm.Swarm` runs it for every such group of brains,
+:meth:`controllers.brain.Brain.step` for one brain (k = 1).
+
+A brain here is anything with ``respond(planned, perception, precomputed, suppress)`` (its
+responses of :data:`controllers.coordination.OTHERS`), ``mean_speed`` (m/s) and its rows
+``coordination``, ``situation``, ``adaptive_wander`` and ``heuristic_wander``; a plan is
+anything with ``hold``, ``target_goal`` and ``comm_goal``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from controllers.behaviors.adaptive_wander import SwarmAdaptiveWander
+from controllers.behaviors.base import QUIET, BehaviorOutput
+from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
+from controllers.behaviors.physical_situation import SwarmSituation
+from controllers.coordination import A, SwarmCoordination, raw_responses
+from mjswarm.types import Perception
+
+
+class Coordinated(NamedTuple):
+    """One brain's coordinated tick: the final ``force`` (3,), each active behavior's force by
+    name (``physical_situation``: the noise added), the activity of the behaviors and
+    evaluators (name → value, a fresh dict) and its physical situation's ``stuck`` code."""
+
+    force: np.ndarray
+    behavior_forces: dict[str, np.ndarray]
+    activity: dict[str, float]
+    stuck: int
+
+
+class Rows(NamedTuple):
+    """The swarm-wide states a group of brains shares and each brain's row in them (k,)."""
+
+    coordination: SwarmCoordination
+    coordination_rows: np.ndarray
+    situation: SwarmSituation
+    situation_rows: np.ndarray
+    adaptive: SwarmAdaptiveWander
+    adaptive_rows: np.ndarray
+    wander: SwarmHeuristicWander
+    wander_rows: np.ndarray
+
+
+SHARED = ("coordination", "situation", "adaptive_wander", "heuristic_wander")  # brain rows
+
+
+def shared_states(brain) -> tuple:
+    """The swarm-wide states of ``brain``'s rows of :data:`SHARED`, in that order."""
+    return tuple(getattr(brain, name).swarm for name in SHARED)
+
+
+def rows_of(brains: Sequence) -> Rows:
+    """:class:`Rows` of ``brains``, which must share their swarm-wide states."""
+    states = shared_states(brains[0])
+    for b in brains:
+        if any(x is not y for x, y in zip(shared_states(b), states, strict=True)):
+            raise ValueError("brains of one coordination pass must share their swarm's states")
+    parts = []
+    for name, state in zip(SHARED, states, strict=True):
+        parts += [state, np.array([getattr(b, name).robot for b in brains])]
+    return Rows(*parts)
+
+
+def coordinate(
+    brains: Sequence,
+    planned: Sequence,
+    perceptions: Sequence[Perception],
+    precomputed: Sequence[Mapping[str, BehaviorOutput]],
+    rows: Rows,
+) -> list[Coordinated]:
+    """Coordinate one tick of ``brains`` (their plans, perceptions and precomputed responses,
+    one each) whose shared states and rows are ``rows``: every brain's :class:`Coordinated`,
+    in order. The physical situation must have been updated for this tick."""
+    coordination, situation = rows.coordination, rows.situation
+    hold = np.array([p.hold for p in planned], dtype=bool)
+    stuck = situation.kind[rows.situation_rows]
+    lines = coordination.lines(
+        rows.coordination_rows, hold, stuck, situation.onset[rows.situation_rows]
+    )
+    adaptive = _adaptive(brains, perceptions, rows, lines.suppress[:, A], lines.reset[:, A])
+    responses = [
+        b.respond(pl, p, pre, sup)
+        for b, pl, p, pre, sup in zip(
+            brains, planned, perceptions, precomputed, lines.suppress.tolist(), strict=True
+        )
+    ]
+    raw = raw_responses([*zip(*responses, strict=True), adaptive])
+    goals = [(p.target_goal, p.comm_goal) for p in planned]
+    request = coordination.begin(rows.coordination_rows, lines, raw, perceptions, goals)
+    answers: list[BehaviorOutput | None] = [None] * len(brains)
+    on = np.flatnonzero(request >= 0)
+    if len(on):
+        run = rows.wander_rows[on]
+        rows.wander.reset(run[request[on] == 1])
+        ran = rows.wander.respond(run, [perceptions[j] for j in on.tolist()])
+        for j, out in zip(on.tolist(), ran, strict=True):
+            answers[j] = out
+    result = coordination.end(answers, situation.noise[rows.situation_rows])
+    return [
+        Coordinated(force, forces, activity, s)
+        for force, forces, activity, s in zip(
+            result.force, result.behavior_forces(), result.activity(), stuck.tolist(), strict=True
+        )
+    ]
+
+
+def _adaptive(
+    brains: Sequence,
+    perceptions: Sequence[Perception],
+    rows: Rows,
+    suppress: np.ndarray,
+    reset: np.ndarray,
+) -> list[BehaviorOutput]:
+    """Adaptive wander's responses of the pass (k): the rows whose reset line is raised are
+    reset, those not suppressed answer in one pass (with their brains' mean speeds), the
+    suppressed ones answer nothing."""
+    if reset.any():
+        rows.adaptive.reset(rows.adaptive_rows[reset])
+    out: list[BehaviorOutput] = [QUIET] * len(brains)
+    run = np.flatnonzero(~suppress).tolist()
+    if run:
+        answers = rows.adaptive.respond(
+            rows.adaptive_rows[run],
+            [perceptions[j] for j in run],
+            [brains[j].mean_speed for j in run],
+        )
+        for j, answer in zip(run, answers, strict=True):
+            out[j] = answer
+    return out

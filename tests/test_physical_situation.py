@@ -160,6 +160,8 @@ def test_the_simulator_keeps_one_situation_and_each_brain_reads_its_own_row():
     assert situation.robots == 4
     for i, brain in enumerate(sim.controllers):
         assert brain.situation.swarm is situation and brain.situation.robot == i
-        assert situation.window_entries(i) == 3  # three ticks in its own window
+        # three ticks in its own window; a robot holding at its task keeps none (exempt)
+        held = brain.last_planner_output.hold
+        assert situation.window_entries(i) == (0 if held else 3)
         v = brain.situation.verdict()
         assert v.stuck == situation.kind[i] and v.noise is not None

@@ -11,7 +11,10 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
 2. computes its own coverage for the planner's coverage fitness: the fraction of coverage-map
    cells (cell 2ρ·PSR) holding a position entry from the last ``maps.fitness_coverage_timeout``
    s (Table 12: 80 s; §4.2.2.7.4 "temporal coverage … from the position information belonging
-   to the last 80 seconds");
+   to the last 80 seconds"), and the planner observes it with the tick's fitness events
+   (:mod:`controllers.swarm` computes every robot's coverage at once and updates the
+   planners' fitness, rows of one :class:`controllers.planner.fitness.SwarmFitness`, in one
+   pass; :meth:`Brain.step` alone, a pass of one);
 3. asks the planner (if any) for a goal: ``goal_kind == "target"`` feeds target reaching,
    ``"communication"`` the communication behavior, ``hold`` stops the robot at its task; without
    a planner target reaching pursues the nearest detected target it can serve (§3.2.3.1);
@@ -74,10 +77,14 @@ if TYPE_CHECKING:
 
 
 class Planner(Protocol):
-    """A task planner (the auction of §4.2): goals for the behaviors and messages to send."""
+    """A task planner (the auction of §4.2): goals for the behaviors and messages to send.
+    Each tick it first observes the robot's fitness inputs (``coverage``: the fraction of the
+    region covered within the fitness coverage window, 0-1), then steps."""
+
+    def observe(self, perception: Perception, coverage: float) -> None: ...
 
     def step(
-        self, perception: Perception, inbox: Sequence, coverage: float, blocked: bool = False
+        self, perception: Perception, inbox: Sequence, blocked: bool = False
     ) -> PlannerOutput: ...
 
 
@@ -217,23 +224,26 @@ class Brain:
         """One control tick: perception and messages in, wheel command and messages out.
         ``precomputed``: responses of this robot's :meth:`perception_behaviors` to
         ``perception``, by name, when they were computed with other robots' (the rest are
-        computed here). The robot's maps, physical situation, coordination and wander rows
-        are stepped here, alone (a pass of one each)."""
+        computed here). The robot's maps, fitness, physical situation, coordination and
+        wander rows are stepped here, alone (a pass of one each)."""
         self.maps.update(perception)
-        planned = self.plan(perception, inbox)
+        coverage = self.coverage()
+        if self.planner is not None:
+            self.planner.observe(perception, coverage)
+        planned = self.plan(perception, inbox, coverage)
         self.situation.update(perception, planned.exempt, planned.reaching)
         (tick,) = coordinate([self], [planned], [perception], [precomputed], rows_of([self]))
         wheels = HALT if planned.hold else command_from_force(tick.force, perception, self.drive)
         return self.finish(planned, tick, perception, wheels)
 
-    def plan(self, perception: Perception, inbox: Sequence) -> Planned:
-        """:meth:`step` up to the physical situation, once this tick's map update is done: the
-        coverage, the planner (told whether the last verdict was stuck) and the goals (steps
-        2-3 of the module docstring)."""
+    def plan(self, perception: Perception, inbox: Sequence, coverage: float) -> Planned:
+        """:meth:`step` up to the physical situation, once this tick's map update and the
+        planner's observation of ``coverage`` (the robot's fitness coverage, 0-1) are done:
+        the planner (told whether the last verdict was stuck) and the goals (steps 2-3 of
+        the module docstring)."""
         p = perception
-        coverage = self.coverage()
         out = (
-            self.planner.step(p, inbox, coverage, blocked=self.situation.stuck != NOT_STUCK)
+            self.planner.step(p, inbox, blocked=self.situation.stuck != NOT_STUCK)
             if self.planner is not None
             else PlannerOutput()
         )

@@ -99,6 +99,11 @@ class SwarmGridMap:
             self._occupied = np.count_nonzero(self.counts.reshape(self.robots, -1), axis=1)
         return self._occupied
 
+    def fractions_occupied(self, rows: np.ndarray) -> np.ndarray:
+        """C = c_n / G_{M×M} (§6.2) of the robots ``rows`` (k,): their occupied cells over all
+        cells, (k,) in [0, 1] (each as :meth:`MapRow.fraction_occupied` gives it)."""
+        return self.occupied_cells()[rows] / self.counts[0].size
+
     def _grow(self, need: int) -> None:
         """Ring rows of at least ``need`` entries (doubling), the live entries moved along."""
         cap = ring_capacity(self._cap, need)

@@ -31,7 +31,7 @@ from controllers.brain_states import (
     swarm_maps,
     swarm_situation,
 )
-from controllers.planner.auction import TaskAllocator, draw_clock_offsets
+from controllers.planner.auction import TaskAllocator, draw_clock_offsets, swarm_fitness
 from controllers.swarm import Swarm
 from controllers.waypoint import WaypointController
 from mjswarm.controller_registry import Controller, SwarmSetup
@@ -47,7 +47,8 @@ WANDER_TOLERANCE = 1.0  # m: a waypoint counts as reached this close
 
 class PlannerObserver:
     """The allocation metrics of a swarm's task allocators (``mjswarm.controller_registry.
-    AllocationObserver``): counts from their ``stats``, the fitness sum from their ``terms``."""
+    AllocationObserver``): counts from their ``stats``, the fitness sum from their ``fitness``
+    rows."""
 
     def __init__(self, planners: Sequence[TaskAllocator]) -> None:
         self.planners = planners
@@ -60,10 +61,7 @@ class PlannerObserver:
 
     def fitness_sums(self) -> np.ndarray:
         """F_success − F_failure per robot, (n,) float; NaN before its planner's first step."""
-        return np.array(
-            [np.nan if (t := getattr(p, "terms", None)) is None else t.net for p in self.planners],
-            dtype=float,
-        )
+        return np.array([p.fitness.net for p in self.planners], dtype=float)
 
 
 class ControlledSwarm:
@@ -93,10 +91,12 @@ def _scripted(setup: SwarmSetup) -> ControlledSwarm:
 
 
 def _planners(setup: SwarmSetup) -> list[TaskAllocator]:
-    """One task allocator (auction + fitness, §4.2) per robot, with unsynchronised clocks."""
+    """One task allocator (auction + fitness, §4.2) per robot, with unsynchronised clocks, and
+    their fitness rows of one swarm-wide state (§4.2.2.7)."""
     sc = setup.scenario
     offsets = draw_clock_offsets(sc.allocation, setup.n, setup.streams.generator("clocks"))
     rngs = setup.streams.per_robot("planners", setup.n)
+    fitness = swarm_fitness(sc.allocation, setup.n)
     return [
         TaskAllocator(
             i,
@@ -105,6 +105,7 @@ def _planners(setup: SwarmSetup) -> list[TaskAllocator]:
             rngs[i],
             float(offsets[i]),
             communication_range=sc.comms.range,
+            fitness=fitness.row(i),
         )
         for i, primary in enumerate(setup.primary_types)
     ]

@@ -8,6 +8,12 @@ over the swarm:
 - the maps (§3.2.3.5): the brains' maps are rows of one :class:`controllers.maps.SwarmMaps`
   (per map counts (n, M, M) and one expiry table), updated once per tick for all its robots
   before any brain coordinates (brains built alone have a swarm of one each, updated alone);
+- the fitness (§4.2.2.7) of the brains' task allocators: their fitness coverage (each robot's
+  fraction of fitness-coverage cells, read off the maps for all robots at once) and their
+  fitness rows of one :class:`controllers.planner.fitness.SwarmFitness` (event counts and
+  times, encounters, the six functions' inputs and values as (n, ·) arrays), observed and
+  evaluated once per tick for all its robots before any brain plans
+  (:func:`controllers.planner.auction.observe_all`; any other planner observes on its own);
 - the physical situation (§3.2.2.9): the brains' stuck detectors are rows of one
   :class:`controllers.behaviors.physical_situation.SwarmSituation` (position windows as
   (n, capacity) rings, escape timers and the goal watch as (n,) arrays), advanced once per
@@ -65,6 +71,8 @@ from controllers.coordination_pass import (
 )
 from controllers.lowlevel import wheel_commands
 from controllers.maps import SwarmMaps
+from controllers.planner.auction import TaskAllocator, observe_all
+from controllers.planner.fitness import SwarmFitness
 from mjswarm.types import ControlOutput, DiffDriveParams, Perception, WheelCommand
 
 
@@ -79,6 +87,9 @@ class Swarm:
         self._drives: list[tuple[DiffDriveParams, list[int]]] = []
         self._maps: list[tuple[SwarmMaps, list[int], np.ndarray]] = []
         self._situations: list[tuple[SwarmSituation, list[int], np.ndarray]] = []
+        # the task allocators' fitness: the state, its brains, their rows and clock offsets (s)
+        self._fitness: list[tuple[SwarmFitness, list[int], np.ndarray, np.ndarray]] = []
+        self._observers: list[int] = []  # brains whose (other) planner observes on its own
         # brains sharing their coordination, situation and wanders, and their rows there
         self._passes: list[tuple[list[int], Rows]] = []
         self._brains: list[int] = []
@@ -88,8 +99,9 @@ class Swarm:
         drives: dict[DiffDriveParams, list[int]] = {}
         maps: dict[int, tuple[SwarmMaps, list[tuple[int, int]]]] = {}
         situations: dict[int, tuple[SwarmSituation, list[tuple[int, int]]]] = {}
+        fitness: dict[int, tuple[SwarmFitness, list[tuple[int, int]]]] = {}
         passes: dict[tuple[int, ...], list[int]] = {}
-        self._brains = []
+        self._brains, self._observers = [], []
         for i, c in enumerate(controllers):
             if isinstance(c, Brain):
                 self._brains.append(i)
@@ -100,12 +112,21 @@ class Swarm:
                 maps.setdefault(id(swarm_maps), (swarm_maps, []))[1].append((c.maps.robot, i))
                 sit = c.situation.swarm
                 situations.setdefault(id(sit), (sit, []))[1].append((c.situation.robot, i))
+                if isinstance(c.planner, TaskAllocator):
+                    row = c.planner.fitness
+                    fitness.setdefault(id(row.swarm), (row.swarm, []))[1].append((row.robot, i))
+                elif c.planner is not None:
+                    self._observers.append(i)
                 shared = tuple(map(id, shared_states(c)))
                 passes.setdefault(shared, []).append(i)
         self._groups = list(groups.values())
         self._drives = list(drives.items())
         self._maps = _by_row(maps.values(), "maps")
         self._situations = _by_row(situations.values(), "physical situation")
+        self._fitness = [
+            (state, members, rows, np.array([controllers[i].planner.clock_offset for i in members]))
+            for state, members, rows in _by_row(fitness.values(), "fitness")
+        ]
         self._passes = []
         for members in passes.values():
             rows = rows_of([controllers[i] for i in members])
@@ -126,11 +147,20 @@ class Swarm:
         known = self._controllers
         if len(known) != len(controllers) or not all(map(operator.is_, known, controllers)):
             self._plan(controllers)
+        coverage = np.zeros(len(controllers))  # each brain's fitness coverage (0-1)
         for swarm_maps, members, rows in self._maps:
             swarm_maps.update([perceptions[i] for i in members], rows)
+            coverage[members] = swarm_maps.fitness_coverage.fractions_occupied(rows)
+        for fitness, members, rows, offsets in self._fitness:
+            observe_all(
+                fitness, rows, offsets, [perceptions[i] for i in members], coverage[members]
+            )
+        covered = coverage.tolist()
+        for i in self._observers:
+            controllers[i].planner.observe(perceptions[i], covered[i])
         planned: list = [None] * len(controllers)
         for i in self._brains:
-            planned[i] = controllers[i].plan(perceptions[i], inboxes[i])
+            planned[i] = controllers[i].plan(perceptions[i], inboxes[i], covered[i])
         for situation, members, rows in self._situations:
             situation.update_from(
                 [perceptions[i] for i in members],

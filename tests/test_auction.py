@@ -131,7 +131,8 @@ class World:
                 targets=seen,
                 target_lock_ok=i not in self.lock_faulty,
             )
-            out = planner.step(perception, inboxes[i], coverage=0.6, blocked=i in self.blocked)
+            planner.observe(perception, coverage=0.6)
+            out = planner.step(perception, inboxes[i], blocked=i in self.blocked)
             self.outputs.append(out)
             self.outboxes.append(list(out.outbox))
             self.sent += [(self.t, i, m.packet()) for m in out.outbox]
@@ -328,7 +329,7 @@ def test_lock_fault_on_an_allocated_task_is_a_communication_failure_and_is_reall
     assert w.run(200.0, until=lambda w: w.roots_done())
     r1 = w.robots[1]
     assert r1.fitness.communication_failures == 1 and r1.stats["responses"] == 1
-    assert r1.fitness.terms(r1.now, 0.6).net < 0.0
+    assert r1.fitness.net < 0.0  # as of its last tick
     assert w.tm.completed.tolist() == [1, 0, 1]
     assert [p.worker_id for _t, _i, p in w.packets(TaskAcknowledgePacket)] == [1, 2]
 
@@ -441,13 +442,14 @@ def test_free_output_is_reused_only_while_nothing_is_sent_and_the_terms_are_unch
     planner = TaskAllocator(0, 0, CFG, np.random.default_rng(0))
 
     def step(t, coverage, inbox=()):
-        return planner.step(standing(t), inbox, coverage)
+        planner.observe(standing(t), coverage)
+        return planner.step(standing(t), inbox)
 
     first = step(0.1, 0.2)
     again = step(0.2, 0.2)
     assert again is first and again.outbox == () and again.role == "free"
     changed = step(0.3, 0.25)
-    assert changed is not first and changed.fitness == planner.terms.as_dict()
+    assert changed is not first and changed.fitness == planner.fitness.terms
     assert changed.fitness != first.fitness
     # an unexpected acknowledge is refused with a report: a new output carrying it
     tap = TaskAcknowledgePacket(5, 6, 7, 0, 0.3, 9.0, 11, (1.0, 2.0, 0.0))
@@ -480,7 +482,8 @@ def test_a_free_robot_answers_the_best_of_its_buffered_requests_with_one_draw_ea
     inbox = tuple(make_message(trp, trp.own_id, 1) for trp in trps)
     outs = []
     for k in range(4):
-        outs.append(planner.step(standing(0.1 * (k + 1)), inbox if k == 0 else (), 0.5))
+        planner.observe(standing(0.1 * (k + 1)), 0.5)
+        outs.append(planner.step(standing(0.1 * (k + 1)), inbox if k == 0 else ()))
     sent = [m.packet() for out in outs for m in out.outbox]
     assert [type(s) for s in sent] == [TaskResponsePacket] and sent[0].packet_id == 101  # nearest
     reference = np.random.default_rng(3)

@@ -48,7 +48,10 @@ class AllocatedTask:
     def __init__(self, task_id: int, position: np.ndarray, arrive: float) -> None:
         self.task_id, self.position, self.arrive = task_id, np.asarray(position, float), arrive
 
-    def step(self, perception: Perception, inbox, coverage: float, blocked=False) -> PlannerOutput:
+    def observe(self, perception: Perception, coverage: float) -> None:
+        pass  # no fitness
+
+    def step(self, perception: Perception, inbox, blocked=False) -> PlannerOutput:
         near = float(np.linalg.norm(perception.position[:2] - self.position[:2])) < self.arrive
         return PlannerOutput(
             goal=self.position.copy(),

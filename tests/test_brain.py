@@ -132,8 +132,10 @@ class Scripted:
         self.output = output
         self.coverage: list[float] = []
 
-    def step(self, perception, inbox, coverage, blocked=False):
+    def observe(self, perception, coverage):
         self.coverage.append(coverage)
+
+    def step(self, perception, inbox, blocked=False):
         return self.output
 
 
@@ -325,7 +327,7 @@ def test_a_suppressed_behavior_gets_no_input_and_answers_nothing():
     planner = Scripted(PlannerOutput(goal=np.array([55.0, 50.0, 0.0]), goal_kind="target"))
     brain = _brain(planner)
     p = _perception()
-    planned = brain.plan(p, ())
+    planned = brain.plan(p, (), 0.0)
     names = ["obstacle_avoidance", "environment_monitor", "robot_separation", "target_reaching"]
     free = brain.respond(planned, p, {}, [False] * 7)
     assert [o.triggered for o in free[:4]] == [False, False, False, True]  # open ground

@@ -56,8 +56,8 @@ class Trace:
 
     def on_tick(self, sim, tick):
         self.t.append(tick.time)
-        self.net.append([p.terms.net for p in sim.team.planners])
-        self.oaf.append([p.terms.oaf for p in sim.team.planners])
+        self.net.append([p.fitness.net for p in sim.team.planners])
+        self.oaf.append([p.fitness.terms["oaf"] for p in sim.team.planners])
         self.contact.append(tick.state.chassis_contact.copy())
         self.cf.append([p.fitness.communication_failures for p in sim.team.planners])
         self.responses.append([p.stats["responses"] for p in sim.team.planners])

@@ -2,14 +2,17 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from controllers.planner.fitness import (
     TABLE6,
     TABLE12,
+    VALUES,
     FailureParams,
-    FitnessTracker,
+    FitnessRow,
     SuccessParams,
+    SwarmFitness,
     failure_fitness,
     rate_for_half,
     success_fitness,
@@ -60,21 +63,59 @@ def test_table6_and_table12_presets_hold_the_thesis_values():
     assert TABLE6.communication_failure.F1 > 30.0
 
 
+def _robot(params, terms="all", clear_time=1.0) -> FitnessRow:
+    """One robot's fitness: a swarm of one."""
+    return SwarmFitness(params, 1, terms, clear_time).row(0)
+
+
+def _tick(row: FitnessRow, t: float, coverage: float = 0.0, sensed=False, contact=False) -> dict:
+    """One tick of ``row`` at ``t`` s; its terms after it."""
+    row.update(t, sensed, contact, coverage)
+    return row.terms
+
+
 def test_target_reaching_frequency_of_one_per_100_s_gives_half_fitness():
-    tr = FitnessTracker(TABLE12)
-    tr.observe(0.0, False, False)
+    tr = _robot(TABLE12)
+    _tick(tr, 0.0)
     for k in range(1, 6):
         tr.target_reached(100.0 * k)
-    terms = tr.terms(500.0, coverage=0.0)
-    assert terms.trf == pytest.approx(10.0)  # x = 5 / 500 s = x⁺_0.5
-    assert terms.net == pytest.approx(10.0)
+    terms = _tick(tr, 500.0)
+    assert terms["trf"] == pytest.approx(10.0)  # x = 5 / 500 s = x⁺_0.5
+    assert terms["net"] == pytest.approx(10.0) and tr.net == terms["net"]
+
+
+def test_coverage_fitness_rises_to_half_at_x05_and_ninety_percent_at_x09():
+    tr = _robot(TABLE12, terms="coverage")
+    assert _tick(tr, 0.0, coverage=0.15)["coverage"] == pytest.approx(2.5)  # x⁺_0.5 = 0.15
+    x09 = x_at_fraction(0.9, rate_for_half(0.15))
+    assert _tick(tr, 1.0, coverage=x09)["coverage"] == pytest.approx(4.5)
+    assert _tick(tr, 2.0, coverage=0.0)["coverage"] == 0.0
+
+
+def test_failure_terms_decay_with_their_half_lives():
+    # Table 6: F_cff 50 halving every 500 s, F_oaf 50 every 100 s; Table 12: 10 and 0.01 / 0.5 s
+    for params, (t_cff, t_oaf) in ((TABLE6, (500.0, 100.0)), (TABLE12, (0.01, 0.5))):
+        tr = _robot(params)
+        _tick(tr, 0.0)
+        _tick(tr, 10.0, contact=True)  # an avoidance failure at 10 s
+        tr.communication_failure(10.0)
+        at = _tick(tr, 10.0, contact=True)
+        assert (at["cff"], at["oaf"]) == (
+            params.communication_failure.F1,
+            params.avoidance_failure.F1,
+        )
+        later = _tick(tr, 10.0 + t_oaf)
+        assert later["oaf"] == pytest.approx(params.avoidance_failure.F1 / 2)
+        later = _tick(tr, 10.0 + 2 * t_cff)
+        assert later["cff"] == pytest.approx(params.communication_failure.F1 / 4)
+        assert later["failure"] == later["cff"] + later["oaf"]
 
 
 def test_communication_failure_makes_net_fitness_negative_then_recovers():
     # §6.5.3.1: success ≈ 21.5 and F_cff = 50 gives about -28.5 at the failure; the robot is
     # out of allocation until 50·2^(-(t - t0)/500) falls below F_success.
-    tr = FitnessTracker(TABLE6)
-    tr.observe(0.0, False, False)
+    tr = _robot(TABLE6)
+    _tick(tr, 0.0, 0.6)
     t0 = 1105.0
     recovered = success = None
     for t in range(1, 4000):
@@ -82,29 +123,44 @@ def test_communication_failure_makes_net_fitness_negative_then_recovers():
             tr.target_reached(float(t))  # keeps x = 0.01/s: F_trf = 10
         if t == t0:
             tr.communication_failure(t0)
-            at_failure = tr.terms(t0, coverage=0.6)
-            assert at_failure.cff == pytest.approx(50.0)
-            assert at_failure.net == pytest.approx(at_failure.success - 50.0)
-            assert at_failure.net < 0.0
-        if t > t0 and recovered is None and tr.terms(float(t), 0.6).net >= 0.0:
-            recovered, success = float(t), tr.terms(float(t), 0.6).success
+        terms = _tick(tr, float(t), 0.6)
+        if t == t0:
+            assert terms["cff"] == pytest.approx(50.0)
+            assert terms["net"] == pytest.approx(terms["success"] - 50.0)
+            assert terms["net"] < 0.0
+        if t > t0 and recovered is None and tr.net >= 0.0:
+            recovered, success = float(t), terms["success"]
     assert success == pytest.approx(10.0 + 5.0 * (1 - 2 ** (-0.6 / 0.15)), abs=0.2)
     # F_trf saw-tooths between targets (N/t), hence the tolerance
     assert recovered == pytest.approx(t0 + 500.0 * math.log2(50.0 / success), abs=20.0)
 
 
 def test_obstacle_encounter_without_contact_is_a_success_and_contact_a_failure():
-    tr = FitnessTracker(TABLE6, clear_time=1.0)
+    tr = _robot(TABLE6, clear_time=1.0)
     t = 0.0
     for sensed, contact in [(True, False)] * 5 + [(False, False)] * 15:  # one clean encounter
-        tr.observe(t, sensed, contact)
+        _tick(tr, t, sensed=sensed, contact=contact)
         t += 0.1
     assert (tr.avoided, tr.avoidance_failures) == (1, 0)
     for sensed, contact in [(True, False)] * 3 + [(True, True)] * 3 + [(False, False)] * 15:
-        tr.observe(t, sensed, contact)
+        _tick(tr, t, sensed=sensed, contact=contact)
         t += 0.1
     assert (tr.avoided, tr.avoidance_failures) == (1, 1)  # one contact onset, encounter not counted
-    assert tr.terms(t, 0.0).oaf == pytest.approx(50.0 * 2 ** (-(t - 0.1 - 2.3) / 100.0), rel=0.02)
+    oaf = _tick(tr, t)["oaf"]
+    assert oaf == pytest.approx(50.0 * 2 ** (-(t - 0.1 - 2.3) / 100.0), rel=0.02)
+    assert tr.last_avoidance_failure == pytest.approx(2.3)
+
+
+def test_avoidance_success_frequency_of_one_per_5_s_gives_half_fitness():
+    # Table 6: F_oas = 5 at x⁺_0.5 = 0.2/s
+    tr = _robot(TABLE6, terms="all")
+    t = 0.0
+    for _ in range(10):  # ten clean encounters of 5 s each (seen for 1 s, clear for 4 s)
+        for k in range(50):
+            _tick(tr, t, sensed=k < 10)
+            t += 0.1
+    assert tr.avoided == 10
+    assert _tick(tr, 50.0)["oas"] == pytest.approx(2.5)
 
 
 @pytest.mark.parametrize(
@@ -117,50 +173,55 @@ def test_obstacle_encounter_without_contact_is_a_success_and_contact_a_failure()
     ],
 )
 def test_ablations_enable_only_the_selected_fitness_terms(terms, nonzero):
-    tr = FitnessTracker(TABLE6, terms=terms)
-    tr.observe(0.0, False, False)
+    tr = _robot(TABLE6, terms=terms)
+    _tick(tr, 0.0)
     tr.target_reached(50.0)
     tr.communication_failure(90.0)
-    v = tr.terms(100.0, coverage=0.2).as_dict()
+    v = _tick(tr, 100.0, coverage=0.2)
     assert {k for k in ("trf", "oas", "coverage", "cff", "oaf") if v[k] != 0.0} == nonzero
     assert (tr.distance(25.0) != 0.0) == (terms in ("all", "distance"))
-    assert tr.total(100.0, 0.2, 25.0) == pytest.approx(v["net"] - tr.distance(25.0))
+    assert v["net"] == v["success"] - v["failure"]
 
 
-def _terms_from_scratch(tr: FitnessTracker, t: float, coverage: float) -> tuple[float, ...]:
-    """The five terms evaluated directly from the parameters (no reuse)."""
-    p = tr.params
-    elapsed = t - tr.start
-    return (
-        p.target_reaching(tr.targets_reached / elapsed if elapsed > 0 else 0.0),
-        p.avoidance_success(tr.avoided / elapsed if elapsed > 0 else 0.0),
-        p.coverage(coverage),
-        p.communication_failure(t, tr.last_communication_failure),
-        p.avoidance_failure(t, tr.last_avoidance_failure),
-    )
+def test_distance_fitness_halves_at_25_m():
+    assert _robot(TABLE6).distance(25.0) == pytest.approx(2.5)  # Table 6: F_d 5, x⁺_0.5 = 25 m
+    assert _robot(TABLE6).distance(0.0) == 0.0
 
 
-def test_terms_are_reused_only_while_their_inputs_are_unchanged():
-    tr = FitnessTracker(TABLE6)
-    tr.observe(0.0, False, False)
-    first = tr.terms(1.0, 0.3)
-    assert tr.terms(2.0, 0.3) is first  # nothing happened yet: rates 0, same coverage
-    assert tr.terms(3.0, 0.4) is not first  # coverage changed
-    steps = [
-        (4.0, 0.4, None),
-        (5.0, 0.4, "target"),
-        (6.0, 0.4, None),
-        (7.0, 0.5, "comm"),
-        (7.0, 0.5, "comm"),  # a failure at the time of the last evaluation
-        (8.0, 0.5, None),
-        (8.0, 0.5, None),
-    ]
-    for t, coverage, event in steps:
-        if event == "target":
-            tr.target_reached(t)
-        elif event == "comm":
-            tr.communication_failure(t)
-        terms = tr.terms(t, coverage)
-        got = (terms.trf, terms.oas, terms.coverage, terms.cff, terms.oaf)
-        assert got == _terms_from_scratch(tr, t, coverage)
-        assert terms.as_dict()["net"] == terms.net == terms.success - terms.failure
+def test_net_is_nan_and_terms_empty_before_the_first_update():
+    tr = _robot(TABLE6)
+    assert math.isnan(tr.net) and tr.terms == {} and tr.start is None
+    _tick(tr, 3.0)
+    assert tr.start == 3.0 and list(tr.terms) == list(VALUES)
+
+
+def test_terms_dict_is_kept_while_the_values_are_unchanged():
+    tr = _robot(TABLE6)
+    first = _tick(tr, 1.0, 0.3)
+    assert _tick(tr, 2.0, 0.3) is first  # nothing happened: rates 0, same coverage
+    second = _tick(tr, 3.0, 0.4)
+    assert second is not first and second["coverage"] > first["coverage"]
+    tr.target_reached(3.5)
+    assert _tick(tr, 4.0, 0.4)["trf"] > 0.0  # a target since: the rate (and F_trf) rose
+
+
+def test_each_robot_of_a_swarm_has_the_fitness_of_its_own_events():
+    # three robots in one pass: a robot's terms follow from its own events alone
+    swarm = SwarmFitness(TABLE6, 3)
+    rows = np.arange(3)
+    swarm.update(rows, np.array([0.0, 5.0, 0.0]), np.zeros(3, bool), np.zeros(3, bool), np.zeros(3))
+    swarm.row(0).target_reached(10.0)
+    swarm.row(2).communication_failure(20.0)
+    t = np.array([100.0, 105.0, 100.0])  # robot 1's clock runs 5 s ahead
+    swarm.update(rows, t, np.zeros(3, bool), np.array([False, True, False]), np.full(3, 0.15))
+    r0, r1, r2 = (swarm.row(i).terms for i in rows)
+    assert r0["trf"] == pytest.approx(20.0 * (1 - 2 ** (-0.01 / 0.01)))  # 1 target in 100 s
+    assert r1["trf"] == r2["trf"] == 0.0
+    assert r1["oaf"] == 50.0 and r0["oaf"] == r2["oaf"] == 0.0  # robot 1 touched at 105 s
+    assert r2["cff"] == pytest.approx(50.0 * 2 ** (-80.0 / 500.0)) and r0["cff"] == 0.0
+    assert r0["coverage"] == r1["coverage"] == r2["coverage"] == pytest.approx(2.5)
+    assert swarm.values[:, -1].tolist() == [r0["net"], r1["net"], r2["net"]]
+    # a pass over some rows leaves the others as they were
+    swarm.update(np.array([1]), np.array([106.0]), np.ones(1, bool), np.ones(1, bool), np.ones(1))
+    assert swarm.row(0).terms is r0 and swarm.row(2).terms is r2
+    assert swarm.row(1).avoidance_failures == 1  # still touching: no new onset

@@ -9,9 +9,11 @@ request is a worker *candidate* until acknowledged; then it is a *worker*.
 Each role is a small state machine in :mod:`controllers.planner.roles` (``free``,
 ``candidate``, ``solo``, ``manager``, ``worker``) over the robot's
 :class:`~controllers.planner.roles.state.AuctionState` (role and phase as integer enums, one
-deadline). This module is the thin allocator that steps them: each tick it updates fitness,
-dispatches the inbox by packet type (:data:`HANDLERS`), steps the robot's role
-(:data:`ROLE_STEPS`) and says where to go.
+deadline). This module is the thin allocator that steps them: each tick it dispatches the
+inbox by packet type (:data:`HANDLERS`), steps the robot's role (:data:`ROLE_STEPS`) and says
+where to go. Its fitness (:class:`~controllers.planner.fitness.SwarmFitness`: the swarm's,
+one row per robot) is updated before that, for the whole swarm in one pass
+(:func:`observe_all`) or for one robot alone (:meth:`TaskAllocator.observe`).
 
 A worker answers one TRP, so it is never committed to two managers; an unexpected acknowledge
 is refused with an error report. Clocks are not synchronised: every robot has an offset and
@@ -20,7 +22,7 @@ The allocator learns about other robots only from messages.
 
 Failures it observes (fitness, §4.2.2.7): an allocated task it cannot lock onto or does not
 reach before the acknowledge expires is a communication failure (§6.5.3.1, §6.5.3.3); chassis
-contact is an obstacle avoidance failure (``FitnessTracker``). A target-lock fault reaches it
+contact is an obstacle avoidance failure (``SwarmFitness``). A target-lock fault reaches it
 as device health in the perception (``Perception.target_lock_ok``): its lock onto a task
 allocated to it fails, without touching the protocol.
 """
@@ -29,10 +31,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
+from controllers.planner.fitness import SwarmFitness
 from controllers.planner.roles import candidate, free, manager, solo, worker
 from controllers.planner.roles.lock import track
 from controllers.planner.roles.output import planner_output
-from controllers.planner.roles.robot import AuctionRobot, draw_clock_offsets
+from controllers.planner.roles.robot import AuctionRobot, draw_clock_offsets, swarm_fitness
 from controllers.planner.roles.state import Phase, Role
 from mjswarm.messages import (
     ExecuteCommandPacket,
@@ -46,7 +51,14 @@ from mjswarm.messages import (
 )
 from mjswarm.types import Perception, PlannerOutput
 
-__all__ = ["TaskAllocator", "Role", "Phase", "draw_clock_offsets"]
+__all__ = [
+    "TaskAllocator",
+    "Role",
+    "Phase",
+    "draw_clock_offsets",
+    "observe_all",
+    "swarm_fitness",
+]
 
 _ROBOT_TOUCH = 1.2  # m: a bump with a detected robot this close is a robot contact
 
@@ -55,6 +67,24 @@ def _obstacle_contact(p: Perception) -> bool:
     """An obstacle-avoidance failure (§4.2.2.7.3): the bump sensor fired and no robot the robot
     detector sees is close enough to be what it hit (bumping a robot is not an obstacle crash)."""
     return p.chassis_contact and not bool((p.robots.distances < _ROBOT_TOUCH).any())
+
+
+def observe_all(
+    fitness: SwarmFitness,
+    rows: np.ndarray,
+    clock_offsets: np.ndarray,
+    perceptions: Sequence[Perception],
+    coverage: np.ndarray,
+) -> None:
+    """One tick of the fitness of the robots ``rows`` (k,) of ``fitness``, in one pass: their
+    ``perceptions`` (k) on their own clocks (perception time + ``clock_offsets`` (k,) s),
+    whether each obstacle sensor saw points, whether each chassis hit an obstacle, and their
+    ``coverage`` (k,) fractions (0-1) of the fitness coverage window."""
+    k = len(perceptions)
+    t = np.fromiter((p.time for p in perceptions), float, k) + clock_offsets
+    sensed = np.fromiter((len(p.obstacle_points) > 0 for p in perceptions), bool, k)
+    contact = np.fromiter(map(_obstacle_contact, perceptions), bool, k)
+    fitness.update(rows, t, sensed, contact, coverage)
 
 
 def _on_release(r: AuctionRobot, rel: ReleaseCommandPacket) -> None:
@@ -92,31 +122,36 @@ class TaskAllocator(AuctionRobot):
     """One robot's task planner: fitness bookkeeping plus the auction of §4.2.2.
 
     Constructed as :class:`~controllers.planner.roles.robot.AuctionRobot` (``robot_id``,
-    ``primary_type``, ``config``, ``rng``, ``clock_offset`` s, ``communication_range`` m);
-    ``stats``, ``terms`` and ``fitness`` are read by the simulator's observer.
+    ``primary_type``, ``config``, ``rng``, ``clock_offset`` s, ``communication_range`` m,
+    ``fitness`` its row of the swarm's); ``stats`` and ``fitness`` are read by the
+    simulator's observer. Each tick: :meth:`observe` (or :func:`observe_all` for the swarm),
+    then :meth:`step`.
     """
 
+    def observe(self, perception: Perception, coverage: float) -> None:
+        """This robot's fitness tick alone (:func:`observe_all`, a pass of one): ``coverage``
+        is the fraction of the region it covered within the fitness coverage window (Table
+        12: 80 s)."""
+        observe_all(
+            self.fitness.swarm,
+            np.array([self.fitness.robot]),
+            np.array([self.clock_offset], dtype=float),
+            (perception,),
+            np.array([coverage], dtype=float),
+        )
+
     def step(
-        self,
-        perception: Perception,
-        inbox: Sequence[Message],
-        coverage: float,
-        blocked: bool = False,
+        self, perception: Perception, inbox: Sequence[Message], blocked: bool = False
     ) -> PlannerOutput:
-        """Process ``inbox``, advance the protocol and say where to go. ``coverage`` is the
-        fraction of the region covered within the fitness coverage window (Table 12: 80 s).
-        ``blocked``: the robot's physical situation found it stuck or making no progress
-        towards its goal (§3.2.2.9) on the last tick."""
+        """Process ``inbox``, advance the protocol and say where to go, once this tick's
+        fitness is observed. ``blocked``: the robot's physical situation found it stuck or
+        making no progress towards its goal (§3.2.2.9) on the last tick."""
         s = self.auction
         self.now = perception.time + self.clock_offset
         if blocked and s.role == Role.WORKER and s.phase == Phase.TRAVEL:
             s.commitment.blocked = True
         self.p = perception
         self.out = []
-        self.fitness.observe(
-            self.now, len(perception.obstacle_points) > 0, _obstacle_contact(perception)
-        )
-        self.terms = self.fitness.terms(self.now, coverage)
         self.targets = {d.task_id: d for d in perception.targets} if perception.targets else {}
         for msg in inbox:
             packet = msg.packet()

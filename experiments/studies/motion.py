@@ -68,7 +68,10 @@ class AllocatedTarget:
     def __init__(self, task_id: int, position: np.ndarray, arrive: float) -> None:
         self.task_id, self.position, self.arrive = task_id, np.asarray(position, float), arrive
 
-    def step(self, perception: Any, inbox: Sequence, coverage: float, blocked: bool = False) -> Any:
+    def observe(self, perception: Any, coverage: float) -> None:
+        """No fitness to keep (``coverage``: the robot's fitness coverage, 0-1)."""
+
+    def step(self, perception: Any, inbox: Sequence, blocked: bool = False) -> Any:
         near = float(np.linalg.norm(perception.position[:2] - self.position[:2])) < self.arrive
         return PlannerOutput(
             goal=self.position.copy(),

@@ -38,7 +38,7 @@ def respond(r: AuctionRobot) -> None:
         return
     best, best_key = None, None
     draws = r.rng.random(len(candidates)).tolist()
-    net, position = r.terms.net, tuple(r.p.position)
+    net, position = r.fitness.net, tuple(r.p.position)
     distance_fitness = r.fitness.distance
     for (_received, _expires, trp), draw in zip(candidates, draws, strict=True):
         fit = net - distance_fitness(dist(position, trp.task_position))

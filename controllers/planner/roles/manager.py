@@ -92,7 +92,7 @@ def _announce(r: AuctionRobot) -> None:
             root_id=d.root_id,
             request_time=r.now,
             expiration_time=expires,
-            own_fitness=r.terms.net,
+            own_fitness=r.fitness.net,
             requested_fitness=m.requested_fitness,
             own_position=tuple(map(float, r.p.position)),
             communication_range=float(r.communication_range),

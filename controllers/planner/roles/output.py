@@ -21,7 +21,7 @@ def planner_output(r: AuctionRobot) -> PlannerOutput:
     lock = s.lock
     if lock is None or s.role in (Role.FREE, Role.CANDIDATE):
         return _free_output(r)
-    fitness = r.terms.as_dict()
+    fitness = dict(r.fitness.terms)
     fitness["distance"] = r.fitness.distance(dist(r.p.position, lock.position))
     fitness["total"] = fitness["net"] - fitness["distance"]
     executing = lock.engaged_at is not None and not lock.done
@@ -40,10 +40,12 @@ def planner_output(r: AuctionRobot) -> PlannerOutput:
 
 
 def _free_output(r: AuctionRobot) -> PlannerOutput:
-    """No goal, role "free". Most ticks nothing is sent and the fitness terms are those of
-    the last tick (the same object): the last such output is then given again."""
+    """No goal, role "free", the fitness terms (the row's dict, shared: never changed). Most
+    ticks nothing is sent and the terms are those of the last tick (the same dict): the last
+    such output is then given again."""
+    terms = r.fitness.terms
     if r.out:
-        return PlannerOutput(outbox=tuple(r.out), role="free", fitness=r.terms.as_dict())
-    if r.idle is None or r.idle[0] is not r.terms:
-        r.idle = r.terms, PlannerOutput(role="free", fitness=r.terms.as_dict())
+        return PlannerOutput(outbox=tuple(r.out), role="free", fitness=terms)
+    if r.idle is None or r.idle[0] is not terms:
+        r.idle = terms, PlannerOutput(role="free", fitness=terms)
     return r.idle[1]

@@ -13,13 +13,20 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.planner.fitness import PRESETS, FitnessTerms, FitnessTracker
+from controllers.planner.fitness import PRESETS, FitnessRow, SwarmFitness
 from controllers.planner.roles.state import AuctionState, released
 from mjswarm.messages import Message, Packet, make_message
 from mjswarm.scenario import AllocationConfig
 from mjswarm.types import Perception, PlannerOutput, TargetDetection
 
-__all__ = ["AuctionRobot", "EPS", "SILENCE_REPORTS", "draw_clock_offsets", "dist"]
+__all__ = [
+    "AuctionRobot",
+    "EPS",
+    "SILENCE_REPORTS",
+    "draw_clock_offsets",
+    "dist",
+    "swarm_fitness",
+]
 
 EPS = 1e-6  # s: clock comparisons tolerate float round-off of summed ticks
 SILENCE_REPORTS = 5  # a worker unheard for this many report periods is lost; an orphan gives up
@@ -31,6 +38,12 @@ def draw_clock_offsets(config: AllocationConfig, n: int, rng: np.random.Generato
     return rng.uniform(-s, s, n) if s > 0 else np.zeros(n)
 
 
+def swarm_fitness(config: AllocationConfig, robots: int) -> SwarmFitness:
+    """The fitness (§4.2.2.7) of ``robots`` robots under ``config`` (its preset, enabled terms
+    and obstacle clear time), one row each."""
+    return SwarmFitness(PRESETS[config.fitness], robots, config.terms, config.avoidance_clear_time)
+
+
 def dist(a: Sequence[float], b: Sequence[float]) -> float:
     """Euclidean distance (m) between two points."""
     return float(math.dist(tuple(a), tuple(b)))
@@ -40,12 +53,13 @@ class AuctionRobot:
     """One robot in the auction. ``robot_id`` and ``primary_type`` identify it;
     ``clock_offset`` s is added to the simulation time to give its own clock;
     ``communication_range`` m is what its TRPs advertise; a target-lock fault arrives as
-    ``Perception.target_lock_ok``. ``stats`` counts tasks managed, allocated (acknowledged as worker),
+    ``Perception.target_lock_ok``; ``fitness`` is its row of the swarm's fitness (by default
+    a swarm of its own, n = 1), updated before each step (:meth:`TaskAllocator.observe`, or
+    for the whole swarm at once). ``stats`` counts tasks managed, allocated (acknowledged as worker),
     executed, responses sent and releases received.
 
     Per tick (set by the allocator's step): ``now`` (own clock, s), ``p`` the perception,
-    ``terms`` the fitness terms, ``targets`` the sensed (sub)tasks by id, ``out`` the messages
-    sent so far.
+    ``targets`` the sensed (sub)tasks by id, ``out`` the messages sent so far.
     """
 
     def __init__(
@@ -57,6 +71,7 @@ class AuctionRobot:
         clock_offset: float = 0.0,
         *,
         communication_range: float = math.inf,
+        fitness: FitnessRow | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.primary_type = primary_type
@@ -64,25 +79,22 @@ class AuctionRobot:
         self.rng = rng
         self.clock_offset = clock_offset
         self.communication_range = communication_range
-        self.fitness = FitnessTracker(
-            PRESETS[config.fitness], config.terms, config.avoidance_clear_time
-        )
+        self.fitness = fitness if fitness is not None else swarm_fitness(config, 1).row(0)
         self.stats = {"managed": 0, "allocated": 0, "executed": 0, "responses": 0, "released": 0}
         self.auction = AuctionState()
         self.counter = 0
         self.now = 0.0
         self.p: Perception | None = None
-        self.terms: FitnessTerms | None = None  # None until the first step
         self.targets: dict[int, TargetDetection] = {}
         self.out: list[Message] = []
-        # the last "free" output that sent nothing, and the fitness terms it logs
-        self.idle: tuple[FitnessTerms, PlannerOutput] | None = None
+        # the last "free" output that sent nothing, and the fitness terms dict it logs
+        self.idle: tuple[dict[str, float], PlannerOutput] | None = None
 
     @property
     def can_allocate(self) -> bool:
         """May take part in task allocation: has a comm unit, F_success − F_failure ≥ 0 and has
         not tipped over (a physical fault, §6.5.3.3)."""
-        return self.p.has_comm_unit and not self.p.tipped and self.terms.net >= 0.0
+        return self.p.has_comm_unit and not self.p.tipped and self.fitness.net >= 0.0
 
     def send(self, packet: Packet, to: int | None = None) -> None:
         """Queue ``packet`` for this tick: explicit to robot ``to``, or broadcast."""

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from helpers import ConstantWheels, one_robot, speeds
 
-from controllers.planner.fitness import TABLE6
+from controllers.planner.fitness_functions import TABLE6
 from mjswarm.allocation_metrics import linearity
 from mjswarm.faults import split_by_windows
 from mjswarm.messages import TaskAcknowledgePacket, TaskInformPacket, make_message

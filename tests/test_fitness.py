@@ -5,14 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from controllers.planner.fitness import (
+from controllers.planner.fitness import VALUES, FitnessRow, SwarmFitness
+from controllers.planner.fitness_functions import (
     TABLE6,
     TABLE12,
-    VALUES,
     FailureParams,
-    FitnessRow,
     SuccessParams,
-    SwarmFitness,
     failure_fitness,
     rate_for_half,
     success_fitness,

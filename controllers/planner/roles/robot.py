@@ -13,7 +13,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.planner.fitness import PRESETS, FitnessRow, SwarmFitness
+from controllers.planner.fitness import FitnessRow, SwarmFitness
+from controllers.planner.fitness_functions import PRESETS
 from controllers.planner.roles.state import AuctionState, released
 from mjswarm.messages import Message, Packet, make_message
 from mjswarm.scenario import AllocationConfig

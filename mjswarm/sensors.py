@@ -11,7 +11,9 @@ Speed (same readings, bit for bit): every sensor works on all robots at once; ob
 and line-of-sight rays are cast against small per-tile copies of the obstacle model, and
 segments that cross no obstacle footprint need no ray (``mjswarm.obstacle_rays``,
 ``mjswarm.ray_tiles``); pairs and lengths are ``mjswarm.sensor_geometry``'s. Each robot's
-random draws keep their order: primary-sensor ranges, then obstacle ranges, then hit noise.
+random draws keep their order: primary-sensor ranges, then obstacle ranges, then hit noise;
+they are its own generator's values, taken for all robots at once as arrays
+(``mjswarm.sensor_noise``).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from mjswarm.obstacle_rays import ObstacleRays
 from mjswarm.ray_tiles import SEGMENT_TILE_SIZE, TILE_SIZE
 from mjswarm.scenario import SensorsConfig
 from mjswarm.sensor_geometry import last_axis_norms, pairs_within, row_norms
+from mjswarm.sensor_noise import NormalStreams
 from mjswarm.types import NO_ROBOTS, Perception, RobotDetections, TargetDetection, TaskKind
 from mjswarm.world.arena import World
 
@@ -104,7 +107,7 @@ class Sensors:
         self.world, self.model, self.data, self.cfg = world, model, data, config
         self.terrain = world.terrain
         self.n = len(world.robots)
-        self.rngs = list(rngs)
+        self.noise = NormalStreams(rngs)  # each robot's N(0, 1) draws
         self.health = SensorHealth.healthy(self.n)
         self.primary_types = np.array([r.primary_type for r in world.robots])
         self.comm_units = np.array([r.comm_unit for r in world.robots])
@@ -155,12 +158,13 @@ class Sensors:
         vec = np.matmul(self._ray_local, xmat.transpose(0, 2, 1))  # (n, k, 3) world directions
         sigma = self.cfg.noise * h.noise_scale
         reach = self.cfg.odsr * h.obstacle_range_scale
-        on = np.flatnonzero(h.obstacle_ok).tolist()
+        on = np.flatnonzero(h.obstacle_ok)
         gauss = np.zeros((n, k))
-        for i in on:
-            gauss[i] = self.rngs[i].standard_normal(k)
+        gauss[on] = self.noise.rows(on, k)
         eff = reach[:, None] * (1.0 + sigma[:, None] * gauss)  # §5.5 noisy range per direction
-        geomid, dist = self.rays.cast(origins, vec, reach * (1 + 4 * sigma) + 1e-6, eff, on)
+        geomid, dist = self.rays.cast(
+            origins, vec, reach * (1 + 4 * sigma) + 1e-6, eff, on.tolist()
+        )
         hit = (geomid >= 0) & (dist >= 0) & (dist < eff)
         dead = np.flatnonzero(h.dead_sector[:, 1] > 0)
         if dead.size:
@@ -170,11 +174,8 @@ class Sensors:
         seen = np.flatnonzero(counts)
         if seen.size == 0:
             return [_NOTHING] * n
-        draws = [
-            self.rngs[i].standard_normal(c)
-            for i, c in zip(seen.tolist(), counts[seen].tolist(), strict=True)
-        ]
-        meas = dist[hit] * (1.0 + np.repeat(sigma, counts) * np.concatenate(draws))
+        draws = self.noise.take(seen, counts[seen])
+        meas = dist[hit] * (1.0 + np.repeat(sigma, counts) * draws)
         pts = np.repeat(origins, counts, axis=0) + vec[hit] * meas[:, None]
         ends = np.cumsum(counts).tolist()
         return [
@@ -196,13 +197,12 @@ class Sensors:
         near = serves & (dist < (self.cfg.psr * (1 + 4 * sigma))[:, None])
         near &= self.health.primary_ok[:, None]
         counts = near.sum(axis=1)
-        rows = np.flatnonzero(counts).tolist()
-        if not rows:
+        rows = np.flatnonzero(counts)
+        if rows.size == 0:
             return out
         who, src = np.nonzero(near)  # candidates, robot by robot, in source order
-        per_robot = zip(rows, counts[rows].tolist(), strict=True)
-        draws = [self.rngs[i].standard_normal(c) for i, c in per_robot]
-        eff = self.cfg.psr * (1.0 + sigma[who] * np.concatenate(draws))  # §5.5 noisy range
+        draws = self.noise.take(rows, counts[rows])
+        eff = self.cfg.psr * (1.0 + sigma[who] * draws)  # §5.5 noisy range
         inside = dist[who, src] < eff
         who, src = who[inside], src[inside]
         clear = self.rays.segment_clear(

@@ -174,11 +174,7 @@ def test_targets_draw_one_range_per_candidate_robot_by_robot(small_sim) -> None:
     sigma = s.cfg.noise * s.health.noise_scale
     dist = np.linalg.norm(view.positions[None] - origins[:, None], axis=2)
     near = (s.primary_types[:, None] == 0) & (dist < (s.cfg.psr * (1 + 4 * sigma))[:, None])
-    before = [r.bit_generator.state for r in s.rngs]
+    before = s.noise.drawn.copy()
     s.targets(origins, view)
-    for i, r in enumerate(s.rngs):
-        twin = np.random.default_rng()
-        twin.bit_generator.state = before[i]
-        twin.standard_normal(int(near[i].sum()))
-        assert twin.bit_generator.state == r.bit_generator.state
+    assert np.array_equal(s.noise.drawn - before, near.sum(axis=1))
     assert near.any()

@@ -108,8 +108,7 @@ def test_tiled_obstacle_scan_equals_full_model_scan_for_random_poses(field_sim, 
             assert pa.shape == pb.shape and np.array_equal(pa, pb)
             hits += len(pb)
     assert hits > 2000  # the poses really see obstacles and walls
-    for ra, rb in zip(tiled.rngs, plain.rngs, strict=True):
-        assert ra.bit_generator.state == rb.bit_generator.state
+    assert np.array_equal(tiled.noise.drawn, plain.noise.drawn)
     assert tiled.rays.tiles.fallbacks == 0
 
 
@@ -247,7 +246,7 @@ def test_run_perceives_the_same_with_and_without_tiles():
         sim.model,
         sim.data,
         scenario.sensors,
-        copy.deepcopy(sim.sensors.rngs),
+        copy.deepcopy(sim.sensors.noise.rngs),
         tile_size=None,
         segment_tile_size=None,
     )
@@ -267,8 +266,7 @@ def test_run_perceives_the_same_with_and_without_tiles():
     sim.detect = detect
     assert sim.run().status == "ok"
     assert all(count > 0 for count in seen.values()), seen
-    for ra, rb in zip(sim.sensors.rngs, plain.rngs, strict=True):
-        assert ra.bit_generator.state == rb.bit_generator.state
+    assert np.array_equal(sim.sensors.noise.drawn, plain.noise.drawn)
 
 
 def test_ray_tiles_cover_the_region_and_reject_a_bad_tile_size(field_sim):

@@ -48,10 +48,12 @@ class NormalStreams:
         robots = np.asarray(robots, dtype=np.intp)
         if len(robots) == 0 or k == 0:
             return np.zeros((len(robots), k))
-        self._ensure(robots, np.full(len(robots), k))
-        cols = self._next[robots][:, None] + np.arange(k)
-        out = self._values[robots[:, None], cols]
-        self._next[robots] += k
+        nxt = self._next[robots]
+        if nxt.max() + k > self.block:
+            nxt = self._refill(robots, nxt + k)
+        flat = robots * self.block + nxt  # each row's first value in the flat buffer
+        out = self._values.ravel()[flat[:, None] + np.arange(k)]
+        self._next[robots] = nxt + k
         return out
 
     def take(self, robots: np.ndarray, counts: np.ndarray) -> np.ndarray:
@@ -59,28 +61,27 @@ class NormalStreams:
         the order of ``robots``: (sum(counts),)."""
         robots = np.asarray(robots, dtype=np.intp)
         counts = np.asarray(counts, dtype=np.intp)
-        total = int(counts.sum())
-        if total == 0:
+        if len(robots) == 0:
             return np.zeros(0)
-        self._ensure(robots, counts)
-        first = np.cumsum(counts) - counts  # where each robot's values start in the output
-        rows = np.repeat(robots, counts)
-        cols = np.repeat(self._next[robots] - first, counts) + np.arange(total)
-        out = self._values[rows, cols]
-        self._next[robots] += counts
+        nxt = self._next[robots]
+        if (nxt + counts).max() > self.block:
+            nxt = self._refill(robots, nxt + counts)
+        ends = counts.cumsum()  # where each robot's values end in the output
+        flat = robots * self.block + nxt - (ends - counts)
+        out = self._values.ravel()[np.repeat(flat, counts) + np.arange(int(ends[-1]))]
+        self._next[robots] = nxt + counts
         return out
 
-    def _ensure(self, robots: np.ndarray, counts: np.ndarray) -> None:
-        """Refill the rows of ``robots`` that hold fewer unused values than ``counts``: their
-        unused values move to the front, followed by newly drawn ones (widening every row
-        when one take needs more than a block)."""
-        short = np.flatnonzero(self._next[robots] + counts > self.block)
-        if short.size == 0:
-            return
-        need = int(counts[short].max())
+    def _refill(self, robots: np.ndarray, upto: np.ndarray) -> np.ndarray:
+        """Refill the rows of ``robots`` whose next values would run past the block (``upto``
+        (len(robots),): the column after the last value wanted): their unused values move to
+        the front, followed by newly drawn ones (every row widened when one take needs more
+        than a block). Returns the robots' next columns now."""
+        short = np.flatnonzero(upto > self.block)
+        need = int((upto - self._next[robots])[short].max())
         if need > self.block:
             self._widen(2 * need)
-            return
+            return self._next[robots]
         values, width = self._values, self.block
         for i in robots[short].tolist():
             start = int(self._next[i])
@@ -89,6 +90,7 @@ class NormalStreams:
             values[i, left:] = self.rngs[i].standard_normal(width - left)
             self._next[i] = 0
             self._generated[i] += width - left
+        return self._next[robots]
 
     def _widen(self, width: int) -> None:
         """Rows of ``width`` values; each robot's unused values kept at the front."""

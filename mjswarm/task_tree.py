@@ -5,6 +5,7 @@ it: :class:`TaskSource` (a detectable leaf, the world side of a ``TargetDetectio
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -13,7 +14,7 @@ import numpy as np
 from mjswarm.scenario import TaskSpec
 from mjswarm.types import TaskKind
 
-__all__ = ["KINDS", "TaskSource", "TaskEvent", "TaskNode"]
+__all__ = ["KINDS", "TaskSource", "TaskEvent", "TaskNode", "leaf_offsets"]
 
 KINDS = {  # a composite's kind in the scenario → the kind its leaves report
     "uncorrelated": TaskKind.UNCORRELATED,
@@ -117,3 +118,12 @@ class TaskNode:
     @property
     def leaf_kind(self) -> TaskKind:
         return KINDS[self.parent.kind] if self.parent is not None else TaskKind.UNCORRELATED
+
+
+def leaf_offsets(k: int, spread: float) -> np.ndarray:
+    """Where the ``k`` leaves of a task sit around its point: (k, 3) m offsets on a circle of
+    ``spread`` m (all at the point for one leaf or no spread)."""
+    if k == 1 or spread == 0:
+        return np.zeros((k, 3))
+    angles = [2.0 * math.pi * q / k for q in range(k)]
+    return spread * np.array([[math.cos(a), math.sin(a), 0.0] for a in angles])

@@ -24,7 +24,7 @@ import numpy as np
 
 from mjswarm.allocation_metrics import fairness
 from mjswarm.scenario import TasksConfig, TaskSpec
-from mjswarm.task_tree import TaskEvent, TaskNode, TaskSource
+from mjswarm.task_tree import TaskEvent, TaskNode, TaskSource, leaf_offsets
 
 __all__ = ["TaskSource", "TaskEvent", "TaskManager"]
 
@@ -111,14 +111,6 @@ class TaskManager:
         x0, y0, x1, y1 = self.config.region if self.config.deployment == "regional" else self.region
         return bool(x0 <= p[0] <= x1 and y0 <= p[1] <= y1)
 
-    def _leaf_offsets(self, k: int) -> np.ndarray:
-        """Where the ``k`` leaves of a task sit around its point: (k, 3) m offsets on a circle
-        of ``spread`` m (all at the point for one leaf or no spread)."""
-        if k == 1 or self.config.spread == 0:
-            return np.zeros((k, 3))
-        angles = [2.0 * math.pi * q / k for q in range(k)]
-        return self.config.spread * np.array([[math.cos(a), math.sin(a), 0.0] for a in angles])
-
     def _sample_position(self, offsets: np.ndarray) -> np.ndarray:
         """A free point (regional: inside the region) at least ``min_separation`` m from every
         other task whose leaves, at ``offsets`` (k, 3) m from it, are free too; when none is
@@ -150,7 +142,7 @@ class TaskManager:
     ) -> TaskNode:
         root = self._build(spec, None, 0)
         leaves = root.leaves()
-        offsets = self._leaf_offsets(len(leaves))
+        offsets = leaf_offsets(len(leaves), self.config.spread)
         if fixed is not None:
             z = self.height_at(*fixed) if self.height_at is not None else 0.0
             root.position = np.array([fixed[0], fixed[1], z], dtype=float)

@@ -95,8 +95,9 @@ def raw_responses(columns: Sequence[Sequence[BehaviorOutput]]) -> Raw:
     k = len(columns[0])
     force = np.array([[o.force for o in col] for col in columns], dtype=float).reshape(6, k, 3)
     triggered = np.array([[o.triggered for o in col] for col in columns], dtype=bool).reshape(6, k)
-    distance = np.full((6, k), np.inf)
-    nearest = np.full((6, k), np.inf)
+    distance = np.empty((6, k))
+    distance.fill(np.inf)
+    nearest = distance.copy()
     for b in (T, C):
         distance[b] = [o.info.get("distance", np.inf) for o in columns[b]]
     for b in (O, M):
@@ -190,7 +191,7 @@ def goal_spared(
     within = candidates & (goal_distance < near_monitor)
     nearer = goal_distance < near_obstacle
     spared = within & nearer
-    for j in np.flatnonzero(within & ~nearer).tolist():
+    for j in (within & ~nearer).nonzero()[0].tolist():
         spared[j] = path_clear_at(j)
     return spared
 
@@ -213,6 +214,7 @@ class _Pass(NamedTuple):
 
     passes: np.ndarray  # (6, k) bool: the behavior's output port is open
     raw: Raw
+    gated: np.ndarray | None  # (6, k, 3): what each put on the bus (hybrid, motor schema)
     layer: np.ndarray | None  # (k, 3): the sum so far (hybrid, motor schema)
     separation: np.ndarray | None  # (k, 3): robot separation's gated force (hybrid)
     e1: np.ndarray  # (k,) bool
@@ -291,9 +293,7 @@ class SwarmCoordination:
         passes = ~inh[:H]
         trig = raw.triggered
         k = len(rows)
-        e1 = np.zeros(k, dtype=bool)
-        winner = np.zeros(k, dtype=np.int8)
-        layer = separation = chosen = None
+        gated = layer = separation = chosen = None
         if self.strategy == "hybrid":
             tr, cm = trig[T] & passes[T], trig[C] & passes[C]
             winner = evaluator2(
@@ -333,7 +333,10 @@ class SwarmCoordination:
             layer = layer + gated[A]
             separation = gated[S]
             on = evaluator3(trig[A] & passes[A], goal_active & self.goal_inhibits_heuristic)
-        elif self.strategy == "subsumption":
+        else:
+            e1 = np.zeros(k, dtype=bool)
+            winner = np.zeros(k, dtype=np.int8)
+        if self.strategy == "subsumption":
             acting = (trig & passes)[_BY_PRIORITY]
             seen = np.logical_or.accumulate(acting, axis=0)
             before = np.zeros_like(seen)
@@ -342,13 +345,13 @@ class SwarmCoordination:
             first = np.argmax(acting, axis=0)
             chosen = np.where(seen[-1], np.array(_BY_PRIORITY)[first], -1)
             on = ~seen[-1]
-        else:
+        elif self.strategy == "motor_schema":
             gated = np.where(passes[:, :, None], raw.force, 0.0)
             layer = np.zeros((k, 3))
             for b in _BY_PRIORITY:
                 layer = layer + gated[b]
             on = np.ones(k, dtype=bool)
-        self._pending = _Pass(passes, raw, layer, separation, e1, winner, chosen)
+        self._pending = _Pass(passes, raw, gated, layer, separation, e1, winner, chosen)
         on &= ~inh[H] & ~lines.suppress[:, H]
         fresh = lines.reset[:, H] | ~self.heuristic_was_on[rows]
         self.heuristic_was_on[rows] = on
@@ -368,8 +371,11 @@ class SwarmCoordination:
             if out is not None:
                 hw_force[j] = out.force
                 hw_on[j] = out.triggered
-        gated = np.zeros((7, k, 3))
-        gated[:H] = np.where(p.passes[:, :, None], p.raw.force, 0.0)
+        gated = np.empty((7, k, 3))
+        if p.gated is None:
+            gated[:H] = np.where(p.passes[:, :, None], p.raw.force, 0.0)
+        else:
+            gated[:H] = p.gated
         gated[H] = hw_force
         active = np.empty((7, k), dtype=bool)
         active[:H] = p.raw.triggered & p.passes
@@ -384,6 +390,9 @@ class SwarmCoordination:
         else:
             force = p.layer + hw_force
         noise = np.zeros((k, 3)) if noise is None else np.asarray(noise, dtype=float)
-        noisy = noise.any(axis=1)
-        force = np.where(noisy[:, None], force + noise, force)
+        if np.count_nonzero(noise):
+            noisy = noise.any(axis=1)
+            force = np.where(noisy[:, None], force + noise, force)
+        else:
+            noisy = np.zeros(k, dtype=bool)
         return Coordination(force, active, gated, evaluators, noisy, noise)

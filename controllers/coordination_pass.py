@@ -97,7 +97,7 @@ def coordinate(
     goals = [(p.target_goal, p.comm_goal) for p in planned]
     request = coordination.begin(rows.coordination_rows, lines, raw, perceptions, goals)
     answers: list[BehaviorOutput | None] = [None] * len(brains)
-    on = np.flatnonzero(request >= 0)
+    on = (request >= 0).nonzero()[0]
     if len(on):
         run = rows.wander_rows[on]
         rows.wander.reset(run[request[on] == 1])
@@ -123,16 +123,17 @@ def _adaptive(
     """Adaptive wander's responses of the pass (k): the rows whose reset line is raised are
     reset, those not suppressed answer in one pass (with their brains' mean speeds), the
     suppressed ones answer nothing."""
-    if reset.any():
+    if np.count_nonzero(reset):
         rows.adaptive.reset(rows.adaptive_rows[reset])
     out: list[BehaviorOutput] = [QUIET] * len(brains)
-    run = np.flatnonzero(~suppress).tolist()
-    if run:
+    run = (~suppress).nonzero()[0]
+    if len(run):
+        at = run.tolist()
         answers = rows.adaptive.respond(
             rows.adaptive_rows[run],
-            [perceptions[j] for j in run],
-            [brains[j].mean_speed for j in run],
+            [perceptions[j] for j in at],
+            [brains[j].mean_speed for j in at],
         )
-        for j, answer in zip(run, answers, strict=True):
+        for j, answer in zip(at, answers, strict=True):
             out[j] = answer
     return out

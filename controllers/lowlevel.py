@@ -42,6 +42,12 @@ def wheels_from_twists(
 _YZX, _ZXY = np.array([1, 2, 0]), np.array([2, 0, 1])  # the components' order in a × b
 
 
+def _clip(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """``np.clip(x, lo, hi)`` bit for bit (signed zeros and NaN included) without its
+    wrapper's overhead; the two ufuncs agree with it whenever ``lo < hi``."""
+    return np.minimum(hi, np.maximum(lo, x)) if lo < hi else np.clip(x, lo, hi)
+
+
 def _on_plane(v: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """Rows of ``v`` (R, 3) projected on the planes of the unit ``normals`` (R, 3)."""
     return v - np.add.reduce(v * normals, axis=1)[:, None] * normals
@@ -79,7 +85,7 @@ def _twists_on_plane(
     )
     sin = np.add.reduce(cross * normals, axis=1)  # n · (h × d)
     err = np.arctan2(sin, np.add.reduce(h * d, axis=1))  # signed, CCW about the normal
-    omega = np.where(moving, np.clip(p.heading_gain * err, -p.max_turn_rate, p.max_turn_rate), 0.0)
+    omega = np.where(moving, _clip(p.heading_gain * err, -p.max_turn_rate, p.max_turn_rate), 0.0)
     v = np.where(moving, np.minimum(speeds, p.max_speed) * np.maximum(np.cos(err), 0.0), 0.0)
     return v, omega
 
@@ -166,8 +172,8 @@ def hold_speed(
     forward = np.asarray(forward_speed, dtype=float)
     excess = np.abs(forward) - p.max_speed
     over = (excess > 0.0) & (np.sign(forward) * np.asarray(descent, dtype=float) > 0.0)
-    if not np.any(over):
+    if not np.count_nonzero(over):
         return left, right
     cut = np.where(over, np.sign(forward) * p.speed_hold_gain * excess / p.wheel_radius, 0.0)
     limit = p.max_wheel_speed
-    return np.clip(left - cut, -limit, limit), np.clip(right - cut, -limit, limit)
+    return _clip(left - cut, -limit, limit), _clip(right - cut, -limit, limit)

@@ -143,7 +143,7 @@ class SwarmGridMap:
             raise ValueError(f"robot out of range 0..{self.robots - 1}")
         per = np.bincount(who, minlength=self.robots)  # entries per robot
         self._grow(int((self._tail - self._head + per).max()))
-        rank = np.arange(k) - (np.cumsum(per) - per)[who]  # place in its robot's run
+        rank = np.arange(k) - (per.cumsum() - per)[who]  # place in its robot's run
         slot = (self._tail[who] + rank) % self._cap
         cells = self.grid.flat(pos[:, :2])
         self._time[who, slot] = time
@@ -284,8 +284,8 @@ class SwarmMaps:
             return np.zeros(0, dtype=bool)
         time = perceptions[0].time
         due = time >= self._next[rows] - 1e-9
-        if due.any():
-            idx = np.flatnonzero(due).tolist()
+        if np.count_nonzero(due):
+            idx = due.nonzero()[0].tolist()
             who = rows[due]
             self._next[who] = time + self.update_period
             seen = [perceptions[i] for i in idx]

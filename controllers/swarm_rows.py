@@ -59,9 +59,10 @@ class SwarmRow:
 def ring_runs(start: np.ndarray, length: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Every robot r's counters start[r] … start[r] + length[r] − 1: robots (k,) and counters
     (k,), robot by robot."""
-    who = np.repeat(np.arange(len(length)), length)
-    skip = np.cumsum(length) - length  # where each robot's run starts in the result
-    return who, np.repeat(start - skip, length) + np.arange(len(who))
+    length = np.asarray(length)
+    who = np.arange(len(length)).repeat(length)
+    skip = length.cumsum() - length  # where each robot's run starts in the result
+    return who, (start - skip).repeat(length) + np.arange(len(who))
 
 
 def ring_capacity(capacity: int, need: int) -> int:

@@ -195,17 +195,24 @@ def standing_frames(
     pitch = np.arctan2(nx, nz)
     roll = np.arctan2(-ny, np.hypot(nx, nz))
     cp, sp, cr, sr = np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
-    heading = np.column_stack([c * cp, s * cp, -sp])
-    lateral = np.column_stack([c * sp * sr - s * cr, s * sp * sr + c * cr, cp * sr])
+    heading = _columns(c * cp, s * cp, -sp)
+    lateral = _columns(c * sp * sr - s * cr, s * sp * sr + c * cr, cp * sr)
     cy2, sy2 = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
     cp2, sp2 = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
     cr2, sr2 = np.cos(0.5 * roll), np.sin(0.5 * roll)
-    quat = np.column_stack(
-        [
-            cr2 * cp2 * cy2 + sr2 * sp2 * sy2,
-            sr2 * cp2 * cy2 - cr2 * sp2 * sy2,
-            cr2 * sp2 * cy2 + sr2 * cp2 * sy2,
-            cr2 * cp2 * sy2 - sr2 * sp2 * cy2,
-        ]
+    quat = _columns(
+        cr2 * cp2 * cy2 + sr2 * sp2 * sy2,
+        sr2 * cp2 * cy2 - cr2 * sp2 * sy2,
+        cr2 * sp2 * cy2 + sr2 * cp2 * sy2,
+        cr2 * cp2 * sy2 - sr2 * sp2 * cy2,
     )
     return quat, heading, lateral
+
+
+def _columns(*columns: np.ndarray) -> np.ndarray:
+    """``np.column_stack`` of float columns (k,) each: (k, len(columns)), without its
+    per-call overhead."""
+    out = np.empty((len(columns[0]), len(columns)))
+    for j, column in enumerate(columns):
+        out[:, j] = column
+    return out

@@ -104,7 +104,7 @@ class SwarmAdaptiveWander:
         holding &= ~((t - self.since[rows] >= self.t_est[rows]) | (dist < self.arrive))
         search = ~holding & (t >= self.next_search[rows] - 1e-9)
         fresh = np.zeros(k, dtype=bool)
-        for j in np.flatnonzero(search).tolist():
+        for j in search.nonzero()[0].tolist():
             r = rows.item(j)
             found, info = next_wander_point(
                 self.maps[r],
@@ -122,7 +122,7 @@ class SwarmAdaptiveWander:
                 point[j] = found
                 fresh[j] = True
         d = point - xy  # (k, 2) m to each point
-        if fresh.any():
+        if np.count_nonzero(fresh):
             dist = _lengths(d)
             new = rows[fresh]
             self.point[new] = point[fresh]
@@ -138,7 +138,7 @@ class SwarmAdaptiveWander:
     ) -> list[BehaviorOutput]:
         """Each row's answer: the pull along ``d`` (k, 2) m (lengths ``dist`` (k,) m) where
         ``holding``, else no force; its info."""
-        on = np.flatnonzero(holding)
+        on = holding.nonzero()[0]
         pulls: list = []
         triggered: list[bool] = []
         if len(on):

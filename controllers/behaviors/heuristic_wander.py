@@ -127,7 +127,7 @@ class SwarmHeuristicWander:
             return []
         t = perceptions[0].time
         due = ~self.drawn[rows] | (t - self.since[rows] >= self.dwell)
-        for j in np.flatnonzero(due).tolist():
+        for j in due.nonzero()[0].tolist():
             r, p = rows.item(j), perceptions[j]
             n = p.terrain_normal
             d = tangent_unit(p.heading, n)
@@ -142,7 +142,7 @@ class SwarmHeuristicWander:
         normals = np.array([p.terrain_normal for p in perceptions], dtype=float).reshape(-1, 3)
         same = (normals.view(np.uint64) == self._normal[rows].view(np.uint64)).all(axis=1)
         stale = ~(self._projected[rows] & same)  # the normal compared bit for bit
-        if stale.any():
+        if np.count_nonzero(stale):
             s = rows[stale]
             fresh = self._magnitude * tangent_units(self.direction[s], normals[stale])
             fresh.flags.writeable = False  # its rows are handed out: never written again

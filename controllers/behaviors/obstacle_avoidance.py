@@ -78,7 +78,7 @@ def boundary_points(
         frontier[growing] = reach
         grew = reach.any(axis=1)
         growing = growing[grew]
-    keep = member & (np.cumsum(member, axis=1) <= n)
+    keep = member & (member.cumsum(axis=1) <= n)
     return [o[k] for o, k in zip(order, keep, strict=True)]
 
 
@@ -111,7 +111,7 @@ def boundary_tangents(point_sets: Sequence[np.ndarray], robots_xy: np.ndarray) -
     slope = np.zeros(len(counts))
     fit = (counts >= 2) & (spread > 1e-6)
     for k in np.unique(counts[fit]).tolist():
-        sel = np.flatnonzero(fit & (counts == k))
+        sel = (fit & (counts == k)).nonzero()[0]
         scale = spread[sel]
         x = a[sel, :k] / scale[:, None]
         vander = np.stack([np.ones_like(x), x, x * x, x * x * x][: min(3, k - 1) + 1], axis=-1)
@@ -149,19 +149,28 @@ def obstacle_groups(
     rng = np.sqrt(np.add.reduce(rel * rel, axis=1))
     spacing = 3.0 * math.sin(math.pi / rays)  # 1.5 × the chord between rays, per m of range
 
-    def linked(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        step = points_xy[b] - points_xy[a]
+    def linked(step: np.ndarray, range_a: np.ndarray, range_b: np.ndarray) -> np.ndarray:
         apart = np.sqrt(np.add.reduce(step * step, axis=1))
-        return apart <= np.maximum(gap, spacing * np.maximum(rng[a], rng[b]))
+        return apart <= np.maximum(gap, spacing * np.maximum(range_a, range_b))
 
-    idx = np.arange(count - 1)
-    joined = np.concatenate([[False], linked(idx, idx + 1) & (owner[1:] == owner[:-1])])
-    group = np.cumsum(~joined) - 1
-    first = np.flatnonzero(np.concatenate([[True], owner[1:] != owner[:-1]]))
-    last = np.concatenate([first[1:], [count]]) - 1
-    wraps = (group[last] != group[first]) & linked(last, first)
-    for f, la in zip(first[wraps].tolist(), last[wraps].tolist(), strict=True):
-        group[group == group[la]] = group[f]
+    same = owner[1:] == owner[:-1]  # successive particles of one fan
+    joined = np.empty(count, dtype=bool)
+    joined[0] = False
+    joined[1:] = linked(points_xy[1:] - points_xy[:-1], rng[:-1], rng[1:]) & same
+    group = (~joined).cumsum() - 1
+    breaks = (~same).nonzero()[0]  # each fan's last particle but the last fan's
+    first = np.empty(len(breaks) + 1, dtype=np.intp)
+    first[0] = 0
+    first[1:] = breaks + 1
+    last = np.empty_like(first)
+    last[:-1] = breaks
+    last[-1] = count - 1
+    ends = group[last] != group[first]
+    if np.count_nonzero(ends):
+        la, f = last[ends], first[ends]
+        wraps = linked(points_xy[f] - points_xy[la], rng[la], rng[f])
+        for fi, li in zip(f[wraps].tolist(), la[wraps].tolist(), strict=True):
+            group[group == group[li]] = group[fi]
     return group
 
 
@@ -244,18 +253,19 @@ class ObstacleAvoidance(PerceptionBehavior):
         counts = [len(s) for s in sets]
         starts = row_starts(counts)
         own = np.array([perceptions[i].position for i in seeing], dtype=float)
-        diff = np.repeat(own, counts, axis=0) - np.concatenate(sets)  # away from each particle
+        owner = np.arange(len(seeing)).repeat(counts)
+        points = np.concatenate(sets)
+        diff = own[owner] - points  # away from each particle
         dist = point_distances(diff)
-        owner = np.repeat(np.arange(len(seeing)), counts)
-        points_xy = np.concatenate(sets)[:, :2]
+        points_xy = points[:, :2]
         group = obstacle_groups(points_xy, owner, own[:, :2], self.gap, self.rays)
         force, felt = obstacle_repulsion(owner, len(seeing), group, diff, dist, self.repulsive)
         nearest = np.minimum.reduceat(dist, starts)
         mag_tan = force_magnitude(nearest, self.tangential)
         turning = mag_tan > 0.0
         tangential = [0.0] * len(seeing)
-        if turning.any():
-            turn = np.flatnonzero(turning).tolist()
+        if np.count_nonzero(turning):
+            turn = turning.nonzero()[0].tolist()
             xy = [sets[k][:, :2] for k in turn]
             first = [int(dist[starts[k] : starts[k] + counts[k]].argmin()) for k in turn]
             chosen = boundary_points(xy, first, self.n_points, self.gap)

@@ -39,6 +39,8 @@ from mjswarm.types import Perception
 
 NOT_STUCK, LOCAL_MINIMUM, PHYSICAL_STUCK, GOAL_MINIMUM = 0, 1, 2, 3
 _HYPOT_MARGIN = 1e-12  # m: a distance this near the threshold is recomputed with math.hypot
+_NO_SLIP = np.zeros(0)  # m/s: the rim speeds of no stuck robot (never written)
+_NO_SLIP.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -122,7 +124,8 @@ class SwarmSituation:
         """:meth:`update` from the robots' ``perceptions`` (all at one time); ``goals[i]`` (3,)
         m or None."""
         k = len(perceptions)
-        goal = np.full((k, 2), np.nan)
+        goal = np.empty((k, 2))
+        goal.fill(np.nan)
         for i, g in enumerate(goals):
             if g is not None:
                 goal[i] = g[:2]
@@ -154,39 +157,43 @@ class SwarmSituation:
         kind = self.kind[rows]
         until = self.until[rows]
         kind[t >= until] = NOT_STUCK
-        onset = np.zeros(len(rows), dtype=bool)
         free = ~exempt & (kind == NOT_STUCK)
-        forget = exempt.copy()  # goal watch dropped
+        forget = exempt | free  # goal watch dropped (the watched ones keep it, below)
         clear = exempt.copy()  # window emptied
-        watched = free & ~np.isnan(goals[:, 0]) if self.progress_window > 0 else free & False
-        forget |= free & ~watched
         fired = np.zeros(len(rows), dtype=bool)
-        if watched.any():
-            fired[watched] = self._progress(t, rows[watched], positions[watched], goals[watched])
-        kind[fired] = GOAL_MINIMUM
-        until[fired] = t + self.progress_escape_time
-        onset |= fired
-        clear |= fired
-        forget |= fired
+        if self.progress_window > 0:
+            watched = free & ~np.isnan(goals[:, 0])
+            if np.count_nonzero(watched):
+                forget &= ~watched
+                fired[watched] = self._progress(
+                    t, rows[watched], positions[watched], goals[watched]
+                )
+                if np.count_nonzero(fired):
+                    kind[fired] = GOAL_MINIMUM
+                    until[fired] = t + self.progress_escape_time
+                    clear |= fired
+                    forget |= fired
+        onset = fired.copy()
         self._forget(rows[forget])
         self._clear(rows[clear])
         windowed = free & ~fired
-        if windowed.any():
+        if np.count_nonzero(windowed):
             stuck, slip = self._window(
                 t, rows[windowed], positions[windowed], wheel_speeds[windowed]
             )
-            idx = np.flatnonzero(windowed)[stuck]
-            kind[idx] = np.where(slip > self.slip_speed, PHYSICAL_STUCK, LOCAL_MINIMUM)
-            until[idx] = t + self.escape_time
-            onset[idx] = True
-            self._clear(rows[idx])
+            idx = windowed.nonzero()[0][stuck]
+            if len(idx):
+                kind[idx] = np.where(slip > self.slip_speed, PHYSICAL_STUCK, LOCAL_MINIMUM)
+                until[idx] = t + self.escape_time
+                onset[idx] = True
+                self._clear(rows[idx])
         self.kind[rows] = kind
         self.until[rows] = until
         self.onset[rows] = onset
         noise = self.noise.copy()
         noise[rows] = 0.0
         noisy = rows if self.noise_always else rows[kind != NOT_STUCK]
-        if len(noisy) and np.any(self.noise_max):
+        if len(noisy) and np.count_nonzero(self.noise_max):
             for r in noisy.tolist():
                 noise[r] = self.rngs[r].uniform(-self.noise_max, self.noise_max)
         self.noise = noise
@@ -252,17 +259,17 @@ class SwarmSituation:
         first = self._head[rows] % cap
         full = self._t[rows, first] <= cutoff
         stuck = np.zeros(len(rows), dtype=bool)
-        if full.any():
-            f, r0 = np.flatnonzero(full), first[full]
+        slip = _NO_SLIP
+        if np.count_nonzero(full):
+            f, r0 = full.nonzero()[0], first[full]
             rf = rows[full]
             ex, ey = x[f] - self._x[rf, r0], y[f] - self._y[rf, r0]
             moved = np.hypot(ex, ey)
-            for j in np.flatnonzero(np.abs(moved - self.distance) <= _HYPOT_MARGIN).tolist():
+            for j in (np.abs(moved - self.distance) <= _HYPOT_MARGIN).nonzero()[0].tolist():
                 moved[j] = math.hypot(ex.item(j), ey.item(j))  # the threshold's own rounding
             stuck[f] = moved < self.distance
-        slip = np.array(
-            [self._window_mean_rim(r) for r in rows[stuck].tolist()], dtype=float
-        ).reshape(-1)
+            if np.count_nonzero(stuck):
+                slip = np.array([self._window_mean_rim(r) for r in rows[stuck].tolist()])
         return stuck, slip
 
     def _window_mean_rim(self, robot: int) -> float:

@@ -138,7 +138,7 @@ class SwarmFitness:
             terms[who, which] = value
             if not full:
                 self._terms[rows] = terms
-        new = np.flatnonzero(moved)
+        new = moved.nonzero()[0]
         if len(new):
             self._new_values(rows[new], terms[new])
 
@@ -190,14 +190,14 @@ class SwarmFitness:
         function of the time since the failure (F1·e^(−f1·Δt); 0 for Δt = −∞, no failure)."""
         out = np.empty(len(x))
         success = which < _SUCCESS_TERMS
-        if success.any():
+        if np.count_nonzero(success):
             xs, ws = x[success], which[success]
             pos = xs >= 0.0
             exponent = np.where(pos, self._slope[ws] * xs, self._slope_neg[ws] * xs)
             bound = np.where(pos, self._bound[ws], self._bound_neg[ws])
             out[success] = bound * (1.0 - _exp(exponent))
         failure = ~success
-        if failure.any():
+        if np.count_nonzero(failure):
             xf, wf = x[failure], which[failure]
             failed = xf >= 0.0
             values = np.zeros(len(xf))

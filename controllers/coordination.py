@@ -303,25 +303,28 @@ class SwarmCoordination:
             o, m = trig[O] & passes[O], trig[M] & passes[M]
             e1 = o | m
             has_goal = winner != NONE
-            goal_distance = np.where(winner == TARGET_WINS, raw.distance[T], raw.distance[C])
+            candidates = e1 & has_goal & self.goal_exception
+            inhibits_goal = e1  # Evaluator 1 inhibits every goal but those it spares
+            if np.count_nonzero(candidates):
+                goal_distance = np.where(winner == TARGET_WINS, raw.distance[T], raw.distance[C])
 
-            def clear(j: int) -> bool:
-                goal = goals[j][0 if winner[j] == TARGET_WINS else 1]
-                p = perceptions[j]
-                return (
-                    self.goal_clearance > 0
-                    and goal is not None
-                    and path_clear(p.position, goal, p.obstacle_points, self.goal_clearance)
+                def clear(j: int) -> bool:
+                    goal = goals[j][0 if winner[j] == TARGET_WINS else 1]
+                    p = perceptions[j]
+                    return (
+                        self.goal_clearance > 0
+                        and goal is not None
+                        and path_clear(p.position, goal, p.obstacle_points, self.goal_clearance)
+                    )
+
+                spared = goal_spared(
+                    goal_distance,
+                    np.where(o, raw.nearest[O], np.inf),
+                    np.where(m, raw.nearest[M], np.inf),
+                    candidates,
+                    clear,
                 )
-
-            spared = goal_spared(
-                goal_distance,
-                np.where(o, raw.nearest[O], np.inf),
-                np.where(m, raw.nearest[M], np.inf),
-                e1 & has_goal & self.goal_exception,
-                clear,
-            )
-            inhibits_goal = e1 & ~spared
+                inhibits_goal = e1 & ~spared
             goal_active = has_goal & ~inhibits_goal
             passes[T] = (winner == TARGET_WINS) & ~inhibits_goal
             passes[C] = (winner == COMMUNICATION_WINS) & ~inhibits_goal
@@ -334,8 +337,7 @@ class SwarmCoordination:
             separation = gated[S]
             on = evaluator3(trig[A] & passes[A], goal_active & self.goal_inhibits_heuristic)
         else:
-            e1 = np.zeros(k, dtype=bool)
-            winner = np.zeros(k, dtype=np.int8)
+            e1, winner = np.zeros(k, dtype=bool), np.zeros(k, dtype=np.int8)
         if self.strategy == "subsumption":
             acting = (trig & passes)[_BY_PRIORITY]
             seen = np.logical_or.accumulate(acting, axis=0)

@@ -68,7 +68,7 @@ class NormalStreams:
             nxt = self._refill(robots, nxt + counts)
         ends = counts.cumsum()  # where each robot's values end in the output
         flat = robots * self.block + nxt - (ends - counts)
-        out = self._values.ravel()[np.repeat(flat, counts) + np.arange(int(ends[-1]))]
+        out = self._values.ravel()[flat.repeat(counts) + np.arange(int(ends[-1]))]
         self._next[robots] = nxt + counts
         return out
 
@@ -77,7 +77,7 @@ class NormalStreams:
         (len(robots),): the column after the last value wanted): their unused values move to
         the front, followed by newly drawn ones (every row widened when one take needs more
         than a block). Returns the robots' next columns now."""
-        short = np.flatnonzero(upto > self.block)
+        short = (upto > self.block).nonzero()[0]
         need = int((upto - self._next[robots])[short].max())
         if need > self.block:
             self._widen(2 * need)

@@ -158,7 +158,7 @@ class Sensors:
         vec = np.matmul(self._ray_local, xmat.transpose(0, 2, 1))  # (n, k, 3) world directions
         sigma = self.cfg.noise * h.noise_scale
         reach = self.cfg.odsr * h.obstacle_range_scale
-        on = np.flatnonzero(h.obstacle_ok)
+        on = h.obstacle_ok.nonzero()[0]
         gauss = np.zeros((n, k))
         gauss[on] = self.noise.rows(on, k)
         eff = reach[:, None] * (1.0 + sigma[:, None] * gauss)  # §5.5 noisy range per direction
@@ -166,18 +166,18 @@ class Sensors:
             origins, vec, reach * (1 + 4 * sigma) + 1e-6, eff, on.tolist()
         )
         hit = (geomid >= 0) & (dist >= 0) & (dist < eff)
-        dead = np.flatnonzero(h.dead_sector[:, 1] > 0)
+        dead = (h.dead_sector[:, 1] > 0).nonzero()[0]
         if dead.size:
             start, width = h.dead_sector[dead, :1], h.dead_sector[dead, 1:]
             hit[dead] &= np.mod(self.ray_angles - start, 2 * np.pi) >= width
         counts = hit.sum(axis=1)
-        seen = np.flatnonzero(counts)
+        seen = counts.nonzero()[0]
         if seen.size == 0:
             return [_NOTHING] * n
         draws = self.noise.take(seen, counts[seen])
-        meas = dist[hit] * (1.0 + np.repeat(sigma, counts) * draws)
-        pts = np.repeat(origins, counts, axis=0) + vec[hit] * meas[:, None]
-        ends = np.cumsum(counts).tolist()
+        meas = dist[hit] * (1.0 + sigma.repeat(counts) * draws)
+        pts = origins.repeat(counts, axis=0) + vec[hit] * meas[:, None]
+        ends = counts.cumsum().tolist()
         return [
             pts[e - c : e] if c else _NOTHING for e, c in zip(ends, counts.tolist(), strict=True)
         ]
@@ -197,7 +197,7 @@ class Sensors:
         near = serves & (dist < (self.cfg.psr * (1 + 4 * sigma))[:, None])
         near &= self.health.primary_ok[:, None]
         counts = near.sum(axis=1)
-        rows = np.flatnonzero(counts)
+        rows = counts.nonzero()[0]
         if rows.size == 0:
             return out
         who, src = np.nonzero(near)  # candidates, robot by robot, in source order
@@ -211,7 +211,7 @@ class Sensors:
         seen = np.zeros(near.shape, bool)
         seen[who[clear], src[clear]] = True
         told = np.matmul(seen, same_task)  # bool: the tasks of the sources each robot sees
-        for i in np.flatnonzero(seen.any(axis=1)).tolist():
+        for i in seen.any(axis=1).nonzero()[0].tolist():
             out[i] = self._detections(told[i], dist[i], sources)
         return out
 
@@ -245,7 +245,7 @@ class Sensors:
         # are reported too, so a manager can ask for robots with other primary sensors.
         out = []
         far = dist.tolist()
-        for j in np.flatnonzero(told).tolist():
+        for j in told.nonzero()[0].tolist():
             tmpl = sources.detections[j]
             kind = tmpl.kind
             out.append(
@@ -283,7 +283,7 @@ class Sensors:
         order = np.argsort(seer * self.n + seen)
         seer, seen, dist = seer[order], seen[order], dist[order]
         where = origins[seen]
-        ends = np.cumsum(np.bincount(seer, minlength=self.n)).tolist()
+        ends = np.bincount(seer, minlength=self.n).cumsum().tolist()
         return [
             RobotDetections(seen[s:e], where[s:e], dist[s:e]) if e > s else NO_ROBOTS
             for s, e in zip([0, *ends[:-1]], ends, strict=True)

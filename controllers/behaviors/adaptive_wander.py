@@ -97,7 +97,7 @@ class SwarmAdaptiveWander:
         if k == 0:
             return []
         t = perceptions[0].time
-        xy = np.array([p.position[:2] for p in perceptions], dtype=float).reshape(k, 2)
+        xy = np.array([p.position for p in perceptions], dtype=float).reshape(k, 3)[:, :2]
         point = self.point[rows]
         dist = _lengths(point - xy)
         holding = self.holding[rows]

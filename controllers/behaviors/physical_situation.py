@@ -132,7 +132,7 @@ class SwarmSituation:
         self.update(
             perceptions[0].time if k else 0.0,
             rows,
-            np.array([p.position[:2] for p in perceptions], dtype=float).reshape(k, 2),
+            np.array([p.position for p in perceptions], dtype=float).reshape(k, 3)[:, :2],
             np.array([p.wheel_speeds for p in perceptions], dtype=float).reshape(k, 2),
             np.asarray(exempt, dtype=bool).reshape(k),
             goal,

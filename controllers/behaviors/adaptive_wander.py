@@ -97,14 +97,14 @@ class SwarmAdaptiveWander:
         if k == 0:
             return []
         t = perceptions[0].time
-        xy = np.array([p.position[:2] for p in perceptions], dtype=float).reshape(k, 2)
+        xy = np.array([p.position for p in perceptions], dtype=float).reshape(k, 3)[:, :2]
         point = self.point[rows]
         dist = _lengths(point - xy)
         holding = self.holding[rows]
         holding &= ~((t - self.since[rows] >= self.t_est[rows]) | (dist < self.arrive))
         search = ~holding & (t >= self.next_search[rows] - 1e-9)
         fresh = np.zeros(k, dtype=bool)
-        for j in np.flatnonzero(search).tolist():
+        for j in search.nonzero()[0].tolist():
             r = rows.item(j)
             found, info = next_wander_point(
                 self.maps[r],
@@ -122,7 +122,7 @@ class SwarmAdaptiveWander:
                 point[j] = found
                 fresh[j] = True
         d = point - xy  # (k, 2) m to each point
-        if fresh.any():
+        if np.count_nonzero(fresh):
             dist = _lengths(d)
             new = rows[fresh]
             self.point[new] = point[fresh]
@@ -138,7 +138,7 @@ class SwarmAdaptiveWander:
     ) -> list[BehaviorOutput]:
         """Each row's answer: the pull along ``d`` (k, 2) m (lengths ``dist`` (k,) m) where
         ``holding``, else no force; its info."""
-        on = np.flatnonzero(holding)
+        on = holding.nonzero()[0]
         pulls: list = []
         triggered: list[bool] = []
         if len(on):

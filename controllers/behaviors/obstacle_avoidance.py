@@ -41,80 +41,102 @@ from controllers.fields import (
 from mjswarm.types import Perception
 
 
+def padded(point_sets: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """``point_sets[r]`` (k_r, 2) m as one zero-padded (robots, max k_r, 2) array and its
+    (robots, max k_r) mask of real rows."""
+    counts = np.array([len(p) for p in point_sets], dtype=np.intp)
+    valid = np.arange(int(counts.max())) < counts[:, None]
+    pts = np.zeros(valid.shape + (2,))
+    pts[valid] = np.concatenate(point_sets)
+    return pts, valid
+
+
 def boundary_points(
     point_sets: Sequence[np.ndarray], nearest: Sequence[int], n: int, gap: float
 ) -> list[np.ndarray]:
     """Indices of up to ``n`` particles on the boundary around each robot's nearest particle
     (step 2): robot ``r``'s particles ``point_sets[r]`` (k_r, 2) m linked to its particle
-    ``nearest[r]`` through chains of particles at most ``gap`` m apart, nearest first.
+    ``nearest[r]`` through chains of particles at most ``gap`` m apart, nearest first
+    (:func:`boundary_rows`)."""
+    pts, valid = padded(point_sets)
+    order, keep, _ = boundary_rows(pts, valid, np.asarray(nearest, dtype=np.intp), n, gap)
+    return [o[k] for o, k in zip(order, keep, strict=True)]
 
-    Only the ``max(4n, n + 1)`` particles nearest to the nearest one (a stable sort, so ties
-    keep their order) are chained; the chains grow one link per pass for all robots together
-    (padded (robots, m, m) link matrices).
+
+def boundary_rows(
+    pts: np.ndarray, valid: np.ndarray, nearest: np.ndarray, n: int, gap: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Step 2 on padded particles (:func:`padded`: ``pts`` (robots, m0, 2) m, ``valid``
+    (robots, m0) bool; ``nearest`` (robots,) each robot's nearest particle): ``order``
+    (robots, m) the columns of the ``m = min(m0, max(4n, n + 1))`` particles nearest to the
+    nearest one (a stable sort, so ties keep their order), ``keep`` (robots, m) bool those
+    chained to it through links of at most ``gap`` m, the first ``n`` of them, and ``near``
+    (robots, m, 2) m their positions. The chains are the transitive closure of the padded
+    (robots, m, m) link matrices, by repeated boolean squaring, all robots together.
     """
-    counts = np.array([len(p) for p in point_sets], dtype=np.intp)
-    r_all = np.arange(len(counts))
-    size = int(counts.max())
-    valid = np.arange(size) < counts[:, None]
-    pts = np.zeros((len(counts), size, 2))
-    pts[valid] = np.concatenate(point_sets)
-    x0 = pts[r_all, np.asarray(nearest, dtype=np.intp)]
+    r_all = np.arange(len(pts))
+    x0 = pts[r_all, nearest]
     dx, dy = pts[..., 0] - x0[:, :1], pts[..., 1] - x0[:, 1:]
     d0 = np.where(valid, np.sqrt(dx * dx + dy * dy), math.inf)
-    m = min(size, max(4 * n, n + 1))
+    m = min(pts.shape[1], max(4 * n, n + 1))
     order = np.argsort(d0, axis=1, kind="stable")[:, :m]
     ok = np.take_along_axis(valid, order, axis=1)
-    near = np.take_along_axis(pts, order[..., None], axis=1)  # (robots, m, 2)
+    near = pts[r_all[:, None], order]  # (robots, m, 2)
     dx = near[:, :, None, 0] - near[:, None, :, 0]
     dy = near[:, :, None, 1] - near[:, None, :, 1]
     link = (np.sqrt(dx * dx + dy * dy) <= gap) & ok[:, :, None] & ok[:, None, :]
-    member = np.zeros(order.shape, dtype=bool)
-    member[:, 0] = True  # order[:, 0]: the nearest particle itself
-    frontier = member.copy()
-    growing = r_all  # robots whose chains still grow
-    while growing.size:
-        reach = (link[growing] & frontier[growing, :, None]).any(axis=1) & ~member[growing]
-        member[growing] |= reach
-        frontier[growing] = reach
-        grew = reach.any(axis=1)
-        growing = growing[grew]
-    keep = member & (member.cumsum(axis=1) <= n)
-    return [o[k] for o, k in zip(order, keep, strict=True)]
+    diagonal = np.arange(m)
+    link[:, diagonal, diagonal] = True  # a chain of j links is one of up to j
+    for _ in range((m - 1).bit_length()):  # squaring: chains of up to 2, 4, … ≥ m − 1 links
+        link = link @ link
+    member = link[:, 0]  # order[:, 0]: the nearest particle itself
+    return order, member & (member.cumsum(axis=1) <= n), near
 
 
 def boundary_tangents(point_sets: Sequence[np.ndarray], robots_xy: np.ndarray) -> np.ndarray:
     """Unit tangents (robots, 2) at each robot's nearest boundary point (steps 3-4): robot ``r``
     at ``robots_xy[r]`` (robots, 2) m with boundary points ``point_sets[r]`` (k_r, 2) m, nearest
-    first; the least-squares cubic through them is fitted in the frame whose ordinate points
-    from the nearest point to the robot.
+    first (:func:`padded_tangents`)."""
+    pts, valid = padded(point_sets)
+    return padded_tangents(pts, valid, robots_xy)
 
-    The cubic (degree k − 1 when fewer than 4 points) is fitted on abscissae scaled by their
-    spread; robots with the same number of points are solved together by the SVD
-    pseudo-inverse (the least-squares solution ``np.linalg.lstsq`` gives, with its default
-    cutoff for small singular values). A spread below 1e-6 m leaves the slope 0.
+
+def padded_tangents(pts: np.ndarray, valid: np.ndarray, robots_xy: np.ndarray) -> np.ndarray:
+    """:func:`boundary_tangents` of padded boundary points (:func:`padded`: ``pts`` (robots,
+    m, 2) m, ``valid`` (robots, m) bool, each robot's real rows first, nearest first).
+
+    The least-squares cubic through them is fitted in the frame whose ordinate points from
+    the nearest point to the robot. The cubic (degree k − 1 when fewer than 4 points) is
+    fitted on abscissae scaled by their spread; robots with the same number of points are
+    solved together by the SVD pseudo-inverse (the least-squares solution
+    ``np.linalg.lstsq`` gives, with its default cutoff for small singular values). A spread
+    below 1e-6 m leaves the slope 0.
     """
-    counts = np.array([len(p) for p in point_sets], dtype=np.intp)
-    size = int(counts.max())
-    valid = np.arange(size) < counts[:, None]
-    pts = np.zeros((len(counts), size, 2))
-    pts[valid] = np.concatenate(point_sets)
+    counts = np.count_nonzero(valid, axis=1)
     p0 = pts[:, 0]
     v = robots_xy - p0
     nv = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1])
     far = nv > 1e-9
     v = np.where(far[:, None], v / np.where(far, nv, 1.0)[:, None], [0.0, 1.0])
-    u = np.stack([v[:, 1], -v[:, 0]], axis=1)
+    u = np.empty_like(v)
+    u[:, 0], u[:, 1] = v[:, 1], -v[:, 0]
     rel = pts - p0[:, None]
     a = rel[..., 0] * u[:, :1] + rel[..., 1] * u[:, 1:]  # abscissa, across the robot line
     b = rel[..., 0] * v[:, :1] + rel[..., 1] * v[:, 1:]  # ordinate, towards the robot
     spread = np.where(valid, a, -math.inf).max(axis=1) - np.where(valid, a, math.inf).min(axis=1)
     slope = np.zeros(len(counts))
     fit = (counts >= 2) & (spread > 1e-6)
-    for k in np.unique(counts[fit]).tolist():
+    for k in sorted(set(counts[fit].tolist())):
         sel = (fit & (counts == k)).nonzero()[0]
         scale = spread[sel]
         x = a[sel, :k] / scale[:, None]
-        vander = np.stack([np.ones_like(x), x, x * x, x * x * x][: min(3, k - 1) + 1], axis=-1)
+        vander = np.empty(x.shape + (min(3, k - 1) + 1,))
+        vander[..., 0] = 1.0
+        vander[..., 1] = x
+        if k > 2:
+            vander[..., 2] = x2 = x * x
+            if k > 3:
+                vander[..., 3] = x2 * x
         coef = np.linalg.pinv(vander) @ b[sel, :k, None]
         slope[sel] = coef[:, 1, 0] / scale  # d b / d a at a = 0
     t = u + slope[:, None] * v
@@ -194,9 +216,10 @@ def obstacle_repulsion(
     mag = force_magnitude(dist, p)
     safe = dist > 1e-9
     weighted = diff * np.where(safe, mag / np.where(safe, dist, 1.0), 0.0)[:, None]
-    direction = np.empty((groups, 3))
-    for k in range(3):
-        direction[:, k] = np.bincount(group, weighted[:, k], minlength=groups)
+    # one bincount for the three components: bin 3g + k sums column k of obstacle g's
+    # particles in particle order, as three bincounts of one column each would
+    cells = (3 * group)[:, None] + _XYZ
+    direction = np.bincount(cells.ravel(), weighted.ravel(), 3 * groups).reshape(groups, 3)
     strongest = np.zeros(groups)
     np.maximum.at(strongest, group, mag)  # |F| falls with distance: the nearest particle's
     length = np.sqrt(np.add.reduce(direction * direction, axis=1))
@@ -205,10 +228,12 @@ def obstacle_repulsion(
     per_obstacle = direction * scale[:, None]
     whose = np.zeros(groups, dtype=np.intp)
     whose[group] = owner
-    forces = np.empty((n, 3))
-    for k in range(3):
-        forces[:, k] = np.bincount(whose, per_obstacle[:, k], minlength=n)
+    cells = (3 * whose)[:, None] + _XYZ
+    forces = np.bincount(cells.ravel(), per_obstacle.ravel(), 3 * n).reshape(n, 3)
     return forces, np.bincount(whose, strongest > 0.0, minlength=n) > 0.0
+
+
+_XYZ = np.arange(3)  # the columns of a force
 
 
 class ObstacleAvoidance(PerceptionBehavior):
@@ -252,8 +277,9 @@ class ObstacleAvoidance(PerceptionBehavior):
         sets = [perceptions[i].obstacle_points for i in seeing]
         counts = [len(s) for s in sets]
         starts = row_starts(counts)
+        counts_a, starts_a = np.array(counts), np.array(starts)
         own = np.array([perceptions[i].position for i in seeing], dtype=float)
-        owner = np.arange(len(seeing)).repeat(counts)
+        owner = np.arange(len(seeing)).repeat(counts_a)
         points = np.concatenate(sets)
         diff = own[owner] - points  # away from each particle
         dist = point_distances(diff)
@@ -265,17 +291,23 @@ class ObstacleAvoidance(PerceptionBehavior):
         turning = mag_tan > 0.0
         tangential = [0.0] * len(seeing)
         if np.count_nonzero(turning):
-            turn = turning.nonzero()[0].tolist()
-            xy = [sets[k][:, :2] for k in turn]
-            first = [int(dist[starts[k] : starts[k] + counts[k]].argmin()) for k in turn]
-            chosen = boundary_points(xy, first, self.n_points, self.gap)
-            tangent = boundary_tangents(
-                [p[i] for p, i in zip(xy, chosen, strict=True)], own[turn, :2]
-            )
-            heading = np.array([perceptions[seeing[k]].heading for k in turn], dtype=float)
+            turn = turning.nonzero()[0]
+            # each turning robot's particles, padded, and its first nearest one (step 1)
+            valid = np.arange(int(np.max(counts_a[turn]))) < counts_a[turn, None]
+            pts = np.zeros(valid.shape + (2,))
+            pts[valid] = points_xy[turning[owner]]
+            local = np.arange(len(dist)) - starts_a[owner]
+            first = np.where(dist == nearest[owner], local, len(dist))
+            first = np.minimum.reduceat(first, starts)[turn]
+            _, keep, near = boundary_rows(pts, valid, first, self.n_points, self.gap)
+            chosen = np.arange(keep.shape[1]) < np.count_nonzero(keep, axis=1)[:, None]
+            fit = np.zeros(chosen.shape + (2,))
+            fit[chosen] = near[keep]
+            tangent = padded_tangents(fit, chosen, own[turn, :2])
+            heading = np.array([perceptions[seeing[k]].heading for k in turn.tolist()], dtype=float)
             f_tan = mag_tan[turn, None] * tangential_directions(tangent, heading)
             force[turn] += f_tan
-            for k, length in zip(turn, point_distances(f_tan).tolist(), strict=True):
+            for k, length in zip(turn.tolist(), point_distances(f_tan).tolist(), strict=True):
                 tangential[k] = length
         info = zip(counts, nearest.tolist(), tangential, (felt | turning).tolist(), strict=True)
         for k, (i, (c, d, t, f)) in enumerate(zip(seeing, info, strict=True)):

@@ -66,7 +66,7 @@ from controllers.brain_states import (
     swarm_situation,
 )
 from controllers.coordination import OTHERS, CoordinationRow
-from controllers.coordination_pass import Coordinated, coordinate, rows_of
+from controllers.coordination_pass import Coordinated, Lazy, Records, coordinate, rows_of
 from controllers.fields import vector_length
 from controllers.lowlevel import command_from_force
 from controllers.maps import RobotMaps
@@ -281,10 +281,9 @@ class Brain:
             self._speed_sum += vector_length(perception.velocity)
             self._speed_n += 1
         out = planned.planner_output
-        activity = tick.activity  # the coordination's fresh dict of this tick, extended
-        activity["physical_situation"] = float(tick.stuck)
-        activity["state_evaluation"] = float(planned.hold)
-        activity["fitness_coverage"] = planned.coverage
+        activity = Lazy(
+            _activity, tick.records, tick.row, tick.stuck, planned.hold, planned.coverage
+        )
         return ControlOutput(
             wheels=wheels,
             outbox=tuple(out.outbox),
@@ -313,3 +312,16 @@ class Brain:
             if reaching is None and field.at(distance) > 0.0:
                 reaching = goal
         return at_goal, reaching
+
+
+def _activity(
+    records: Records, row: int, stuck: int, hold: bool, coverage: float
+) -> dict[str, float]:
+    """A brain's activity of a tick (a fresh dict): the coordination's (its ``row`` of
+    ``records``), then its physical situation's ``stuck`` code, whether it holds (state
+    evaluation) and its fitness ``coverage`` (0-1)."""
+    activity = dict(records.activity(row))
+    activity["physical_situation"] = float(stuck)
+    activity["state_evaluation"] = float(hold)
+    activity["fitness_coverage"] = coverage
+    return activity

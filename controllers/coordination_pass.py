@@ -13,7 +13,7 @@ anything with ``hold``, ``target_goal`` and ``comm_goal``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -22,18 +22,74 @@ from controllers.behaviors.adaptive_wander import SwarmAdaptiveWander
 from controllers.behaviors.base import QUIET, BehaviorOutput
 from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
 from controllers.behaviors.physical_situation import SwarmSituation
-from controllers.coordination import A, SwarmCoordination, raw_responses
+from controllers.coordination import A, Coordination, SwarmCoordination, raw_responses
 from mjswarm.types import Perception
 
 
+class Lazy(Mapping):
+    """A read-only mapping whose dict ``build(*args)`` makes on its first read: the per-robot
+    records of a tick (activity, behavior forces) that only the recorders' sampled ticks read."""
+
+    __slots__ = ("_build", "_args", "_dict")
+
+    def __init__(self, build: Callable[..., dict], *args) -> None:
+        self._build, self._args, self._dict = build, args, None
+
+    def _read(self) -> dict:
+        d = self._dict
+        if d is None:
+            d = self._dict = self._build(*self._args)
+            self._build = self._args = None
+        return d
+
+    def __getitem__(self, key: str):
+        return self._read()[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._read())
+
+    def __len__(self) -> int:
+        return len(self._read())
+
+    def __repr__(self) -> str:
+        return repr(self._read())
+
+
+class Records:
+    """The per-robot records of one coordinated pass (a :class:`Coordination`), built for
+    all its robots together on the first read of any (:class:`Lazy` rows)."""
+
+    __slots__ = ("result", "_activity", "_forces")
+
+    def __init__(self, result: Coordination) -> None:
+        self.result = result
+        self._activity: list[dict[str, float]] | None = None
+        self._forces: list[dict[str, np.ndarray]] | None = None
+
+    def activity(self, j: int) -> dict[str, float]:
+        """Robot ``j``'s activity (:meth:`Coordination.activity`)."""
+        if self._activity is None:
+            self._activity = self.result.activity()
+        return self._activity[j]
+
+    def behavior_forces(self, j: int) -> dict[str, np.ndarray]:
+        """Robot ``j``'s active forces (:meth:`Coordination.behavior_forces`)."""
+        if self._forces is None:
+            self._forces = self.result.behavior_forces()
+        return self._forces[j]
+
+
 class Coordinated(NamedTuple):
-    """One brain's coordinated tick: the final ``force`` (3,), each active behavior's force by
-    name (``physical_situation``: the noise added), the activity of the behaviors and
-    evaluators (name → value, a fresh dict) and its physical situation's ``stuck`` code."""
+    """One brain's coordinated tick: the final ``force`` (3,); each active behavior's force by
+    name (``physical_situation``: the noise added), a :class:`Lazy` mapping; its row ``row``
+    of the pass's :class:`Records`, whose ``activity(row)`` gives the activity of the
+    behaviors and evaluators (name → value, built on first read); and its physical
+    situation's ``stuck`` code."""
 
     force: np.ndarray
-    behavior_forces: dict[str, np.ndarray]
-    activity: dict[str, float]
+    behavior_forces: Mapping[str, np.ndarray]
+    records: Records
+    row: int
     stuck: int
 
 
@@ -105,11 +161,11 @@ def coordinate(
         for j, out in zip(on.tolist(), ran, strict=True):
             answers[j] = out
     result = coordination.end(answers, situation.noise[rows.situation_rows])
+    records = Records(result)
+    forces = records.behavior_forces
     return [
-        Coordinated(force, forces, activity, s)
-        for force, forces, activity, s in zip(
-            result.force, result.behavior_forces(), result.activity(), stuck.tolist(), strict=True
-        )
+        Coordinated(force, Lazy(forces, j), records, j, s)
+        for j, (force, s) in enumerate(zip(result.force, stuck.tolist(), strict=True))
     ]
 
 

@@ -7,6 +7,7 @@ field magnitudes, thesis eq. 1), rad/s for wheel speeds.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -166,8 +167,8 @@ class ControlOutput:
     wheels: WheelCommand
     outbox: tuple = ()
     force: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    behavior_forces: dict[str, np.ndarray] = field(default_factory=dict)
-    activity: dict[str, float] = field(default_factory=dict)
+    behavior_forces: Mapping[str, np.ndarray] = field(default_factory=dict)
+    activity: Mapping[str, float] = field(default_factory=dict)
     engaged_task: int | None = None
     role: str = "free"
     fitness: dict[str, float] = field(default_factory=dict)

@@ -93,8 +93,8 @@ def raw_responses(columns: Sequence[Sequence[BehaviorOutput]]) -> Raw:
     if len(columns) != len(SENSED):
         raise ValueError(f"{len(columns)} columns for the {len(SENSED)} behaviors {SENSED}")
     k = len(columns[0])
-    force = np.array([[o.force for o in col] for col in columns], dtype=float).reshape(6, k, 3)
-    triggered = np.array([[o.triggered for o in col] for col in columns], dtype=bool).reshape(6, k)
+    force = np.array([o.force for col in columns for o in col], dtype=float).reshape(6, k, 3)
+    triggered = np.array([o.triggered for col in columns for o in col], dtype=bool).reshape(6, k)
     distance = np.empty((6, k))
     distance.fill(np.inf)
     nearest = distance.copy()
@@ -295,17 +295,17 @@ class SwarmCoordination:
         k = len(rows)
         gated = layer = separation = chosen = None
         if self.strategy == "hybrid":
-            tr, cm = trig[T] & passes[T], trig[C] & passes[C]
+            acting = trig & passes  # (6, k): fired, output port open
             winner = evaluator2(
-                tr, cm, raw.distance[T], raw.distance[C], self.previous_winner[rows]
+                acting[T], acting[C], raw.distance[T], raw.distance[C], self.previous_winner[rows]
             )
             self.previous_winner[rows] = winner
-            o, m = trig[O] & passes[O], trig[M] & passes[M]
+            o, m = acting[O], acting[M]
             e1 = o | m
             has_goal = winner != NONE
-            candidates = e1 & has_goal & self.goal_exception
+            candidates = e1 & has_goal
             inhibits_goal = e1  # Evaluator 1 inhibits every goal but those it spares
-            if np.count_nonzero(candidates):
+            if self.goal_exception and np.count_nonzero(candidates):
                 goal_distance = np.where(winner == TARGET_WINS, raw.distance[T], raw.distance[C])
 
                 def clear(j: int) -> bool:
@@ -325,13 +325,15 @@ class SwarmCoordination:
                     clear,
                 )
                 inhibits_goal = e1 & ~spared
-            goal_active = has_goal & ~inhibits_goal
-            passes[T] = (winner == TARGET_WINS) & ~inhibits_goal
-            passes[C] = (winner == COMMUNICATION_WINS) & ~inhibits_goal
-            passes[A] &= ~e1 & ~goal_active
+            free = ~inhibits_goal
+            goal_active = has_goal & free
+            target_wins = winner == TARGET_WINS
+            passes[T] = target_wins & free
+            passes[C] = (winner == COMMUNICATION_WINS) & free
+            passes[A] &= ~(e1 | goal_active)
             gated = np.where(passes[:, :, None], raw.force, 0.0)
             layer = np.where(e1[:, None], gated[O] + gated[M], 0.0)
-            win = np.where((winner == TARGET_WINS)[:, None], gated[T], gated[C])
+            win = np.where(target_wins[:, None], gated[T], gated[C])
             layer = np.where(goal_active[:, None], layer + win, layer)
             layer = layer + gated[A]
             separation = gated[S]

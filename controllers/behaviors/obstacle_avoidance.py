@@ -171,15 +171,7 @@ def obstacle_groups(
     rng = np.sqrt(np.add.reduce(rel * rel, axis=1))
     spacing = 3.0 * math.sin(math.pi / rays)  # 1.5 × the chord between rays, per m of range
 
-    def linked(step: np.ndarray, range_a: np.ndarray, range_b: np.ndarray) -> np.ndarray:
-        apart = np.sqrt(np.add.reduce(step * step, axis=1))
-        return apart <= np.maximum(gap, spacing * np.maximum(range_a, range_b))
-
     same = owner[1:] == owner[:-1]  # successive particles of one fan
-    joined = np.empty(count, dtype=bool)
-    joined[0] = False
-    joined[1:] = linked(points_xy[1:] - points_xy[:-1], rng[:-1], rng[1:]) & same
-    group = (~joined).cumsum() - 1
     breaks = (~same).nonzero()[0]  # each fan's last particle but the last fan's
     first = np.empty(len(breaks) + 1, dtype=np.intp)
     first[0] = 0
@@ -187,11 +179,18 @@ def obstacle_groups(
     last = np.empty_like(first)
     last[:-1] = breaks
     last[-1] = count - 1
-    ends = group[last] != group[first]
-    if np.count_nonzero(ends):
-        la, f = last[ends], first[ends]
-        wraps = linked(points_xy[f] - points_xy[la], rng[la], rng[f])
-        for fi, li in zip(f[wraps].tolist(), la[wraps].tolist(), strict=True):
+    after = np.arange(1, count + 1)  # each particle's successor round its fan's circle
+    after[last] = first
+    step = points_xy[after] - points_xy
+    apart = np.sqrt(np.add.reduce(step * step, axis=1))
+    linked = apart <= np.maximum(gap, spacing * np.maximum(rng, rng[after]))
+    joined = np.empty(count, dtype=bool)
+    joined[0] = False
+    joined[1:] = linked[:-1] & same
+    group = (~joined).cumsum() - 1
+    wraps = (group[last] != group[first]) & linked[last]
+    if np.count_nonzero(wraps):
+        for fi, li in zip(first[wraps].tolist(), last[wraps].tolist(), strict=True):
             group[group == group[li]] = group[fi]
     return group
 

@@ -156,7 +156,9 @@ def coordinate(
     on = (request >= 0).nonzero()[0]
     if len(on):
         run = rows.wander_rows[on]
-        rows.wander.reset(run[request[on] == 1])
+        afresh = request[on] == 1
+        if np.count_nonzero(afresh):
+            rows.wander.reset(run[afresh])
         ran = rows.wander.respond(run, [perceptions[j] for j in on.tolist()])
         for j, out in zip(on.tolist(), ran, strict=True):
             answers[j] = out

@@ -71,8 +71,8 @@ def boundary_rows(
     (robots, m) the columns of the ``m = min(m0, max(4n, n + 1))`` particles nearest to the
     nearest one (a stable sort, so ties keep their order), ``keep`` (robots, m) bool those
     chained to it through links of at most ``gap`` m, the first ``n`` of them, and ``near``
-    (robots, m, 2) m their positions. The chains are the transitive closure of the padded
-    (robots, m, m) link matrices, by repeated boolean squaring, all robots together.
+    (robots, m, 2) m their positions. The chains grow one link per pass for all robots
+    together: (robots, 1, m) products with the padded (robots, m, m) 0/1 link matrices.
     """
     r_all = np.arange(len(pts))
     x0 = pts[r_all, nearest]
@@ -85,11 +85,17 @@ def boundary_rows(
     dx = near[:, :, None, 0] - near[:, None, :, 0]
     dy = near[:, :, None, 1] - near[:, None, :, 1]
     link = (np.sqrt(dx * dx + dy * dy) <= gap) & ok[:, :, None] & ok[:, None, :]
-    diagonal = np.arange(m)
-    link[:, diagonal, diagonal] = True  # a chain of j links is one of up to j
-    for _ in range((m - 1).bit_length()):  # squaring: chains of up to 2, 4, … ≥ m − 1 links
-        link = link @ link
-    member = link[:, 0]  # order[:, 0]: the nearest particle itself
+    # 0/1 link matrices: a product's entries count links (≤ m, exact in float32)
+    links = link.astype(np.float32)
+    member = np.zeros((len(pts), 1, m), dtype=bool)
+    member[:, 0, 0] = True  # order[:, 0]: the nearest particle itself
+    frontier = member
+    while True:  # one link further for every robot
+        frontier = ((frontier @ links) > 0.0) & ~member
+        if not np.count_nonzero(frontier):
+            break
+        member |= frontier
+    member = member[:, 0]
     return order, member & (member.cumsum(axis=1) <= n), near
 
 

@@ -36,14 +36,13 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
 from controllers.behaviors.adaptive_wander import AdaptiveWanderRow
 from controllers.behaviors.base import (
-    NOTHING_PRECOMPUTED,
     QUIET,
     Behavior,
     BehaviorOutput,
@@ -65,7 +64,7 @@ from controllers.brain_states import (
     swarm_maps,
     swarm_situation,
 )
-from controllers.coordination import OTHERS, CoordinationRow
+from controllers.coordination import COLUMN, OWN, CoordinationRow
 from controllers.coordination_pass import Coordinated, Lazy, Records, coordinate, rows_of
 from controllers.fields import vector_length
 from controllers.lowlevel import command_from_force
@@ -169,7 +168,7 @@ class Brain:
             self.heuristic_wander,
         ]
         self.behaviors: dict[str, Behavior] = {b.name: b for b in behaviors}
-        self._others = [self.behaviors[name] for name in OTHERS]
+        self._own = [(self.behaviors[name], COLUMN[name]) for name in OWN]
         self.coordination = (
             coordination if coordination is not None else swarm_coordination(scenario, 1).row(0)
         )
@@ -215,24 +214,17 @@ class Brain:
         together (functions of the tick's perception only)."""
         return [b for b in self.behaviors.values() if isinstance(b, PerceptionBehavior)]
 
-    def step(
-        self,
-        perception: Perception,
-        inbox: Sequence,
-        precomputed: Mapping[str, BehaviorOutput] = NOTHING_PRECOMPUTED,
-    ) -> ControlOutput:
-        """One control tick: perception and messages in, wheel command and messages out.
-        ``precomputed``: responses of this robot's :meth:`perception_behaviors` to
-        ``perception``, by name, when they were computed with other robots' (the rest are
-        computed here). The robot's maps, fitness, physical situation, coordination and
-        wander rows are stepped here, alone (a pass of one each)."""
+    def step(self, perception: Perception, inbox: Sequence) -> ControlOutput:
+        """One control tick: perception and messages in, wheel command and messages out. The
+        robot's maps, fitness, physical situation, behaviors, coordination and wander rows
+        are stepped here, alone (a pass of one each)."""
         self.maps.update(perception)
         coverage = self.coverage()
         if self.planner is not None:
             self.planner.observe(perception, coverage)
         planned = self.plan(perception, inbox, coverage)
         self.situation.update(perception, planned.exempt, planned.reaching)
-        (tick,) = coordinate([self], [planned], [perception], [precomputed], rows_of([self]))
+        (tick,) = coordinate([self], [planned], [perception], rows_of([self]))
         wheels = HALT if planned.hold else command_from_force(tick.force, perception, self.drive)
         return self.finish(planned, tick, perception, wheels)
 
@@ -254,23 +246,16 @@ class Brain:
         return Planned(out, target_goal, comm_goal, hold, hold or at_goal, reaching, coverage)
 
     def respond(
-        self,
-        planned: Planned,
-        perception: Perception,
-        precomputed: Mapping[str, BehaviorOutput],
-        suppress: Sequence[bool],
+        self, planned: Planned, perception: Perception, suppress: Sequence[bool]
     ) -> list[BehaviorOutput]:
-        """The responses of the behaviors the swarm does not answer in a pass of their own
-        (:data:`controllers.coordination.OTHERS`, in order; they keep no state) under this
+        """The responses of the behaviors each brain answers on its own
+        (:data:`controllers.coordination.OWN`, in order; they keep no state) under this
         tick's ``suppress`` lines (per behavior, in the order of
         :data:`~controllers.behaviors.state_evaluation.UNITS`): a suppressed one gets no input
-        and answers nothing."""
-        goals = planned.target_goal, planned.comm_goal
-        stimulus = Stimulus(perception, *goals, precomputed=precomputed)  # no mean speed read
-        return [
-            QUIET if quiet else behavior.respond(stimulus)
-            for behavior, quiet in zip(self._others, suppress, strict=False)  # lines: 7
-        ]
+        and answers nothing. The others are the swarm's passes'
+        (:mod:`controllers.coordination_pass`)."""
+        stimulus = Stimulus(perception, planned.target_goal, planned.comm_goal)
+        return [QUIET if suppress[j] else b.respond(stimulus) for b, j in self._own]
 
     def finish(
         self, planned: Planned, tick: Coordinated, perception: Perception, wheels: WheelCommand

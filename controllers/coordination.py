@@ -42,7 +42,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controllers.behaviors.base import BehaviorOutput
+from controllers.behaviors.base import Answers, BehaviorOutput
 from controllers.behaviors.state_evaluation import (
     ADAPTIVE,
     COLUMN,
@@ -71,7 +71,10 @@ EVALUATORS = ("evaluator1", "evaluator2", "evaluator3")
 #: The keys of a tick's activity, in order: every behavior, then the evaluators.
 ACTIVITY = (*UNITS, *EVALUATORS)
 SENSED = UNITS[:-1]  # the behaviors run before heuristic wander, in the columns of Raw
-OTHERS = SENSED[:-1]  # those each brain answers (adaptive wander: the swarm, in one pass)
+#: those the swarm answers in a pass of their own (functions of the perception only)
+PERCEIVED = (OBSTACLE, SEPARATION)
+#: those each brain answers (adaptive wander: the swarm's rows, in one pass)
+OWN = (MONITOR, TARGET, COMMUNICATION)
 O, M, S, T, C, A, H = (COLUMN[n] for n in UNITS)  # noqa: E741 (the column of each behavior)
 _BY_PRIORITY = [COLUMN[n] for n in PRIORITY[:-1]]
 
@@ -88,20 +91,25 @@ class Raw(NamedTuple):
     nearest: np.ndarray
 
 
-def raw_responses(columns: Sequence[Sequence[BehaviorOutput]]) -> Raw:
-    """:class:`Raw` from ``columns[b][j]``: behavior ``SENSED[b]``'s response for robot ``j``."""
+def raw_responses(columns: Sequence[Answers | Sequence[BehaviorOutput]]) -> Raw:
+    """:class:`Raw` from ``columns[b]``: behavior ``SENSED[b]``'s answers of the k robots
+    (:class:`Answers`, or one response per robot)."""
     if len(columns) != len(SENSED):
         raise ValueError(f"{len(columns)} columns for the {len(SENSED)} behaviors {SENSED}")
-    k = len(columns[0])
-    force = np.array([o.force for col in columns for o in col], dtype=float).reshape(6, k, 3)
-    triggered = np.array([o.triggered for col in columns for o in col], dtype=bool).reshape(6, k)
+    cols = [c if isinstance(c, Answers) else Answers.of(c) for c in columns]
+    k = len(cols[0])
+    force = np.empty((6, k, 3))
+    triggered = np.empty((6, k), dtype=bool)
+    for b, c in enumerate(cols):
+        force[b] = c.force
+        triggered[b] = c.triggered
     distance = np.empty((6, k))
     distance.fill(np.inf)
     nearest = distance.copy()
     for b in (T, C):
-        distance[b] = [o.info.get("distance", np.inf) for o in columns[b]]
+        distance[b] = cols[b].column("distance", np.inf)
     for b in (O, M):
-        nearest[b] = [o.info.get("nearest", np.inf) for o in columns[b]]
+        nearest[b] = cols[b].column("nearest", np.inf)
     return Raw(force, triggered, distance, nearest)
 
 

@@ -5,10 +5,17 @@ wander's rows in one pass and the final forces (:mod:`controllers.coordination`)
 :class:`controllers.swarm.Swarm` runs it for every such group of brains,
 :meth:`controllers.brain.Brain.step` for one brain (k = 1).
 
-A brain here is anything with ``respond(planned, perception, precomputed, suppress)`` (its
-responses of :data:`controllers.coordination.OTHERS`), ``mean_speed`` (m/s) and its rows
-``coordination``, ``situation``, ``adaptive_wander`` and ``heuristic_wander``; a plan is
-anything with ``hold``, ``target_goal`` and ``comm_goal``.
+Every behavior hands the coordination its k answers as columns
+(:class:`~controllers.behaviors.base.Answers`): obstacle avoidance and robot separation
+(:data:`~controllers.coordination.PERCEIVED`) from one ``respond_all`` pass per group of
+brains with equal parameters, adaptive wander from its rows' pass, and the behaviors each
+brain answers on its own (:data:`~controllers.coordination.OWN`) wrapped; per-robot
+responses are built only where something reads one.
+
+A brain here is anything with ``respond(planned, perception, suppress)`` (its responses of
+:data:`controllers.coordination.OWN`), ``perception_behaviors()``, ``mean_speed`` (m/s) and
+its rows ``coordination``, ``situation``, ``adaptive_wander`` and ``heuristic_wander``; a
+plan is anything with ``hold``, ``target_goal`` and ``comm_goal``.
 """
 
 from __future__ import annotations
@@ -19,10 +26,19 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.behaviors.adaptive_wander import SwarmAdaptiveWander
-from controllers.behaviors.base import QUIET, BehaviorOutput
+from controllers.behaviors.base import Answers, BehaviorOutput, PerceptionBehavior
 from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
 from controllers.behaviors.physical_situation import SwarmSituation
-from controllers.coordination import A, Coordination, SwarmCoordination, raw_responses
+from controllers.coordination import (
+    COLUMN,
+    OWN,
+    PERCEIVED,
+    SENSED,
+    A,
+    Coordination,
+    SwarmCoordination,
+    raw_responses,
+)
 from mjswarm.types import Perception
 
 
@@ -126,33 +142,76 @@ def rows_of(brains: Sequence) -> Rows:
     return Rows(*parts)
 
 
+#: Per behavior of :data:`PERCEIVED`, its groups of a pass: the behavior answering and the
+#: pass positions (m,) of the brains whose behavior has its parameters.
+Groups = Mapping[str, Sequence[tuple[PerceptionBehavior, np.ndarray]]]
+
+
+def perception_groups(brains: Sequence) -> dict[str, list[tuple[PerceptionBehavior, np.ndarray]]]:
+    """:data:`Groups` of ``brains`` (a pass): each perception behavior's brains grouped by
+    its ``batch_key``."""
+    groups: dict[tuple, tuple[PerceptionBehavior, list[int]]] = {}
+    for j, brain in enumerate(brains):
+        for b in brain.perception_behaviors():
+            groups.setdefault((b.name, b.batch_key), (b, []))[1].append(j)
+    out: dict[str, list[tuple[PerceptionBehavior, np.ndarray]]] = {}
+    for (name, _), (b, members) in groups.items():
+        out.setdefault(name, []).append((b, np.array(members, dtype=np.intp)))
+    return out
+
+
+def perceived(groups: Groups, perceptions: Sequence[Perception]) -> dict[str, Answers]:
+    """The answers (k rows) of the perception behaviors of ``groups`` to the pass's k
+    ``perceptions``: one ``respond_all`` per group (a brain without the behavior answers
+    nothing)."""
+    k = len(perceptions)
+    out = {}
+    for name, parts in groups.items():
+        if len(parts) == 1 and len(parts[0][1]) == k:
+            out[name] = parts[0][0].respond_all(perceptions)
+            continue
+        answers = [
+            (rows, b.respond_all([perceptions[j] for j in rows.tolist()])) for b, rows in parts
+        ]
+        out[name] = Answers.merged(answers, k)
+    return out
+
+
 def coordinate(
     brains: Sequence,
     planned: Sequence,
     perceptions: Sequence[Perception],
-    precomputed: Sequence[Mapping[str, BehaviorOutput]],
     rows: Rows,
+    groups: Groups | None = None,
 ) -> list[Coordinated]:
-    """Coordinate one tick of ``brains`` (their plans, perceptions and precomputed responses,
-    one each) whose shared states and rows are ``rows``: every brain's :class:`Coordinated`,
-    in order. The physical situation must have been updated for this tick."""
+    """Coordinate one tick of ``brains`` (their plans and perceptions, one each) whose shared
+    states and rows are ``rows`` and whose perception behaviors' groups are ``groups``
+    (:func:`perception_groups`, worked out here when None): every brain's
+    :class:`Coordinated`, in order. The physical situation must have been updated for this
+    tick."""
     coordination, situation = rows.coordination, rows.situation
     hold = np.array([p.hold for p in planned], dtype=bool)
     stuck = situation.kind[rows.situation_rows]
     lines = coordination.lines(
         rows.coordination_rows, hold, stuck, situation.onset[rows.situation_rows]
     )
-    adaptive = _adaptive(brains, perceptions, rows, lines.suppress[:, A], lines.reset[:, A])
+    suppress = lines.suppress
+    columns: dict[str, Answers] = {A_NAME: _adaptive(brains, perceptions, rows, lines)}
+    answers = perceived(perception_groups(brains) if groups is None else groups, perceptions)
+    for name in PERCEIVED:
+        got = answers.get(name)
+        got = Answers.quiet(len(brains)) if got is None else got
+        columns[name] = got.blanked(suppress[:, COLUMN[name]])
     responses = [
-        b.respond(pl, p, pre, sup)
-        for b, pl, p, pre, sup in zip(
-            brains, planned, perceptions, precomputed, lines.suppress.tolist(), strict=True
-        )
+        b.respond(pl, p, sup)
+        for b, pl, p, sup in zip(brains, planned, perceptions, suppress.tolist(), strict=True)
     ]
-    raw = raw_responses([*zip(*responses, strict=True), adaptive])
+    for name, col in zip(OWN, zip(*responses, strict=True), strict=True):
+        columns[name] = Answers.of(col)
+    raw = raw_responses([columns[name] for name in SENSED])
     goals = [(p.target_goal, p.comm_goal) for p in planned]
     request = coordination.begin(rows.coordination_rows, lines, raw, perceptions, goals)
-    answers: list[BehaviorOutput | None] = [None] * len(brains)
+    heuristic: list[BehaviorOutput | None] = [None] * len(brains)
     on = (request >= 0).nonzero()[0]
     if len(on):
         run = rows.wander_rows[on]
@@ -161,8 +220,8 @@ def coordinate(
             rows.wander.reset(run[afresh])
         ran = rows.wander.respond(run, [perceptions[j] for j in on.tolist()])
         for j, out in zip(on.tolist(), ran, strict=True):
-            answers[j] = out
-    result = coordination.end(answers, situation.noise[rows.situation_rows])
+            heuristic[j] = out
+    result = coordination.end(heuristic, situation.noise[rows.situation_rows])
     records = Records(result)
     forces = records.behavior_forces
     return [
@@ -171,27 +230,22 @@ def coordinate(
     ]
 
 
-def _adaptive(
-    brains: Sequence,
-    perceptions: Sequence[Perception],
-    rows: Rows,
-    suppress: np.ndarray,
-    reset: np.ndarray,
-) -> list[BehaviorOutput]:
-    """Adaptive wander's responses of the pass (k): the rows whose reset line is raised are
+A_NAME = SENSED[A]
+
+
+def _adaptive(brains: Sequence, perceptions: Sequence[Perception], rows: Rows, lines) -> Answers:
+    """Adaptive wander's answers of the pass (k): the rows whose reset line is raised are
     reset, those not suppressed answer in one pass (with their brains' mean speeds), the
     suppressed ones answer nothing."""
+    suppress, reset = lines.suppress[:, A], lines.reset[:, A]
     if np.count_nonzero(reset):
         rows.adaptive.reset(rows.adaptive_rows[reset])
-    out: list[BehaviorOutput] = [QUIET] * len(brains)
+    k = len(brains)
     run = (~suppress).nonzero()[0]
-    if len(run):
-        at = run.tolist()
-        answers = rows.adaptive.respond(
-            rows.adaptive_rows[run],
-            [perceptions[j] for j in at],
-            [brains[j].mean_speed for j in at],
-        )
-        for j, answer in zip(at, answers, strict=True):
-            out[j] = answer
-    return out
+    if not len(run):
+        return Answers.quiet(k)
+    at = run.tolist()
+    answers = rows.adaptive.respond(
+        rows.adaptive_rows[run], [perceptions[j] for j in at], [brains[j].mean_speed for j in at]
+    )
+    return answers if len(run) == k else answers.placed(run, k)

@@ -36,8 +36,9 @@ over the swarm:
   answers those wander rows in one pass and adds every robot's forces;
 - the behaviors whose response is a function of the tick's perception alone
   (:class:`~controllers.behaviors.base.PerceptionBehavior`: obstacle avoidance, robot
-  separation) answer for all robots together (``respond_all``), and each brain finds its
-  robot's answer in ``Stimulus.precomputed``;
+  separation) answer for all robots of a pass together (``respond_all``, one call per group
+  of equal parameters, worked out once), and hand the coordination their answers as columns
+  (:class:`~controllers.behaviors.base.Answers`), as adaptive wander does;
 - the low-level controller: the wheel commands of every coordinated force come from
   :func:`controllers.lowlevel.wheel_commands`, and
   each brain finishes its output (:meth:`Brain.finish`). Brains do not share state (each
@@ -58,14 +59,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.behaviors.base import BehaviorOutput, PerceptionBehavior
 from controllers.behaviors.physical_situation import SwarmSituation
 from controllers.brain import HALT, Brain
 from controllers.coordination_pass import (
     SHARED,
     Coordinated,
+    Groups,
     Rows,
     coordinate,
+    perception_groups,
     rows_of,
     shared_states,
 )
@@ -83,19 +85,18 @@ class Swarm:
 
     def __init__(self) -> None:
         self._controllers: tuple = ()
-        self._groups: list[tuple[PerceptionBehavior, list[int]]] = []
         self._drives: list[tuple[DiffDriveParams, list[int]]] = []
         self._maps: list[tuple[SwarmMaps, list[int], np.ndarray]] = []
         self._situations: list[tuple[SwarmSituation, list[int], np.ndarray]] = []
         # the task allocators' fitness: the state, its brains, their rows and clock offsets (s)
         self._fitness: list[tuple[SwarmFitness, list[int], np.ndarray, np.ndarray]] = []
         self._observers: list[int] = []  # brains whose (other) planner observes on its own
-        # brains sharing their coordination, situation and wanders, and their rows there
-        self._passes: list[tuple[list[int], Rows]] = []
+        # brains sharing their coordination, situation and wanders, their rows there and the
+        # groups of their perception behaviors
+        self._passes: list[tuple[list[int], Rows, Groups]] = []
         self._brains: list[int] = []
 
     def _plan(self, controllers: Sequence) -> None:
-        groups: dict[tuple, tuple[PerceptionBehavior, list[int]]] = {}
         drives: dict[DiffDriveParams, list[int]] = {}
         maps: dict[int, tuple[SwarmMaps, list[tuple[int, int]]]] = {}
         situations: dict[int, tuple[SwarmSituation, list[tuple[int, int]]]] = {}
@@ -105,8 +106,6 @@ class Swarm:
         for i, c in enumerate(controllers):
             if isinstance(c, Brain):
                 self._brains.append(i)
-                for b in c.perception_behaviors():
-                    groups.setdefault((b.name, b.batch_key), (b, []))[1].append(i)
                 drives.setdefault(c.drive, []).append(i)
                 swarm_maps = c.maps.swarm
                 maps.setdefault(id(swarm_maps), (swarm_maps, []))[1].append((c.maps.robot, i))
@@ -119,7 +118,6 @@ class Swarm:
                     self._observers.append(i)
                 shared = tuple(map(id, shared_states(c)))
                 passes.setdefault(shared, []).append(i)
-        self._groups = list(groups.values())
         self._drives = list(drives.items())
         self._maps = _by_row(maps.values(), "maps")
         self._situations = _by_row(situations.values(), "physical situation")
@@ -129,11 +127,12 @@ class Swarm:
         ]
         self._passes = []
         for members in passes.values():
-            rows = rows_of([controllers[i] for i in members])
+            brains = [controllers[i] for i in members]
+            rows = rows_of(brains)
             for what, r in zip(SHARED, rows[1::2], strict=True):
                 if len(set(r.tolist())) != len(r):
                     raise ValueError(f"two brains share a row of the swarm's {what}")
-            self._passes.append((members, rows))
+            self._passes.append((members, rows, perception_groups(brains)))
         self._controllers = tuple(controllers)
 
     def step(
@@ -168,20 +167,14 @@ class Swarm:
                 [planned[i].reaching for i in members],
                 rows,
             )
-        precomputed: list[dict[str, BehaviorOutput]] = [{} for _ in controllers]
-        for behavior, members in self._groups:
-            name = behavior.name
-            answers = behavior.respond_all([perceptions[i] for i in members])
-            for i, out in zip(members, answers, strict=True):
-                precomputed[i][name] = out
         ticks: list[Coordinated | None] = [None] * len(controllers)
-        for members, rows in self._passes:
+        for members, rows, groups in self._passes:
             coordinated = coordinate(
                 [controllers[i] for i in members],
                 [planned[i] for i in members],
                 [perceptions[i] for i in members],
-                [precomputed[i] for i in members],
                 rows,
+                groups,
             )
             for i, tick in zip(members, coordinated, strict=True):
                 ticks[i] = tick

@@ -328,13 +328,13 @@ def test_a_suppressed_behavior_gets_no_input_and_answers_nothing():
     brain = _brain(planner)
     p = _perception()
     planned = brain.plan(p, (), 0.0)
-    names = ["obstacle_avoidance", "environment_monitor", "robot_separation", "target_reaching"]
-    free = brain.respond(planned, p, {}, [False] * 7)
-    assert [o.triggered for o in free[:4]] == [False, False, False, True]  # open ground
-    assert free[3].info["distance"] == pytest.approx(5.0)
-    held = brain.respond(planned, p, {}, [False, False, False, True, True, True, True])
-    assert not held[3].triggered and not held[3].info  # blank, not a 5 m goal
-    assert len(held) == len(names) + 1  # … and communication; the wanders are the swarm's
+    # the behaviors a brain answers itself: environment monitor, target reaching, communication
+    free = brain.respond(planned, p, [False] * 7)
+    assert [o.triggered for o in free] == [False, True, False]  # open ground, a target goal
+    assert free[1].info["distance"] == pytest.approx(5.0)
+    held = brain.respond(planned, p, [False, False, False, True, True, True, True])
+    assert not held[1].triggered and not held[1].info  # blank, not a 5 m goal
+    assert len(held) == 3  # obstacle avoidance, robot separation and the wanders: the swarm's
 
 
 def test_planner_gets_the_coverage_of_the_last_80_seconds():

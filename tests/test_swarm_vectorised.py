@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.behaviors.base import Stimulus
+from controllers.behaviors.base import QUIET, Answers, Stimulus
 from controllers.behaviors.obstacle_avoidance import (
     ObstacleAvoidance,
     boundary_points,
@@ -99,6 +99,44 @@ def test_a_precomputed_answer_is_what_the_behavior_responds():
     p = perception(np.random.default_rng(14), 0)
     answer = behavior.respond_all([p])[0]
     assert behavior.respond(Stimulus(p, precomputed={behavior.name: answer})) is answer
+
+
+@pytest.mark.parametrize("name", sorted(BEHAVIORS))
+def test_a_passes_columns_are_its_robots_answers(name):
+    # what the coordination reads (columns) is what each robot's response says
+    behavior = BEHAVIORS[name]
+    ps = perceptions(16, 60)
+    answers = behavior.respond_all(ps)
+    nearest = answers.column("nearest", np.inf)
+    for j, out in enumerate(answers):
+        assert out.force.tobytes() == answers.force[j].tobytes()
+        assert out.triggered == answers.triggered[j]
+        assert nearest[j] == out.info.get("nearest", np.inf)
+    assert np.isinf(nearest).any() and np.isfinite(nearest).any()  # some see nothing
+    # a robot whose input is suppressed answers nothing; the others are unchanged
+    quiet = np.arange(60) % 3 == 0
+    blank = answers.blanked(quiet)
+    for j, (out, q) in enumerate(zip(blank, quiet.tolist(), strict=True)):
+        same = answers[j]
+        want = QUIET if q else same
+        assert out.force.tobytes() == np.asarray(want.force, dtype=float).tobytes()
+        assert (out.triggered, out.info) == (want.triggered, want.info)
+    # rows answered apart and merged back are the rows answered together
+    odd, even = np.arange(1, 60, 2), np.arange(0, 60, 2)
+    parts = [(r, behavior.respond_all([ps[i] for i in r.tolist()])) for r in (odd, even)]
+    merged = Answers.merged(parts, 60)
+    assert merged.force.tobytes() == answers.force.tobytes()
+    assert [o.info for o in merged] == [o.info for o in answers]
+
+
+def test_answers_wrapped_from_responses_read_back_as_those_responses():
+    ps = perceptions(17, 8)
+    outs = list(BEHAVIORS["robot_separation"].respond_all(ps))
+    wrapped = Answers.of(outs)
+    assert [wrapped[j] for j in range(8)] == outs
+    assert wrapped.column("count", 0.0).tolist() == [o.info.get("count", 0.0) for o in outs]
+    first = Answers.of(outs).placed(np.arange(2, 10), 10)[0]  # no robot's answer there
+    assert not first.triggered and not np.any(first.force) and not first.info
 
 
 @pytest.mark.parametrize("name", sorted(BEHAVIORS))

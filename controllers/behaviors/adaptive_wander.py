@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from controllers.behaviors.base import Behavior, BehaviorOutput, Stimulus
+from controllers.behaviors.base import Answers, Behavior, BehaviorOutput, Stimulus
 from controllers.behaviors.wander_point import next_wander_point
 from controllers.fields import FieldParams
 from controllers.maps import RobotMaps
@@ -85,7 +85,7 @@ class SwarmAdaptiveWander:
 
     def respond(
         self, rows: np.ndarray, perceptions: Sequence[Perception], mean_speeds: Sequence[float]
-    ) -> list[BehaviorOutput]:
+    ) -> Answers:
         """The responses of robots ``rows`` (k,) to their ``perceptions`` (k, all at one time)
         with their mean speeds E{v_r} ``mean_speeds`` (k,) m/s, in order: a held point is
         dropped once its t_est is over or the robot is within ``arrive`` m of it; a robot
@@ -95,7 +95,7 @@ class SwarmAdaptiveWander:
         rows = np.asarray(rows, dtype=np.int64)
         k = len(rows)
         if k == 0:
-            return []
+            return Answers.quiet(0)
         t = perceptions[0].time
         xy = np.array([p.position for p in perceptions], dtype=float).reshape(k, 3)[:, :2]
         point = self.point[rows]
@@ -135,36 +135,30 @@ class SwarmAdaptiveWander:
 
     def _outputs(
         self, rows: np.ndarray, holding: np.ndarray, d: np.ndarray, dist: np.ndarray
-    ) -> list[BehaviorOutput]:
+    ) -> Answers:
         """Each row's answer: the pull along ``d`` (k, 2) m (lengths ``dist`` (k,) m) where
         ``holding``, else no force; its info."""
+        k = len(rows)
+        force = np.zeros((k, 3))
+        triggered = np.zeros(k, dtype=bool)
         on = holding.nonzero()[0]
-        pulls: list = []
-        triggered: list[bool] = []
         if len(on):
             h = dist[on]
             mag = np.asarray(self.params.magnitude(h), dtype=float)
             s = mag / np.maximum(h, 1e-9)
-            force = np.empty((len(on), 3))
-            force[:, 0] = d[on, 0] * s
-            force[:, 1] = d[on, 1] * s
-            force[:, 2] = 0.0 * s
-            force.flags.writeable = False  # its rows are handed out: never written again
-            pulls, triggered = list(force), (mag > 0.0).tolist()
-        counts, searched = self.counts[rows].tolist(), self.searched[rows].tolist()
-        t_est, lengths = self.t_est[rows].tolist(), dist.tolist()
-        out: list[BehaviorOutput] = []
-        held = 0
-        for j, hold in enumerate(holding.tolist()):
-            info = {"free": counts[j][0], "candidates": counts[j][1]} if searched[j] else {}
-            if hold:
-                info["distance"] = lengths[j]
-                info["t_est"] = t_est[j]
-                out.append(BehaviorOutput(pulls[held], triggered[held], info))
-                held += 1
-            else:
-                out.append(BehaviorOutput(info=info))
-        return out
+            force[on, 0] = d[on, 0] * s
+            force[on, 1] = d[on, 1] * s
+            force[on, 2] = 0.0 * s
+            triggered[on] = mag > 0.0
+        searched = self.searched[rows]
+        counts = np.where(searched[:, None], self.counts[rows], math.nan)
+        info = {
+            "free": counts[:, 0],
+            "candidates": counts[:, 1],
+            "distance": np.where(holding, dist, math.nan),
+            "t_est": np.where(holding, self.t_est[rows], math.nan),
+        }
+        return Answers(force, triggered, info)
 
 
 def _lengths(d: np.ndarray) -> np.ndarray:

@@ -12,7 +12,8 @@ evaluation (:mod:`controllers.behaviors.state_evaluation`).
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Mapping, Sequence
+import math
+from collections.abc import Hashable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -63,6 +64,103 @@ QUIET = BehaviorOutput()
 NOTHING_PRECOMPUTED: Mapping[str, BehaviorOutput] = MappingProxyType({})
 
 
+class Answers(Sequence):
+    """One behavior's responses of k robots as columns: ``force`` (k, 3), ``triggered`` (k,)
+    bool and ``info`` name → (k,) float column (NaN where a robot's response has no such
+    entry; units as the behavior's ``info``). Reading robot ``j`` (``answers[j]``) builds its
+    :class:`BehaviorOutput` then (its force a read-only row of ``force``), so the
+    coordination reads the columns and only what reads one robot's response builds it.
+    :meth:`of` wraps responses already built one by one (their columns built on first read).
+    """
+
+    __slots__ = ("force", "triggered", "_info", "_outputs")
+
+    def __init__(
+        self,
+        force: np.ndarray,
+        triggered: np.ndarray,
+        info: Mapping[str, np.ndarray] | None = None,
+        outputs: Sequence[BehaviorOutput] | None = None,
+    ) -> None:
+        self.force = force
+        self.triggered = triggered
+        self._info = None if info is None else dict(info)
+        self._outputs = None if outputs is None else list(outputs)
+
+    @classmethod
+    def quiet(cls, k: int) -> Answers:
+        """k robots answering nothing (:data:`QUIET`)."""
+        return cls(np.zeros((k, 3)), np.zeros(k, dtype=bool), {})
+
+    @classmethod
+    def of(cls, outputs: Sequence[BehaviorOutput]) -> Answers:
+        """The columns of ``outputs`` (one per robot)."""
+        k = len(outputs)
+        force = np.array([o.force for o in outputs], dtype=float).reshape(k, 3)
+        triggered = np.array([o.triggered for o in outputs], dtype=bool).reshape(k)
+        return cls(force, triggered, None, outputs)
+
+    def column(self, name: str, default: float = math.nan) -> np.ndarray:
+        """Info column ``name`` (k,), ``default`` where a robot's response lacks it."""
+        if self._info is None:
+            return np.array([o.info.get(name, default) for o in self._outputs], dtype=float)
+        c = self._info.get(name)
+        if c is None:
+            return np.full(len(self.triggered), default)
+        return c if math.isnan(default) else np.where(np.isnan(c), default, c)
+
+    def blanked(self, quiet: np.ndarray) -> Answers:
+        """These answers with the robots where ``quiet`` (k,) bool answering nothing."""
+        if not np.count_nonzero(quiet):
+            return self
+        if self._info is None:
+            return Answers.of(
+                [QUIET if q else o for o, q in zip(self, quiet.tolist(), strict=True)]
+            )
+        info = {n: np.where(quiet, math.nan, c) for n, c in self._info.items()}
+        force = np.where(quiet[:, None], 0.0, self.force)
+        return Answers(force, self.triggered & ~quiet, info)
+
+    def placed(self, rows: np.ndarray, k: int) -> Answers:
+        """k robots' answers: these at ``rows`` (len(self),), nothing (:data:`QUIET`) elsewhere."""
+        return Answers.merged([(rows, self)], k)
+
+    @staticmethod
+    def merged(parts: Sequence[tuple[np.ndarray, Answers]], k: int) -> Answers:
+        """k robots' answers from ``parts``: (rows, their answers) pairs, rows not overlapping;
+        nothing (:data:`QUIET`) at rows no part covers."""
+        force = np.zeros((k, 3))
+        triggered = np.zeros(k, dtype=bool)
+        info: dict[str, np.ndarray] = {}
+        for rows, part in parts:
+            force[rows] = part.force
+            triggered[rows] = part.triggered
+            for name in part._names():
+                if name not in info:
+                    info[name] = np.full(k, math.nan)
+                info[name][rows] = part.column(name)
+        return Answers(force, triggered, info)
+
+    def _names(self) -> list[str]:
+        if self._info is not None:
+            return list(self._info)
+        return list(dict.fromkeys(n for o in self._outputs for n in o.info))
+
+    def __len__(self) -> int:
+        return len(self.triggered)
+
+    def __getitem__(self, j: int) -> BehaviorOutput:  # type: ignore[override]
+        if self._outputs is not None:
+            return self._outputs[j]
+        j = range(len(self))[j]
+        force = self.force[j].copy()
+        info = {n: c.item(j) for n, c in self._info.items() if not math.isnan(c.item(j))}
+        return BehaviorOutput(force, bool(self.triggered.item(j)), info)
+
+    def __iter__(self) -> Iterator[BehaviorOutput]:
+        return (self[j] for j in range(len(self)))
+
+
 class Behavior:
     """Base class: subclasses set ``name`` and implement :meth:`respond` (and :meth:`reset`
     when they keep state)."""
@@ -93,7 +191,7 @@ class PerceptionBehavior(Behavior):
         """What the responses depend on besides the perception (its parameters)."""
         raise NotImplementedError
 
-    def respond_all(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
+    def respond_all(self, perceptions: Sequence[Perception]) -> Answers:
         """The response to each of ``perceptions`` (one per robot), in order."""
         raise NotImplementedError
 

@@ -31,7 +31,7 @@ from collections.abc import Hashable, Sequence
 
 import numpy as np
 
-from controllers.behaviors.base import QUIET, BehaviorOutput, PerceptionBehavior
+from controllers.behaviors.base import Answers, PerceptionBehavior
 from controllers.fields import (
     FieldParams,
     force_magnitude,
@@ -270,15 +270,14 @@ class ObstacleAvoidance(PerceptionBehavior):
     def batch_key(self) -> Hashable:
         return (type(self), self.repulsive, self.tangential, self.n_points, self.gap, self.rays)
 
-    def respond_all(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
-        """Every robot's response in one pass: the repulsive fields of all robots' particles,
-        then the tangential fit (steps 1-6) of every robot that feels the tangential field.
-        ``info`` gives the ``nearest`` particle's distance (m), the number of ``particles``
-        and the length of the ``tangential`` force."""
-        out = [QUIET] * len(perceptions)
+    def respond_all(self, perceptions: Sequence[Perception]) -> Answers:
+        """Every robot's response in one pass (columns): the repulsive fields of all robots'
+        particles, then the tangential fit (steps 1-6) of every robot that feels the
+        tangential field. ``info`` gives the ``nearest`` particle's distance (m), the number
+        of ``particles`` and the length of the ``tangential`` force (absent: nothing seen)."""
         seeing = [i for i, p in enumerate(perceptions) if len(p.obstacle_points)]
         if not seeing:
-            return out
+            return Answers.quiet(len(perceptions))
         sets = [perceptions[i].obstacle_points for i in seeing]
         counts = [len(s) for s in sets]
         starts = row_starts(counts)
@@ -294,7 +293,7 @@ class ObstacleAvoidance(PerceptionBehavior):
         nearest = np.minimum.reduceat(dist, starts)
         mag_tan = force_magnitude(nearest, self.tangential)
         turning = mag_tan > 0.0
-        tangential = [0.0] * len(seeing)
+        tangential = np.zeros(len(seeing))
         if np.count_nonzero(turning):
             turn = turning.nonzero()[0]
             # each turning robot's particles, padded, and its first nearest one (step 1)
@@ -312,11 +311,9 @@ class ObstacleAvoidance(PerceptionBehavior):
             heading = np.array([perceptions[seeing[k]].heading for k in turn.tolist()], dtype=float)
             f_tan = mag_tan[turn, None] * tangential_directions(tangent, heading)
             force[turn] += f_tan
-            for k, length in zip(turn.tolist(), point_distances(f_tan).tolist(), strict=True):
-                tangential[k] = length
-        info = zip(counts, nearest.tolist(), tangential, (felt | turning).tolist(), strict=True)
-        for k, (i, (c, d, t, f)) in enumerate(zip(seeing, info, strict=True)):
-            out[i] = BehaviorOutput(
-                force[k], f, {"nearest": d, "particles": float(c), "tangential": t}
-            )
-        return out
+            tangential[turn] = point_distances(f_tan)
+        info = {"nearest": nearest, "particles": counts_a.astype(float), "tangential": tangential}
+        answers = Answers(force, felt | turning, info)
+        if len(seeing) == len(perceptions):
+            return answers
+        return answers.placed(np.array(seeing), len(perceptions))

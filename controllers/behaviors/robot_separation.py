@@ -11,7 +11,7 @@ from collections.abc import Hashable, Sequence
 
 import numpy as np
 
-from controllers.behaviors.base import QUIET, BehaviorOutput, PerceptionBehavior
+from controllers.behaviors.base import Answers, PerceptionBehavior
 from controllers.fields import (
     FieldParams,
     point_distances,
@@ -34,13 +34,14 @@ class RobotSeparation(PerceptionBehavior):
     def batch_key(self) -> Hashable:
         return (type(self), self.params, self.rsdsr)
 
-    def respond_all(self, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
-        """Every robot's repulsion in one pass over all their detections; ``info`` gives the
-        ``nearest`` distance (m) and the ``count`` of robots within RSDSR (none: QUIET)."""
-        out = [QUIET] * len(perceptions)
+    def respond_all(self, perceptions: Sequence[Perception]) -> Answers:
+        """Every robot's repulsion in one pass over all their detections (columns); ``info``
+        gives the ``nearest`` distance (m) and the ``count`` of robots within RSDSR (absent,
+        and no force, where there are none)."""
+        k = len(perceptions)
         seeing = [i for i, p in enumerate(perceptions) if len(p.robots)]
         if not seeing:
-            return out
+            return Answers.quiet(k)
         counts = [len(perceptions[i].robots) for i in seeing]
         own = np.array([perceptions[i].position for i in seeing], dtype=float)
         seen = np.concatenate([perceptions[i].robots.positions for i in seeing])
@@ -48,15 +49,13 @@ class RobotSeparation(PerceptionBehavior):
         dist = point_distances(diff)
         near = dist <= self.rsdsr  # the detector usually reaches just RSDSR
         if not near.all():
-            counts = np.add.reduceat(near, row_starts(counts)).tolist()
-            seeing = [i for i, c in zip(seeing, counts, strict=True) if c]
-            counts = [c for c in counts if c]
+            within = np.add.reduceat(near, row_starts(counts))
+            seeing = [i for i, c in zip(seeing, within.tolist(), strict=True) if c]
+            counts = within[within > 0].tolist()
             if not seeing:
-                return out
+                return Answers.quiet(k)
             diff, dist = diff[near], dist[near]
         forces, felt, nearest = summed_forces(row_starts(counts), diff, dist, self.params)
-        for k, (i, c, f, d) in enumerate(
-            zip(seeing, counts, felt.tolist(), nearest.tolist(), strict=True)
-        ):
-            out[i] = BehaviorOutput(forces[k], f, {"nearest": d, "count": float(c)})
-        return out
+        info = {"nearest": nearest, "count": np.array(counts, dtype=float)}
+        answers = Answers(forces, felt, info)
+        return answers if len(seeing) == k else answers.placed(np.array(seeing), k)

@@ -71,10 +71,11 @@ EVALUATORS = ("evaluator1", "evaluator2", "evaluator3")
 #: The keys of a tick's activity, in order: every behavior, then the evaluators.
 ACTIVITY = (*UNITS, *EVALUATORS)
 SENSED = UNITS[:-1]  # the behaviors run before heuristic wander, in the columns of Raw
-#: those the swarm answers in a pass of their own (functions of the perception only)
+#: those the swarm answers in a pass of their own: functions of the perception only, and
+#: attractions to the plan's goals (adaptive wander: the swarm's rows, in one pass)
 PERCEIVED = (OBSTACLE, SEPARATION)
-#: those each brain answers (adaptive wander: the swarm's rows, in one pass)
-OWN = (MONITOR, TARGET, COMMUNICATION)
+GOALS = (TARGET, COMMUNICATION)
+OWN = (MONITOR,)  # those each brain answers
 O, M, S, T, C, A, H = (COLUMN[n] for n in UNITS)  # noqa: E741 (the column of each behavior)
 _BY_PRIORITY = [COLUMN[n] for n in PRIORITY[:-1]]
 
@@ -104,12 +105,14 @@ def raw_responses(columns: Sequence[Answers | Sequence[BehaviorOutput]]) -> Raw:
         force[b] = c.force
         triggered[b] = c.triggered
     distance = np.empty((6, k))
-    distance.fill(np.inf)
+    distance.fill(np.nan)  # absent: inf, below
     nearest = distance.copy()
     for b in (T, C):
-        distance[b] = cols[b].column("distance", np.inf)
+        distance[b] = cols[b].column("distance")
     for b in (O, M):
-        nearest[b] = cols[b].column("nearest", np.inf)
+        nearest[b] = cols[b].column("nearest")
+    distance[np.isnan(distance)] = np.inf
+    nearest[np.isnan(nearest)] = np.inf
     return Raw(force, triggered, distance, nearest)
 
 

@@ -8,9 +8,11 @@ wander's rows in one pass and the final forces (:mod:`controllers.coordination`)
 Every behavior hands the coordination its k answers as columns
 (:class:`~controllers.behaviors.base.Answers`): obstacle avoidance and robot separation
 (:data:`~controllers.coordination.PERCEIVED`) from one ``respond_all`` pass per group of
-brains with equal parameters, adaptive wander from its rows' pass, and the behaviors each
-brain answers on its own (:data:`~controllers.coordination.OWN`) wrapped; per-robot
-responses are built only where something reads one.
+brains with equal parameters, target reaching and communication
+(:data:`~controllers.coordination.GOALS`) from one ``respond_goals`` pass per group,
+adaptive wander from its rows' pass, and environment monitor, which each brain answers on
+its own (:data:`~controllers.coordination.OWN`), wrapped; per-robot responses are built
+only where something reads one.
 
 A brain here is anything with ``respond(planned, perception, suppress)`` (its responses of
 :data:`controllers.coordination.OWN`), ``perception_behaviors()``, ``mean_speed`` (m/s) and
@@ -26,11 +28,12 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.behaviors.adaptive_wander import SwarmAdaptiveWander
-from controllers.behaviors.base import Answers, BehaviorOutput, PerceptionBehavior
+from controllers.behaviors.base import Answers, BehaviorOutput
 from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
 from controllers.behaviors.physical_situation import SwarmSituation
 from controllers.coordination import (
     COLUMN,
+    GOALS,
     OWN,
     PERCEIVED,
     SENSED,
@@ -142,38 +145,53 @@ def rows_of(brains: Sequence) -> Rows:
     return Rows(*parts)
 
 
-#: Per behavior of :data:`PERCEIVED`, its groups of a pass: the behavior answering and the
-#: pass positions (m,) of the brains whose behavior has its parameters.
-Groups = Mapping[str, Sequence[tuple[PerceptionBehavior, np.ndarray]]]
+#: Per behavior of :data:`PERCEIVED` and :data:`GOALS`, its groups of a pass: the behavior
+#: answering and the pass positions (m,) of the brains whose behavior has its parameters.
+Groups = Mapping[str, Sequence[tuple[object, np.ndarray]]]
 
 
-def perception_groups(brains: Sequence) -> dict[str, list[tuple[PerceptionBehavior, np.ndarray]]]:
-    """:data:`Groups` of ``brains`` (a pass): each perception behavior's brains grouped by
-    its ``batch_key``."""
-    groups: dict[tuple, tuple[PerceptionBehavior, list[int]]] = {}
+def perception_groups(brains: Sequence) -> dict[str, list[tuple[object, np.ndarray]]]:
+    """:data:`Groups` of ``brains`` (a pass): each behavior of :data:`PERCEIVED` and
+    :data:`GOALS` of their ``behaviors``, its brains grouped by its ``batch_key``."""
+    groups: dict[tuple, tuple[object, list[int]]] = {}
     for j, brain in enumerate(brains):
-        for b in brain.perception_behaviors():
-            groups.setdefault((b.name, b.batch_key), (b, []))[1].append(j)
-    out: dict[str, list[tuple[PerceptionBehavior, np.ndarray]]] = {}
+        for name in (*PERCEIVED, *GOALS):
+            b = brain.behaviors.get(name)
+            if b is not None:
+                groups.setdefault((name, b.batch_key), (b, []))[1].append(j)
+    out: dict[str, list[tuple[object, np.ndarray]]] = {}
     for (name, _), (b, members) in groups.items():
         out.setdefault(name, []).append((b, np.array(members, dtype=np.intp)))
     return out
 
 
-def perceived(groups: Groups, perceptions: Sequence[Perception]) -> dict[str, Answers]:
-    """The answers (k rows) of the perception behaviors of ``groups`` to the pass's k
-    ``perceptions``: one ``respond_all`` per group (a brain without the behavior answers
-    nothing)."""
+def perceived(
+    groups: Groups, perceptions: Sequence[Perception], planned: Sequence
+) -> dict[str, Answers]:
+    """The answers (k rows) of the behaviors of ``groups`` to the pass's k ``perceptions``
+    and ``planned`` goals: one ``respond_all`` (``respond_goals``) per group; a brain without
+    the behavior answers nothing."""
     k = len(perceptions)
+    goals = {
+        GOALS[0]: [p.target_goal for p in planned],
+        GOALS[1]: [p.comm_goal for p in planned],
+    }
     out = {}
     for name, parts in groups.items():
-        if len(parts) == 1 and len(parts[0][1]) == k:
-            out[name] = parts[0][0].respond_all(perceptions)
-            continue
-        answers = [
-            (rows, b.respond_all([perceptions[j] for j in rows.tolist()])) for b, rows in parts
-        ]
-        out[name] = Answers.merged(answers, k)
+        answers = []
+        for b, rows in parts:
+            if len(rows) == k:
+                ps, gs = perceptions, goals.get(name)
+            else:
+                at = rows.tolist()
+                ps = [perceptions[j] for j in at]
+                gs = [goals[name][j] for j in at] if name in goals else None
+            answers.append((rows, b.respond_all(ps) if gs is None else b.respond_goals(ps, gs)))
+        out[name] = (
+            answers[0][1]
+            if len(parts) == 1 and len(parts[0][1]) == k
+            else (Answers.merged(answers, k))
+        )
     return out
 
 
@@ -197,8 +215,9 @@ def coordinate(
     )
     suppress = lines.suppress
     columns: dict[str, Answers] = {A_NAME: _adaptive(brains, perceptions, rows, lines)}
-    answers = perceived(perception_groups(brains) if groups is None else groups, perceptions)
-    for name in PERCEIVED:
+    groups = perception_groups(brains) if groups is None else groups
+    answers = perceived(groups, perceptions, planned)
+    for name in (*PERCEIVED, *GOALS):
         got = answers.get(name)
         got = Answers.quiet(len(brains)) if got is None else got
         columns[name] = got.blanked(suppress[:, COLUMN[name]])

@@ -14,7 +14,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import pytest
 
+from controllers.behaviors.base import QUIET
 from controllers.brain import Brain
+from controllers.coordination_pass import perceived, perception_groups
 from controllers.coverage import CoverageMeter
 from controllers.lowlevel import DiffDriveParams
 from controllers.maps import coverage_grid
@@ -328,13 +330,15 @@ def test_a_suppressed_behavior_gets_no_input_and_answers_nothing():
     brain = _brain(planner)
     p = _perception()
     planned = brain.plan(p, (), 0.0)
-    # the behaviors a brain answers itself: environment monitor, target reaching, communication
-    free = brain.respond(planned, p, [False] * 7)
-    assert [o.triggered for o in free] == [False, True, False]  # open ground, a target goal
-    assert free[1].info["distance"] == pytest.approx(5.0)
-    held = brain.respond(planned, p, [False, False, False, True, True, True, True])
-    assert not held[1].triggered and not held[1].info  # blank, not a 5 m goal
-    assert len(held) == 3  # obstacle avoidance, robot separation and the wanders: the swarm's
+    # the brain answers environment monitor itself; the pass answers its target goal
+    (own,) = brain.respond(planned, p, [False] * 7)
+    assert not own.triggered  # open ground
+    (quiet,) = brain.respond(planned, p, [False, True, False, False, False, False, False])
+    assert quiet is QUIET
+    target = perceived(perception_groups([brain]), [p], [planned])["target_reaching"]
+    assert target[0].triggered and target[0].info["distance"] == pytest.approx(5.0)
+    held = target.blanked(np.array([True]))  # the pass blanks a suppressed behavior's row
+    assert not held[0].triggered and not held[0].info and not np.any(held[0].force)
 
 
 def test_planner_gets_the_coverage_of_the_last_80_seconds():

@@ -303,3 +303,28 @@ def test_the_swarm_keeps_one_map_structure_and_each_robot_reads_its_own_row():
         visits = swarm.coverage.live(i).positions
         assert np.linalg.norm(visits - here[i], axis=1).max() < 1.0  # its own visits only
         assert brain.memory()["coverage"] == (2, 64)
+
+
+def test_goal_attractions_of_a_pass_pull_each_robot_to_its_own_goal():
+    from controllers.behaviors.target_reaching import TargetReaching
+
+    tr = TargetReaching(T1["target_reaching"])
+    rng = np.random.default_rng(18)
+    ps = perceptions(18, 40)
+    goals = [
+        None if j % 4 == 0 else ps[j].position + rng.normal(0.0, 8.0, 3) * [1, 1, 0]
+        for j in range(40)
+    ]
+    together = tr.respond_goals(ps, goals)
+    for j, (p, goal) in enumerate(zip(ps, goals, strict=True)):
+        (alone,) = tr.respond_goals([p], [goal])  # a pass of one
+        assert alone.force.tobytes() == together.force[j].tobytes()
+        if goal is None:  # no goal: no answer
+            assert not together[j].triggered and not together[j].info
+            continue
+        d = float(np.linalg.norm(goal - p.position))
+        assert together[j].info["distance"] == pytest.approx(d)
+        mag = tr.params.at(d)
+        assert np.linalg.norm(together.force[j]) == pytest.approx(mag)
+        if mag > 0.0:
+            assert together.force[j] @ (goal - p.position) > 0.0  # towards the goal

@@ -136,9 +136,11 @@ class Answers(Sequence):
             force[rows] = part.force
             triggered[rows] = part.triggered
             for name in part._names():
-                if name not in info:
-                    info[name] = np.full(k, math.nan)
-                info[name][rows] = part.column(name)
+                c = info.get(name)
+                if c is None:
+                    c = info[name] = np.empty(k)
+                    c.fill(math.nan)
+                c[rows] = part.column(name)
         return Answers(force, triggered, info)
 
     def _names(self) -> list[str]:

@@ -7,20 +7,15 @@ described as attractive, so the force points from the robot to the location.
 
 from __future__ import annotations
 
-from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
-from controllers.behaviors.target_reaching import attraction
+from controllers.behaviors.target_reaching import GoalBehavior
 from controllers.fields import FieldParams
 
 
-class Communication(Behavior):
+class Communication(GoalBehavior):
     """Attractive communication force towards ``stimulus.communication_goal``."""
 
     name = "communication"
+    goal_of = "communication_goal"
 
     def __init__(self, params: FieldParams) -> None:
         self.params = params
-
-    def respond(self, stimulus: Stimulus) -> BehaviorOutput:
-        if stimulus.communication_goal is None:
-            return QUIET
-        return attraction(stimulus.perception.position, stimulus.communication_goal, self.params)

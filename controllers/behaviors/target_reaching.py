@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 
 import numpy as np
 
-from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
-from controllers.fields import FieldParams, point_distances, vector_length
-from mjswarm.types import TargetDetection
+from controllers.behaviors.base import Answers, Behavior, BehaviorOutput, Stimulus
+from controllers.fields import FieldParams, force_magnitude, point_distances
+from mjswarm.types import Perception, TargetDetection
 
 
 def nearest_target(
@@ -25,26 +25,53 @@ def nearest_target(
     return usable[int(point_distances(pts - position).argmin())]
 
 
-def attraction(position: np.ndarray, goal: np.ndarray, params: FieldParams) -> BehaviorOutput:
-    """Eq. (1) attraction from ``position`` to ``goal`` (both (3,), m): direction
-    (P_T − P_R)/|P_T − P_R| times |F|; triggered when the force is non-zero."""
-    diff = np.asarray(goal, dtype=float) - position
-    dist = vector_length(diff)
-    mag = params.at(dist)
-    if mag <= 0.0 or dist < 1e-9:
-        return BehaviorOutput(info={"distance": dist})
-    return BehaviorOutput(diff * (mag / dist), True, {"distance": dist})
+def attractions(positions: np.ndarray, goals: np.ndarray, params: FieldParams) -> Answers:
+    """Eq. (1) attraction of k robots at ``positions`` (k, 3) m to their ``goals`` (k, 3) m:
+    direction (P_T − P_R)/|P_T − P_R| times |F|, triggered where the force is non-zero;
+    ``info["distance"]`` (m) to the goal."""
+    diff = goals - positions
+    dist = point_distances(diff)
+    mag = force_magnitude(dist, params)
+    on = (mag > 0.0) & (dist >= 1e-9)
+    scale = np.where(on, mag / np.where(on, dist, 1.0), 0.0)
+    force = np.where(on[:, None], diff * scale[:, None], 0.0)
+    return Answers(force, on, {"distance": dist})
 
 
-class TargetReaching(Behavior):
+class GoalBehavior(Behavior):
+    """An attraction to the goal the stimulus names (:attr:`goal_of`), answered for many
+    robots at once (:meth:`respond_goals`); one robot is a pass of one."""
+
+    params: FieldParams
+    goal_of = "target_goal"  # the Stimulus field holding the goal
+
+    @property
+    def batch_key(self) -> Hashable:
+        """What the responses depend on besides the perception and goal (its parameters)."""
+        return (type(self), self.params)
+
+    def respond_goals(
+        self, perceptions: Sequence[Perception], goals: Sequence[np.ndarray | None]
+    ) -> Answers:
+        """The responses of k robots to their ``perceptions`` and ``goals`` ((3,) m, None:
+        no goal, no answer), in order."""
+        k = len(goals)
+        have = [j for j, g in enumerate(goals) if g is not None]
+        if not have:
+            return Answers.quiet(k)
+        at = np.array([perceptions[j].position for j in have], dtype=float).reshape(-1, 3)
+        to = np.array([goals[j] for j in have], dtype=float).reshape(-1, 3)
+        answers = attractions(at, to, self.params)
+        return answers if len(have) == k else answers.placed(np.array(have), k)
+
+    def respond(self, stimulus: Stimulus) -> BehaviorOutput:
+        return self.respond_goals([stimulus.perception], [getattr(stimulus, self.goal_of)])[0]
+
+
+class TargetReaching(GoalBehavior):
     """Attractive target reaching force towards ``stimulus.target_goal`` (Table 1 parameters)."""
 
     name = "target_reaching"
 
     def __init__(self, params: FieldParams) -> None:
         self.params = params
-
-    def respond(self, stimulus: Stimulus) -> BehaviorOutput:
-        if stimulus.target_goal is None:
-            return QUIET
-        return attraction(stimulus.perception.position, stimulus.target_goal, self.params)

@@ -92,9 +92,12 @@ class Raw(NamedTuple):
     nearest: np.ndarray
 
 
-def raw_responses(columns: Sequence[Answers | Sequence[BehaviorOutput]]) -> Raw:
+def raw_responses(
+    columns: Sequence[Answers | Sequence[BehaviorOutput]], quiet: np.ndarray | None = None
+) -> Raw:
     """:class:`Raw` from ``columns[b]``: behavior ``SENSED[b]``'s answers of the k robots
-    (:class:`Answers`, or one response per robot)."""
+    (:class:`Answers`, or one response per robot); where ``quiet`` (6, k) bool (a suppressed
+    input) a behavior answers nothing whatever its column says."""
     if len(columns) != len(SENSED):
         raise ValueError(f"{len(columns)} columns for the {len(SENSED)} behaviors {SENSED}")
     cols = [c if isinstance(c, Answers) else Answers.of(c) for c in columns]
@@ -111,6 +114,11 @@ def raw_responses(columns: Sequence[Answers | Sequence[BehaviorOutput]]) -> Raw:
         distance[b] = cols[b].column("distance")
     for b in (O, M):
         nearest[b] = cols[b].column("nearest")
+    if quiet is not None and np.count_nonzero(quiet):
+        force[quiet] = 0.0
+        triggered[quiet] = False
+        distance[quiet] = np.nan
+        nearest[quiet] = np.nan
     distance[np.isnan(distance)] = np.inf
     nearest[np.isnan(nearest)] = np.inf
     return Raw(force, triggered, distance, nearest)

@@ -32,7 +32,6 @@ from controllers.behaviors.base import Answers, BehaviorOutput
 from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
 from controllers.behaviors.physical_situation import SwarmSituation
 from controllers.coordination import (
-    COLUMN,
     GOALS,
     OWN,
     PERCEIVED,
@@ -219,15 +218,15 @@ def coordinate(
     answers = perceived(groups, perceptions, planned)
     for name in (*PERCEIVED, *GOALS):
         got = answers.get(name)
-        got = Answers.quiet(len(brains)) if got is None else got
-        columns[name] = got.blanked(suppress[:, COLUMN[name]])
+        columns[name] = Answers.quiet(len(brains)) if got is None else got
     responses = [
         b.respond(pl, p, sup)
         for b, pl, p, sup in zip(brains, planned, perceptions, suppress.tolist(), strict=True)
     ]
     for name, col in zip(OWN, zip(*responses, strict=True), strict=True):
         columns[name] = Answers.of(col)
-    raw = raw_responses([columns[name] for name in SENSED])
+    # a suppressed behavior answers nothing (those of the passes answered without looking)
+    raw = raw_responses([columns[name] for name in SENSED], suppress[:, : len(SENSED)].T)
     goals = [(p.target_goal, p.comm_goal) for p in planned]
     request = coordination.begin(rows.coordination_rows, lines, raw, perceptions, goals)
     heuristic: list[BehaviorOutput | None] = [None] * len(brains)

@@ -14,8 +14,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import pytest
 
-from controllers.behaviors.base import QUIET
+from controllers.behaviors.base import QUIET, Answers
 from controllers.brain import Brain
+from controllers.coordination import raw_responses
 from controllers.coordination_pass import perceived, perception_groups
 from controllers.coverage import CoverageMeter
 from controllers.lowlevel import DiffDriveParams
@@ -337,8 +338,13 @@ def test_a_suppressed_behavior_gets_no_input_and_answers_nothing():
     assert quiet is QUIET
     target = perceived(perception_groups([brain]), [p], [planned])["target_reaching"]
     assert target[0].triggered and target[0].info["distance"] == pytest.approx(5.0)
-    held = target.blanked(np.array([True]))  # the pass blanks a suppressed behavior's row
-    assert not held[0].triggered and not held[0].info and not np.any(held[0].force)
+    quiet = np.zeros((6, 1), dtype=bool)
+    quiet[3] = True  # the pass blanks a suppressed behavior's row
+    columns = [Answers.quiet(1)] * 3 + [target] + [Answers.quiet(1)] * 2
+    for q, on in ((quiet, False), (None, True)):
+        raw = raw_responses(columns, q)
+        assert raw.triggered[3, 0] == on and np.any(raw.force[3, 0]) == on
+        assert (raw.distance[3, 0] == math.inf) != on  # no goal distance when blank
 
 
 def test_planner_gets_the_coverage_of_the_last_80_seconds():

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.behaviors.base import QUIET, Answers, Stimulus
+from controllers.behaviors.base import Answers, Stimulus
 from controllers.behaviors.obstacle_avoidance import (
     ObstacleAvoidance,
     boundary_points,
@@ -113,14 +113,6 @@ def test_a_passes_columns_are_its_robots_answers(name):
         assert out.triggered == answers.triggered[j]
         assert nearest[j] == out.info.get("nearest", np.inf)
     assert np.isinf(nearest).any() and np.isfinite(nearest).any()  # some see nothing
-    # a robot whose input is suppressed answers nothing; the others are unchanged
-    quiet = np.arange(60) % 3 == 0
-    blank = answers.blanked(quiet)
-    for j, (out, q) in enumerate(zip(blank, quiet.tolist(), strict=True)):
-        same = answers[j]
-        want = QUIET if q else same
-        assert out.force.tobytes() == np.asarray(want.force, dtype=float).tobytes()
-        assert (out.triggered, out.info) == (want.triggered, want.info)
     # rows answered apart and merged back are the rows answered together
     odd, even = np.arange(1, 60, 2), np.arange(0, 60, 2)
     parts = [(r, behavior.respond_all([ps[i] for i in r.tolist()])) for r in (odd, even)]

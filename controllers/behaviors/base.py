@@ -66,14 +66,15 @@ NOTHING_PRECOMPUTED: Mapping[str, BehaviorOutput] = MappingProxyType({})
 
 class Answers(Sequence):
     """One behavior's responses of k robots as columns: ``force`` (k, 3), ``triggered`` (k,)
-    bool and ``info`` name → (k,) float column (NaN where a robot's response has no such
-    entry; units as the behavior's ``info``). Reading robot ``j`` (``answers[j]``) builds its
-    :class:`BehaviorOutput` then (its force a read-only row of ``force``), so the
-    coordination reads the columns and only what reads one robot's response builds it.
+    bool and info columns (:meth:`column`: name → (k,) float, NaN where a robot's response
+    has no such entry; units as the behavior's ``info``). Reading robot ``j``
+    (``answers[j]``) builds its :class:`BehaviorOutput` then, so the coordination reads the
+    columns and only what reads one robot's response builds it. Answers may hold only some
+    robots' rows (:meth:`placed`: the others answer nothing), spread out when read;
     :meth:`of` wraps responses already built one by one (their columns built on first read).
     """
 
-    __slots__ = ("force", "triggered", "_info", "_outputs")
+    __slots__ = ("_force", "_triggered", "_info", "_outputs", "_rows", "_k", "_dense")
 
     def __init__(
         self,
@@ -81,16 +82,21 @@ class Answers(Sequence):
         triggered: np.ndarray,
         info: Mapping[str, np.ndarray] | None = None,
         outputs: Sequence[BehaviorOutput] | None = None,
+        *,
+        rows: np.ndarray | None = None,
+        k: int | None = None,
     ) -> None:
-        self.force = force
-        self.triggered = triggered
+        self._force, self._triggered = force, triggered
         self._info = None if info is None else dict(info)
         self._outputs = None if outputs is None else list(outputs)
+        self._rows = rows  # None: every robot's row, in order; else whose rows these are
+        self._k = len(triggered) if rows is None else int(k)
+        self._dense: tuple[np.ndarray, np.ndarray] | None = None
 
     @classmethod
     def quiet(cls, k: int) -> Answers:
         """k robots answering nothing (:data:`QUIET`)."""
-        return cls(np.zeros((k, 3)), np.zeros(k, dtype=bool), {})
+        return cls(np.zeros((0, 3)), np.zeros(0, dtype=bool), {}, rows=_NO_ROWS, k=k)
 
     @classmethod
     def of(cls, outputs: Sequence[BehaviorOutput]) -> Answers:
@@ -100,29 +106,45 @@ class Answers(Sequence):
         triggered = np.array([o.triggered for o in outputs], dtype=bool).reshape(k)
         return cls(force, triggered, None, outputs)
 
+    def _spread(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._rows is None:
+            return self._force, self._triggered
+        if self._dense is None:
+            force = np.zeros((self._k, 3))
+            force[self._rows] = self._force
+            triggered = np.zeros(self._k, dtype=bool)
+            triggered[self._rows] = self._triggered
+            self._dense = force, triggered
+        return self._dense
+
+    @property
+    def force(self) -> np.ndarray:
+        """(k, 3) each robot's force (zero where it answers nothing)."""
+        return self._spread()[0]
+
+    @property
+    def triggered(self) -> np.ndarray:
+        """(k,) bool whether each robot's behavior fired."""
+        return self._spread()[1]
+
     def column(self, name: str, default: float = math.nan) -> np.ndarray:
         """Info column ``name`` (k,), ``default`` where a robot's response lacks it."""
         if self._info is None:
             return np.array([o.info.get(name, default) for o in self._outputs], dtype=float)
         c = self._info.get(name)
         if c is None:
-            return np.full(len(self.triggered), default)
+            return np.full(self._k, default)
+        if self._rows is not None:
+            out = np.empty(self._k)
+            out.fill(math.nan)
+            out[self._rows] = c
+            c = out
         return c if math.isnan(default) else np.where(np.isnan(c), default, c)
-
-    def blanked(self, quiet: np.ndarray) -> Answers:
-        """These answers with the robots where ``quiet`` (k,) bool answering nothing."""
-        if not np.count_nonzero(quiet):
-            return self
-        if self._info is None:
-            return Answers.of(
-                [QUIET if q else o for o, q in zip(self, quiet.tolist(), strict=True)]
-            )
-        info = {n: np.where(quiet, math.nan, c) for n, c in self._info.items()}
-        force = np.where(quiet[:, None], 0.0, self.force)
-        return Answers(force, self.triggered & ~quiet, info)
 
     def placed(self, rows: np.ndarray, k: int) -> Answers:
         """k robots' answers: these at ``rows`` (len(self),), nothing (:data:`QUIET`) elsewhere."""
+        if self._rows is None and self._outputs is None:
+            return Answers(self._force, self._triggered, self._info, rows=rows, k=k)
         return Answers.merged([(rows, self)], k)
 
     @staticmethod
@@ -149,18 +171,26 @@ class Answers(Sequence):
         return list(dict.fromkeys(n for o in self._outputs for n in o.info))
 
     def __len__(self) -> int:
-        return len(self.triggered)
+        return self._k
 
     def __getitem__(self, j: int) -> BehaviorOutput:  # type: ignore[override]
         if self._outputs is not None:
             return self._outputs[j]
-        j = range(len(self))[j]
-        force = self.force[j].copy()
-        info = {n: c.item(j) for n, c in self._info.items() if not math.isnan(c.item(j))}
-        return BehaviorOutput(force, bool(self.triggered.item(j)), info)
+        j = range(self._k)[j]
+        at = j
+        if self._rows is not None:
+            (where,) = (self._rows == j).nonzero()
+            if not len(where):
+                return BehaviorOutput()
+            at = int(where[0])
+        info = {n: c.item(at) for n, c in self._info.items() if not math.isnan(c.item(at))}
+        return BehaviorOutput(self._force[at].copy(), bool(self._triggered.item(at)), info)
 
     def __iter__(self) -> Iterator[BehaviorOutput]:
-        return (self[j] for j in range(len(self)))
+        return (self[j] for j in range(self._k))
+
+
+_NO_ROWS = np.zeros(0, dtype=np.intp)
 
 
 class Behavior:

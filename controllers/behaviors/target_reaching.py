@@ -33,6 +33,8 @@ def attractions(positions: np.ndarray, goals: np.ndarray, params: FieldParams) -
     dist = point_distances(diff)
     mag = force_magnitude(dist, params)
     on = (mag > 0.0) & (dist >= 1e-9)
+    if on.all():
+        return Answers(diff * (mag / dist)[:, None], on, {"distance": dist})
     scale = np.where(on, mag / np.where(on, dist, 1.0), 0.0)
     force = np.where(on[:, None], diff * scale[:, None], 0.0)
     return Answers(force, on, {"distance": dist})

@@ -5,10 +5,19 @@ wander's rows in one pass and the final forces (:mod:`controllers.coordination`)
 :class:`controllers.swarm.Swarm` runs it for every such group of brains,
 :meth:`controllers.brain.Brain.step` for one brain (k = 1).
 
-A brain here is anything with ``respond(planned, perception, precomputed, suppress)`` (its
-responses of :data:`controllers.coordination.OTHERS`), ``mean_speed`` (m/s) and its rows
-``coordination``, ``situation``, ``adaptive_wander`` and ``heuristic_wander``; a plan is
-anything with ``hold``, ``target_goal`` and ``comm_goal``.
+Every behavior hands the coordination its k answers as columns
+(:class:`~controllers.behaviors.base.Answers`): obstacle avoidance and robot separation
+(:data:`~controllers.coordination.PERCEIVED`) from one ``respond_all`` pass per group of
+brains with equal parameters, target reaching and communication
+(:data:`~controllers.coordination.GOALS`) from one ``respond_goals`` pass per group,
+adaptive wander from its rows' pass, and environment monitor, which each brain answers on
+its own (:data:`~controllers.coordination.OWN`), wrapped; per-robot responses are built
+only where something reads one.
+
+A brain here is anything with ``respond(planned, perception, suppress)`` (its responses of
+:data:`controllers.coordination.OWN`), ``perception_behaviors()``, ``mean_speed`` (m/s) and
+its rows ``coordination``, ``situation``, ``adaptive_wander`` and ``heuristic_wander``; a
+plan is anything with ``hold``, ``target_goal`` and ``comm_goal``.
 """
 
 from __future__ import annotations
@@ -19,10 +28,19 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.behaviors.adaptive_wander import SwarmAdaptiveWander
-from controllers.behaviors.base import QUIET, BehaviorOutput
+from controllers.behaviors.base import Answers, BehaviorOutput
 from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
 from controllers.behaviors.physical_situation import SwarmSituation
-from controllers.coordination import A, Coordination, SwarmCoordination, raw_responses
+from controllers.coordination import (
+    GOALS,
+    OWN,
+    PERCEIVED,
+    SENSED,
+    A,
+    Coordination,
+    SwarmCoordination,
+    raw_responses,
+)
 from mjswarm.types import Perception
 
 
@@ -126,33 +144,92 @@ def rows_of(brains: Sequence) -> Rows:
     return Rows(*parts)
 
 
+#: Per behavior of :data:`PERCEIVED` and :data:`GOALS`, its groups of a pass: the behavior
+#: answering and the pass positions (m,) of the brains whose behavior has its parameters.
+Groups = Mapping[str, Sequence[tuple[object, np.ndarray]]]
+
+
+def perception_groups(brains: Sequence) -> dict[str, list[tuple[object, np.ndarray]]]:
+    """:data:`Groups` of ``brains`` (a pass): each behavior of :data:`PERCEIVED` and
+    :data:`GOALS` of their ``behaviors``, its brains grouped by its ``batch_key``."""
+    groups: dict[tuple, tuple[object, list[int]]] = {}
+    for j, brain in enumerate(brains):
+        for name in (*PERCEIVED, *GOALS):
+            b = brain.behaviors.get(name)
+            if b is not None:
+                groups.setdefault((name, b.batch_key), (b, []))[1].append(j)
+    out: dict[str, list[tuple[object, np.ndarray]]] = {}
+    for (name, _), (b, members) in groups.items():
+        out.setdefault(name, []).append((b, np.array(members, dtype=np.intp)))
+    return out
+
+
+def perceived(
+    groups: Groups, perceptions: Sequence[Perception], planned: Sequence
+) -> dict[str, Answers]:
+    """The answers (k rows) of the behaviors of ``groups`` to the pass's k ``perceptions``
+    and ``planned`` goals: one ``respond_all`` (``respond_goals``) per group; a brain without
+    the behavior answers nothing."""
+    k = len(perceptions)
+    goals = {
+        GOALS[0]: [p.target_goal for p in planned],
+        GOALS[1]: [p.comm_goal for p in planned],
+    }
+    out = {}
+    for name, parts in groups.items():
+        answers = []
+        for b, rows in parts:
+            if len(rows) == k:
+                ps, gs = perceptions, goals.get(name)
+            else:
+                at = rows.tolist()
+                ps = [perceptions[j] for j in at]
+                gs = [goals[name][j] for j in at] if name in goals else None
+            answers.append((rows, b.respond_all(ps) if gs is None else b.respond_goals(ps, gs)))
+        out[name] = (
+            answers[0][1]
+            if len(parts) == 1 and len(parts[0][1]) == k
+            else (Answers.merged(answers, k))
+        )
+    return out
+
+
 def coordinate(
     brains: Sequence,
     planned: Sequence,
     perceptions: Sequence[Perception],
-    precomputed: Sequence[Mapping[str, BehaviorOutput]],
     rows: Rows,
+    groups: Groups | None = None,
 ) -> list[Coordinated]:
-    """Coordinate one tick of ``brains`` (their plans, perceptions and precomputed responses,
-    one each) whose shared states and rows are ``rows``: every brain's :class:`Coordinated`,
-    in order. The physical situation must have been updated for this tick."""
+    """Coordinate one tick of ``brains`` (their plans and perceptions, one each) whose shared
+    states and rows are ``rows`` and whose perception behaviors' groups are ``groups``
+    (:func:`perception_groups`, worked out here when None): every brain's
+    :class:`Coordinated`, in order. The physical situation must have been updated for this
+    tick."""
     coordination, situation = rows.coordination, rows.situation
     hold = np.array([p.hold for p in planned], dtype=bool)
     stuck = situation.kind[rows.situation_rows]
     lines = coordination.lines(
         rows.coordination_rows, hold, stuck, situation.onset[rows.situation_rows]
     )
-    adaptive = _adaptive(brains, perceptions, rows, lines.suppress[:, A], lines.reset[:, A])
+    suppress = lines.suppress
+    columns: dict[str, Answers] = {A_NAME: _adaptive(brains, perceptions, rows, lines)}
+    groups = perception_groups(brains) if groups is None else groups
+    answers = perceived(groups, perceptions, planned)
+    for name in (*PERCEIVED, *GOALS):
+        got = answers.get(name)
+        columns[name] = Answers.quiet(len(brains)) if got is None else got
     responses = [
-        b.respond(pl, p, pre, sup)
-        for b, pl, p, pre, sup in zip(
-            brains, planned, perceptions, precomputed, lines.suppress.tolist(), strict=True
-        )
+        b.respond(pl, p, sup)
+        for b, pl, p, sup in zip(brains, planned, perceptions, suppress.tolist(), strict=True)
     ]
-    raw = raw_responses([*zip(*responses, strict=True), adaptive])
+    for name, col in zip(OWN, zip(*responses, strict=True), strict=True):
+        columns[name] = Answers.of(col)
+    # a suppressed behavior answers nothing (those of the passes answered without looking)
+    raw = raw_responses([columns[name] for name in SENSED], suppress[:, : len(SENSED)].T)
     goals = [(p.target_goal, p.comm_goal) for p in planned]
     request = coordination.begin(rows.coordination_rows, lines, raw, perceptions, goals)
-    answers: list[BehaviorOutput | None] = [None] * len(brains)
+    heuristic: list[BehaviorOutput | None] = [None] * len(brains)
     on = (request >= 0).nonzero()[0]
     if len(on):
         run = rows.wander_rows[on]
@@ -161,8 +238,8 @@ def coordinate(
             rows.wander.reset(run[afresh])
         ran = rows.wander.respond(run, [perceptions[j] for j in on.tolist()])
         for j, out in zip(on.tolist(), ran, strict=True):
-            answers[j] = out
-    result = coordination.end(answers, situation.noise[rows.situation_rows])
+            heuristic[j] = out
+    result = coordination.end(heuristic, situation.noise[rows.situation_rows])
     records = Records(result)
     forces = records.behavior_forces
     return [
@@ -171,27 +248,22 @@ def coordinate(
     ]
 
 
-def _adaptive(
-    brains: Sequence,
-    perceptions: Sequence[Perception],
-    rows: Rows,
-    suppress: np.ndarray,
-    reset: np.ndarray,
-) -> list[BehaviorOutput]:
-    """Adaptive wander's responses of the pass (k): the rows whose reset line is raised are
+A_NAME = SENSED[A]
+
+
+def _adaptive(brains: Sequence, perceptions: Sequence[Perception], rows: Rows, lines) -> Answers:
+    """Adaptive wander's answers of the pass (k): the rows whose reset line is raised are
     reset, those not suppressed answer in one pass (with their brains' mean speeds), the
     suppressed ones answer nothing."""
+    suppress, reset = lines.suppress[:, A], lines.reset[:, A]
     if np.count_nonzero(reset):
         rows.adaptive.reset(rows.adaptive_rows[reset])
-    out: list[BehaviorOutput] = [QUIET] * len(brains)
+    k = len(brains)
     run = (~suppress).nonzero()[0]
-    if len(run):
-        at = run.tolist()
-        answers = rows.adaptive.respond(
-            rows.adaptive_rows[run],
-            [perceptions[j] for j in at],
-            [brains[j].mean_speed for j in at],
-        )
-        for j, answer in zip(at, answers, strict=True):
-            out[j] = answer
-    return out
+    if not len(run):
+        return Answers.quiet(k)
+    at = run.tolist()
+    answers = rows.adaptive.respond(
+        rows.adaptive_rows[run], [perceptions[j] for j in at], [brains[j].mean_speed for j in at]
+    )
+    return answers if len(run) == k else answers.placed(run, k)

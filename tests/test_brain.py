@@ -14,7 +14,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import pytest
 
+from controllers.behaviors.base import QUIET, Answers
 from controllers.brain import Brain
+from controllers.coordination import raw_responses
+from controllers.coordination_pass import perceived, perception_groups
 from controllers.coverage import CoverageMeter
 from controllers.lowlevel import DiffDriveParams
 from controllers.maps import coverage_grid
@@ -328,13 +331,20 @@ def test_a_suppressed_behavior_gets_no_input_and_answers_nothing():
     brain = _brain(planner)
     p = _perception()
     planned = brain.plan(p, (), 0.0)
-    names = ["obstacle_avoidance", "environment_monitor", "robot_separation", "target_reaching"]
-    free = brain.respond(planned, p, {}, [False] * 7)
-    assert [o.triggered for o in free[:4]] == [False, False, False, True]  # open ground
-    assert free[3].info["distance"] == pytest.approx(5.0)
-    held = brain.respond(planned, p, {}, [False, False, False, True, True, True, True])
-    assert not held[3].triggered and not held[3].info  # blank, not a 5 m goal
-    assert len(held) == len(names) + 1  # … and communication; the wanders are the swarm's
+    # the brain answers environment monitor itself; the pass answers its target goal
+    (own,) = brain.respond(planned, p, [False] * 7)
+    assert not own.triggered  # open ground
+    (quiet,) = brain.respond(planned, p, [False, True, False, False, False, False, False])
+    assert quiet is QUIET
+    target = perceived(perception_groups([brain]), [p], [planned])["target_reaching"]
+    assert target[0].triggered and target[0].info["distance"] == pytest.approx(5.0)
+    quiet = np.zeros((6, 1), dtype=bool)
+    quiet[3] = True  # the pass blanks a suppressed behavior's row
+    columns = [Answers.quiet(1)] * 3 + [target] + [Answers.quiet(1)] * 2
+    for q, on in ((quiet, False), (None, True)):
+        raw = raw_responses(columns, q)
+        assert raw.triggered[3, 0] == on and np.any(raw.force[3, 0]) == on
+        assert (raw.distance[3, 0] == math.inf) != on  # no goal distance when blank
 
 
 def test_planner_gets_the_coverage_of_the_last_80_seconds():

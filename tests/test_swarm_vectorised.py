@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.behaviors.base import Stimulus
+from controllers.behaviors.base import Answers, Stimulus
 from controllers.behaviors.obstacle_avoidance import (
     ObstacleAvoidance,
     boundary_points,
@@ -99,6 +99,36 @@ def test_a_precomputed_answer_is_what_the_behavior_responds():
     p = perception(np.random.default_rng(14), 0)
     answer = behavior.respond_all([p])[0]
     assert behavior.respond(Stimulus(p, precomputed={behavior.name: answer})) is answer
+
+
+@pytest.mark.parametrize("name", sorted(BEHAVIORS))
+def test_a_passes_columns_are_its_robots_answers(name):
+    # what the coordination reads (columns) is what each robot's response says
+    behavior = BEHAVIORS[name]
+    ps = perceptions(16, 60)
+    answers = behavior.respond_all(ps)
+    nearest = answers.column("nearest", np.inf)
+    for j, out in enumerate(answers):
+        assert out.force.tobytes() == answers.force[j].tobytes()
+        assert out.triggered == answers.triggered[j]
+        assert nearest[j] == out.info.get("nearest", np.inf)
+    assert np.isinf(nearest).any() and np.isfinite(nearest).any()  # some see nothing
+    # rows answered apart and merged back are the rows answered together
+    odd, even = np.arange(1, 60, 2), np.arange(0, 60, 2)
+    parts = [(r, behavior.respond_all([ps[i] for i in r.tolist()])) for r in (odd, even)]
+    merged = Answers.merged(parts, 60)
+    assert merged.force.tobytes() == answers.force.tobytes()
+    assert [o.info for o in merged] == [o.info for o in answers]
+
+
+def test_answers_wrapped_from_responses_read_back_as_those_responses():
+    ps = perceptions(17, 8)
+    outs = list(BEHAVIORS["robot_separation"].respond_all(ps))
+    wrapped = Answers.of(outs)
+    assert [wrapped[j] for j in range(8)] == outs
+    assert wrapped.column("count", 0.0).tolist() == [o.info.get("count", 0.0) for o in outs]
+    first = Answers.of(outs).placed(np.arange(2, 10), 10)[0]  # no robot's answer there
+    assert not first.triggered and not np.any(first.force) and not first.info
 
 
 @pytest.mark.parametrize("name", sorted(BEHAVIORS))
@@ -265,3 +295,28 @@ def test_the_swarm_keeps_one_map_structure_and_each_robot_reads_its_own_row():
         visits = swarm.coverage.live(i).positions
         assert np.linalg.norm(visits - here[i], axis=1).max() < 1.0  # its own visits only
         assert brain.memory()["coverage"] == (2, 64)
+
+
+def test_goal_attractions_of_a_pass_pull_each_robot_to_its_own_goal():
+    from controllers.behaviors.target_reaching import TargetReaching
+
+    tr = TargetReaching(T1["target_reaching"])
+    rng = np.random.default_rng(18)
+    ps = perceptions(18, 40)
+    goals = [
+        None if j % 4 == 0 else ps[j].position + rng.normal(0.0, 8.0, 3) * [1, 1, 0]
+        for j in range(40)
+    ]
+    together = tr.respond_goals(ps, goals)
+    for j, (p, goal) in enumerate(zip(ps, goals, strict=True)):
+        (alone,) = tr.respond_goals([p], [goal])  # a pass of one
+        assert alone.force.tobytes() == together.force[j].tobytes()
+        if goal is None:  # no goal: no answer
+            assert not together[j].triggered and not together[j].info
+            continue
+        d = float(np.linalg.norm(goal - p.position))
+        assert together[j].info["distance"] == pytest.approx(d)
+        mag = tr.params.at(d)
+        assert np.linalg.norm(together.force[j]) == pytest.approx(mag)
+        if mag > 0.0:
+            assert together.force[j] @ (goal - p.position) > 0.0  # towards the goal

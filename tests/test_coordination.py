@@ -16,22 +16,24 @@ from controllers.coordination import (
     ACTIVITY,
     ADAPTIVE,
     COMMUNICATION,
-    COMMUNICATION_WINS,
     HEURISTIC,
     MONITOR,
-    NONE,
     OBSTACLE,
     SENSED,
     SEPARATION,
     TARGET,
-    TARGET_WINS,
     Coordination,
     SwarmCoordination,
+    raw_responses,
+)
+from controllers.evaluators import (
+    COMMUNICATION_WINS,
+    NONE,
+    TARGET_WINS,
     evaluator2,
     evaluator3,
     goal_spared,
     path_clear,
-    raw_responses,
 )
 from controllers.lowlevel import DiffDriveParams, command_from_force, twist_towards
 from controllers.swarm import Swarm

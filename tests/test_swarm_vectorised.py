@@ -14,6 +14,7 @@ from controllers.behaviors.obstacle_avoidance import (
     boundary_tangents,
 )
 from controllers.behaviors.robot_separation import RobotSeparation
+from controllers.behaviors.target_reaching import TargetReaching
 from controllers.fields import table1
 from controllers.lowlevel import DiffDriveParams, command_from_force, commands_from_forces
 from mjswarm.bench import bench_scenario
@@ -298,8 +299,6 @@ def test_the_swarm_keeps_one_map_structure_and_each_robot_reads_its_own_row():
 
 
 def test_goal_attractions_of_a_pass_pull_each_robot_to_its_own_goal():
-    from controllers.behaviors.target_reaching import TargetReaching
-
     tr = TargetReaching(T1["target_reaching"])
     rng = np.random.default_rng(18)
     ps = perceptions(18, 40)

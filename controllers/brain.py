@@ -66,9 +66,10 @@ from controllers.brain_states import (
 )
 from controllers.coordination import COLUMN, OWN, CoordinationRow
 from controllers.coordination_pass import Coordinated, Lazy, Records, coordinate, rows_of
-from controllers.fields import vector_length
+from controllers.fields import FieldParams, point_distances
 from controllers.lowlevel import command_from_force
 from controllers.maps import RobotMaps
+from controllers.planner.auction import TaskAllocator, step_all
 from mjswarm.types import ControlOutput, DiffDriveParams, Perception, PlannerOutput, WheelCommand
 
 if TYPE_CHECKING:
@@ -178,7 +179,6 @@ class Brain:
         self.situation.rng = rng_ps
         self._speed_sum = 0.0
         self._speed_n = 0
-        self.last_planner_output = PlannerOutput()
 
     @property
     def mean_speed(self) -> float:
@@ -196,19 +196,6 @@ class Brain:
         """The robot's map memory now: name → (entries, bytes) (live entries × 32 B)."""
         return self.maps.memory()
 
-    def _goals(
-        self, p: Perception, out: PlannerOutput
-    ) -> tuple[np.ndarray | None, np.ndarray | None]:
-        if self.planner is None:
-            t = nearest_target(p.position, p.targets, p.primary_type)
-            return (None if t is None else np.asarray(t.position, dtype=float)), None
-        if out.goal is None:
-            return None, None
-        goal = np.asarray(out.goal, dtype=float)
-        if out.goal_kind == "communication":
-            return None, goal
-        return goal, None
-
     def perception_behaviors(self) -> list[PerceptionBehavior]:
         """The behaviors whose responses :mod:`controllers.swarm` may compute for all robots
         together (functions of the tick's perception only)."""
@@ -216,34 +203,18 @@ class Brain:
 
     def step(self, perception: Perception, inbox: Sequence) -> ControlOutput:
         """One control tick: perception and messages in, wheel command and messages out. The
-        robot's maps, fitness, physical situation, behaviors, coordination and wander rows
-        are stepped here, alone (a pass of one each)."""
+        robot's maps, fitness, planner, physical situation, behaviors, coordination and
+        wander rows are stepped here, alone (a pass of one each)."""
         self.maps.update(perception)
         coverage = self.coverage()
         if self.planner is not None:
             self.planner.observe(perception, coverage)
-        planned = self.plan(perception, inbox, coverage)
+        blocked = self.situation.stuck != NOT_STUCK
+        (planned,) = plan_all([self], [perception], [inbox], [coverage], [blocked])
         self.situation.update(perception, planned.exempt, planned.reaching)
         (tick,) = coordinate([self], [planned], [perception], rows_of([self]))
         wheels = HALT if planned.hold else command_from_force(tick.force, perception, self.drive)
-        return self.finish(planned, tick, perception, wheels)
-
-    def plan(self, perception: Perception, inbox: Sequence, coverage: float) -> Planned:
-        """:meth:`step` up to the physical situation, once this tick's map update and the
-        planner's observation of ``coverage`` (the robot's fitness coverage, 0-1) are done:
-        the planner (told whether the last verdict was stuck) and the goals (steps 2-3 of
-        the module docstring)."""
-        p = perception
-        out = (
-            self.planner.step(p, inbox, blocked=self.situation.stuck != NOT_STUCK)
-            if self.planner is not None
-            else PlannerOutput()
-        )
-        self.last_planner_output = out
-        target_goal, comm_goal = self._goals(p, out)
-        hold = bool(out.hold)
-        at_goal, reaching = self._goal_status(p.position, target_goal, comm_goal)
-        return Planned(out, target_goal, comm_goal, hold, hold or at_goal, reaching, coverage)
+        return finish_all([self], [planned], [tick], [perception], [wheels])[0]
 
     def respond(
         self, planned: Planned, perception: Perception, suppress: Sequence[bool]
@@ -257,46 +228,138 @@ class Brain:
         stimulus = Stimulus(perception, planned.target_goal, planned.comm_goal)
         return [QUIET if suppress[j] else b.respond(stimulus) for b, j in self._own]
 
-    def finish(
-        self, planned: Planned, tick: Coordinated, perception: Perception, wheels: WheelCommand
-    ) -> ControlOutput:
-        """:meth:`step` once the wheel command for the force of ``tick`` is known (step 5):
-        the robot's mean-speed record and its :class:`ControlOutput`."""
-        if not planned.hold:
-            self._speed_sum += vector_length(perception.velocity)
-            self._speed_n += 1
-        out = planned.planner_output
-        activity = Lazy(
-            _activity, tick.records, tick.row, tick.stuck, planned.hold, planned.coverage
-        )
-        return ControlOutput(
-            wheels=wheels,
-            outbox=tuple(out.outbox),
-            force=tick.force,
-            behavior_forces=tick.behavior_forces,
-            activity=activity,
-            engaged_task=out.engaged_task,
-            role=out.role,
-            fitness=dict(out.fitness),
-        )
 
-    def _goal_status(
-        self, position: np.ndarray, target: np.ndarray | None, communication: np.ndarray | None
-    ) -> tuple[bool, np.ndarray | None]:
-        """For the physical situation: whether the robot is at a goal (within its field's
-        constant-force region R1, x1 m) and the goal whose field pulls the robot now (for the
-        progress check, target first), or None. Each goal's distance is computed once."""
-        at_goal = False
-        reaching = None
-        for goal, name in ((target, "target_reaching"), (communication, "communication")):
-            if goal is None:
-                continue
-            distance = vector_length(goal - position)
-            field = self.fields[name]
-            at_goal = at_goal or distance < field.x1
-            if reaching is None and field.at(distance) > 0.0:
-                reaching = goal
-        return at_goal, reaching
+def plan_all(
+    brains: Sequence[Brain],
+    perceptions: Sequence[Perception],
+    inboxes: Sequence[Sequence],
+    coverage: Sequence[float],
+    blocked: Sequence[bool],
+) -> list[Planned]:
+    """Steps 2-3 of the module docstring for k brains in one pass, once this tick's map
+    update and their planners' observations of ``coverage`` (k fitness coverages, 0-1) are
+    done: their planners' outputs (``blocked`` (k): each robot's physical situation found it
+    stuck on the last tick), their goals and the goals' status, each robot's
+    :class:`Planned` in order."""
+    outputs = _planner_outputs(brains, perceptions, inboxes, blocked)
+    k = len(brains)
+    holds = [bool(out.hold) for out in outputs]
+    exempt = holds.copy()
+    target: list[np.ndarray | None] = [None] * k
+    comm: list[np.ndarray | None] = [None] * k
+    reaching: list[np.ndarray | None] = [None] * k
+    goals = list(map(_goal, brains, perceptions, outputs))
+    at = [j for j, g in enumerate(goals) if g is not None]
+    if at:
+        kinds = [_GOAL_KINDS[outputs[j].goal_kind == "communication"] for j in at]
+        points = [goals[j] for j in at]
+        arrived, pulls = goal_status(
+            np.array([perceptions[j].position for j in at], dtype=float),
+            np.array(points),
+            [brains[j].fields[kind] for j, kind in zip(at, kinds, strict=True)],
+        )
+        for j, kind, goal, a, pull in zip(
+            at, kinds, points, arrived.tolist(), pulls.tolist(), strict=True
+        ):
+            (comm if kind == "communication" else target)[j] = goal
+            exempt[j] = holds[j] or a
+            if pull:
+                reaching[j] = goal
+    return list(map(Planned, outputs, target, comm, holds, exempt, reaching, coverage))
+
+
+_GOAL_KINDS = ("target_reaching", "communication")  # the field of a goal of another kind, of one
+NO_PLAN = PlannerOutput()  # the output of a brain without a planner
+
+
+def _planner_outputs(
+    brains: Sequence[Brain],
+    perceptions: Sequence[Perception],
+    inboxes: Sequence[Sequence],
+    blocked: Sequence[bool],
+) -> list[PlannerOutput]:
+    """Every brain's planner output of the tick: the task allocators' in one pass
+    (:func:`~controllers.planner.auction.step_all`), any other planner's on its own, none
+    (:data:`NO_PLAN`) without a planner."""
+    planners = [b.planner for b in brains]
+    outputs = [NO_PLAN] * len(brains)
+    allocators = [j for j, p in enumerate(planners) if isinstance(p, TaskAllocator)]
+    if len(allocators) == len(brains):
+        return step_all(planners, perceptions, inboxes, blocked)
+    if allocators:
+        stepped = step_all(
+            [planners[j] for j in allocators],
+            [perceptions[j] for j in allocators],
+            [inboxes[j] for j in allocators],
+            [blocked[j] for j in allocators],
+        )
+        for j, out in zip(allocators, stepped, strict=True):
+            outputs[j] = out
+    for j, p in enumerate(planners):
+        if p is not None and not isinstance(p, TaskAllocator):
+            outputs[j] = p.step(perceptions[j], inboxes[j], blocked=blocked[j])
+    return outputs
+
+
+def _goal(brain: Brain, perception: Perception, out: PlannerOutput) -> np.ndarray | None:
+    """The robot's goal (3,) m, or None: its planner's; without a planner the nearest
+    detected target it can serve (§3.2.3.1)."""
+    if brain.planner is None:
+        t = nearest_target(perception.position, perception.targets, perception.primary_type)
+        return None if t is None else np.asarray(t.position, dtype=float)
+    return None if out.goal is None else np.asarray(out.goal, dtype=float)
+
+
+def goal_status(
+    positions: np.ndarray, goals: np.ndarray, fields: Sequence[FieldParams]
+) -> tuple[np.ndarray, np.ndarray]:
+    """For the physical situation of m robots at ``positions`` (m, 3) m with one goal each
+    (``goals`` (m, 3) m, pursued under ``fields`` (m)): whether each is at its goal (within
+    the field's constant-force region R1, x1 m) and whether the goal's field pulls it now
+    (for the progress check), (m,) bool each."""
+    distance = point_distances(goals - positions)
+    at = np.empty(len(distance), dtype=bool)
+    pulls = np.empty(len(distance), dtype=bool)
+    groups: dict[FieldParams, list[int]] = {}
+    for j, field in enumerate(fields):
+        groups.setdefault(field, []).append(j)
+    for field, rows in groups.items():
+        d = distance[rows]
+        at[rows] = d < field.x1
+        pulls[rows] = field.magnitude(d) > 0.0
+    return at, pulls
+
+
+def finish_all(
+    brains: Sequence[Brain],
+    planned: Sequence[Planned],
+    ticks: Sequence[Coordinated],
+    perceptions: Sequence[Perception],
+    wheels: Sequence[WheelCommand],
+) -> list[ControlOutput]:
+    """Step 5 for k brains once the wheel commands for their forces are known: the mean-speed
+    records of those free to move (their measured speeds, m/s, in one pass) and every
+    brain's :class:`ControlOutput`, in order."""
+    moving = [j for j, pl in enumerate(planned) if not pl.hold]
+    if moving:
+        speeds = point_distances(np.array([perceptions[j].velocity for j in moving], dtype=float))
+        for j, v in zip(moving, speeds.tolist(), strict=True):
+            b = brains[j]
+            b._speed_sum += v
+            b._speed_n += 1
+    return [
+        ControlOutput(
+            wheels=w,
+            outbox=tuple(pl.planner_output.outbox),
+            force=t.force,
+            behavior_forces=t.behavior_forces,
+            activity=Lazy(_activity, t.records, t.row, t.stuck, pl.hold, pl.coverage),
+            engaged_task=pl.planner_output.engaged_task,
+            role=pl.planner_output.role,
+            fitness=pl.planner_output.fitness,
+        )
+        for pl, t, w in zip(planned, ticks, wheels, strict=True)
+    ]
 
 
 def _activity(

@@ -60,8 +60,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.behaviors.physical_situation import SwarmSituation
-from controllers.brain import HALT, Brain
+from controllers.behaviors.physical_situation import NOT_STUCK, SwarmSituation
+from controllers.brain import HALT, Brain, finish_all, plan_all
 from controllers.coordination_pass import (
     SHARED,
     Coordinated,
@@ -96,6 +96,7 @@ class Swarm:
         # groups of their perception behaviors
         self._passes: list[tuple[list[int], Rows, Groups]] = []
         self._brains: list[int] = []
+        self._take = _everyone  # the brains' entries of a per-controller sequence
 
     def _plan(self, controllers: Sequence) -> None:
         drives: dict[DiffDriveParams, list[int]] = {}
@@ -134,6 +135,12 @@ class Swarm:
                 if len(set(r.tolist())) != len(r):
                     raise ValueError(f"two brains share a row of the swarm's {what}")
             self._passes.append((members, rows, perception_groups(brains)))
+        brains = self._brains
+        self._take = (
+            _everyone
+            if brains == list(range(len(controllers)))
+            else lambda seq: [seq[i] for i in brains]
+        )
         self._controllers = tuple(controllers)
 
     def step(
@@ -158,9 +165,17 @@ class Swarm:
         covered = coverage.tolist()
         for i in self._observers:
             controllers[i].planner.observe(perceptions[i], covered[i])
+        blocked = np.zeros(len(controllers), dtype=bool)  # stuck on the last tick
+        for situation, members, rows in self._situations:
+            blocked[members] = situation.kind[rows] != NOT_STUCK
+        brains, take = self._brains, self._take
         planned: list = [None] * len(controllers)
-        for i in self._brains:
-            planned[i] = controllers[i].plan(perceptions[i], inboxes[i], covered[i])
+        if brains:
+            plans = plan_all(
+                take(controllers), take(perceptions), take(inboxes), take(covered), take(blocked)
+            )
+            for i, pl in zip(brains, plans, strict=True):
+                planned[i] = pl
         for situation, members, rows in self._situations:
             situation.update_from(
                 [perceptions[i] for i in members],
@@ -179,17 +194,32 @@ class Swarm:
             )
             for i, tick in zip(members, coordinated, strict=True):
                 ticks[i] = tick
-        outputs: list = [None] * len(controllers)
+        wheels: list = [None] * len(controllers)
         for drive, members in self._drives:
             holds = [planned[i].hold for i in members]
             forces = [ticks[i].force for i in members]
-            wheels = _wheels(drive, holds, forces, [perceptions[i] for i in members])
-            for i, w in zip(members, wheels, strict=True):
-                outputs[i] = controllers[i].finish(planned[i], ticks[i], perceptions[i], w)
+            for i, w in zip(
+                members,
+                _wheels(drive, holds, forces, [perceptions[i] for i in members]),
+                strict=True,
+            ):
+                wheels[i] = w
+        outputs: list = [None] * len(controllers)
+        if brains:
+            finished = finish_all(
+                take(controllers), take(planned), take(ticks), take(perceptions), take(wheels)
+            )
+            for i, out in zip(brains, finished, strict=True):
+                outputs[i] = out
         for i, (c, p, inbox) in enumerate(zip(controllers, perceptions, inboxes, strict=True)):
             if outputs[i] is None:
                 outputs[i] = c.step(p, inbox)
         return outputs
+
+
+def _everyone(seq: Sequence) -> Sequence:
+    """Every controller's entry of ``seq`` (all controllers are brains, in order)."""
+    return seq
 
 
 def _by_row(shared, what: str) -> list[tuple]:

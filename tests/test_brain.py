@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from controllers.behaviors.base import QUIET, Answers
-from controllers.brain import Brain
+from controllers.brain import Brain, goal_status, plan_all
 from controllers.coordination import raw_responses
 from controllers.coordination_pass import perceived, perception_groups
 from controllers.coverage import CoverageMeter
@@ -330,7 +330,7 @@ def test_a_suppressed_behavior_gets_no_input_and_answers_nothing():
     planner = Scripted(PlannerOutput(goal=np.array([55.0, 50.0, 0.0]), goal_kind="target"))
     brain = _brain(planner)
     p = _perception()
-    planned = brain.plan(p, (), 0.0)
+    (planned,) = plan_all([brain], [p], [()], [0.0], [False])
     # the brain answers environment monitor itself; the pass answers its target goal
     (own,) = brain.respond(planned, p, [False] * 7)
     assert not own.triggered  # open ground
@@ -382,16 +382,22 @@ def test_a_robot_that_cannot_move_is_stuck_loses_target_reaching_and_gets_noise(
     assert np.all(np.abs(noise) <= 10.0) and np.any(noise)
 
 
-def test_goal_status_is_at_a_goal_inside_r1_and_names_the_goal_that_pulls():
-    brain = _brain()
+def test_goal_status_is_at_a_goal_inside_r1_and_says_whether_the_goal_pulls():
+    fields = _brain().fields
+    target, comm = fields["target_reaching"], fields["communication"]
     pos = np.array([50.0, 50.0, 0.0])
-    at_target = pos + [1.0, 0.0, 0.0]  # inside x1 = 2 m of target reaching
-    far_target = pos + [20.0, 0.0, 0.0]  # beyond x3 = 8 m: no pull
-    comm = pos + [0.0, 30.0, 0.0]  # inside communication's x3 = 48 m
-    assert brain._goal_status(pos, None, None) == (False, None)
-    at, reaching = brain._goal_status(pos, at_target, None)
-    assert at and reaching is at_target
-    at, reaching = brain._goal_status(pos, far_target, comm)
-    assert not at and reaching is comm
-    at, reaching = brain._goal_status(pos, far_target, None)
-    assert not at and reaching is None
+    goals = pos + np.array(
+        [
+            [1.0, 0.0, 0.0],  # inside x1 = 2 m of target reaching
+            [20.0, 0.0, 0.0],  # beyond its x3 = 8 m: no pull
+            [0.0, 30.0, 0.0],  # inside communication's x3 = 48 m
+            [0.0, 1.0, 0.0],  # inside communication's x1 = 2 m
+        ]
+    )
+    at, pulls = goal_status(np.tile(pos, (4, 1)), goals, [target, target, comm, comm])
+    assert at.tolist() == [True, False, False, True]
+    assert pulls.tolist() == [True, False, True, True]
+    # each robot's status is its own: alone (a pass of one) it is the same
+    for j, field in enumerate([target, target, comm, comm]):
+        alone = goal_status(pos[None], goals[j : j + 1], [field])
+        assert (alone[0][0], alone[1][0]) == (at[j], pulls[j])

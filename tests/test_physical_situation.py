@@ -155,13 +155,13 @@ def test_each_row_is_what_its_robot_gets_alone_bit_for_bit():
 def test_the_simulator_keeps_one_situation_and_each_brain_reads_its_own_row():
     sim = Simulation(bench_scenario(4, 2.0))
     for _ in range(3):
-        sim.step()
+        record = sim.step()
     situation = sim.controllers[0].situation.swarm
     assert situation.robots == 4
     for i, brain in enumerate(sim.controllers):
         assert brain.situation.swarm is situation and brain.situation.robot == i
         # three ticks in its own window; a robot holding at its task keeps none (exempt)
-        held = brain.last_planner_output.hold
+        held = record.outputs[i].activity["state_evaluation"] == 1.0
         assert situation.window_entries(i) == (0 if held else 3)
         v = brain.situation.verdict()
         assert v.stuck == situation.kind[i] and v.noise is not None

@@ -11,7 +11,9 @@ Each role is a small state machine in :mod:`controllers.planner.roles` (``free``
 :class:`~controllers.planner.roles.state.AuctionState` (role and phase as integer enums, one
 deadline). This module is the thin allocator that steps them: each tick it dispatches the
 inbox by packet type (:data:`HANDLERS`), steps the robot's role (:data:`ROLE_STEPS`) and says
-where to go. Its fitness (:class:`~controllers.planner.fitness.SwarmFitness`: the swarm's,
+where to go, for the swarm in one pass (:func:`step_all`: only the robots with something to
+do are stepped, most robots most ticks being free with nothing heard, sensed or buffered) or
+for one robot alone (:meth:`TaskAllocator.step`, a pass of one). Its fitness (:class:`~controllers.planner.fitness.SwarmFitness`: the swarm's,
 one row per robot) is updated before that, for the whole swarm in one pass
 (:func:`observe_all`) or for one robot alone (:meth:`TaskAllocator.observe`).
 
@@ -30,13 +32,15 @@ allocated to it fails, without touching the protocol.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from itertools import compress
+from operator import attrgetter
 
 import numpy as np
 
 from controllers.planner.fitness import SwarmFitness
 from controllers.planner.roles import candidate, free, manager, solo, worker
 from controllers.planner.roles.lock import track
-from controllers.planner.roles.output import planner_output
+from controllers.planner.roles.output import idle_output, planner_output
 from controllers.planner.roles.robot import AuctionRobot, draw_clock_offsets, swarm_fitness
 from controllers.planner.roles.state import Phase, Role
 from mjswarm.messages import (
@@ -57,6 +61,7 @@ __all__ = [
     "Phase",
     "draw_clock_offsets",
     "observe_all",
+    "step_all",
     "swarm_fitness",
 ]
 
@@ -85,6 +90,37 @@ def observe_all(
     sensed = np.fromiter((len(p.obstacle_points) > 0 for p in perceptions), bool, k)
     contact = np.fromiter(map(_obstacle_contact, perceptions), bool, k)
     fitness.update(rows, t, sensed, contact, coverage)
+
+
+_ROLE = attrgetter("auction.role")
+_BUFFER = attrgetter("auction.market.buffer")
+_TARGETS = attrgetter("targets")
+
+
+def step_all(
+    allocators: Sequence[TaskAllocator],
+    perceptions: Sequence[Perception],
+    inboxes: Sequence[Sequence[Message]],
+    blocked: Sequence[bool],
+) -> list[PlannerOutput]:
+    """One tick of k allocators, once their fitness is observed: their outputs, in order.
+    ``blocked`` (k): each robot's physical situation found it stuck or making no progress
+    towards its goal (§3.2.2.9) on the last tick.
+
+    Only the robots with something to do are stepped: a role other than free, a message, a
+    sensed target or a buffered request. A free robot with none of these would only read its
+    clock (its forgetting of stale bookkeeping, which grows only on ticks it is stepped,
+    changes no decision), so it is left as it is and gives its idle output
+    (:func:`~controllers.planner.roles.output.idle_output`)."""
+    roles, buffers = map(_ROLE, allocators), map(_BUFFER, allocators)
+    sensed = map(_TARGETS, perceptions)
+    busy = list(map(any, zip(roles, inboxes, sensed, buffers, strict=True)))
+    outputs = [None if b else idle_output(r) for r, b in zip(allocators, busy, strict=True)]
+    for j in compress(range(len(busy)), busy):
+        r = allocators[j]
+        r._tick(perceptions[j], inboxes[j], blocked[j])
+        outputs[j] = planner_output(r)
+    return outputs
 
 
 def _on_release(r: AuctionRobot, rel: ReleaseCommandPacket) -> None:
@@ -125,7 +161,7 @@ class TaskAllocator(AuctionRobot):
     ``primary_type``, ``config``, ``rng``, ``clock_offset`` s, ``communication_range`` m,
     ``fitness`` its row of the swarm's); ``stats`` and ``fitness`` are read by the
     simulator's observer. Each tick: :meth:`observe` (or :func:`observe_all` for the swarm),
-    then :meth:`step`.
+    then :meth:`step` (or :func:`step_all`).
     """
 
     def observe(self, perception: Perception, coverage: float) -> None:
@@ -143,9 +179,14 @@ class TaskAllocator(AuctionRobot):
     def step(
         self, perception: Perception, inbox: Sequence[Message], blocked: bool = False
     ) -> PlannerOutput:
-        """Process ``inbox``, advance the protocol and say where to go, once this tick's
-        fitness is observed. ``blocked``: the robot's physical situation found it stuck or
-        making no progress towards its goal (§3.2.2.9) on the last tick."""
+        """This robot's tick alone (:func:`step_all`, a pass of one), once this tick's fitness
+        is observed. ``blocked``: the robot's physical situation found it stuck or making no
+        progress towards its goal (§3.2.2.9) on the last tick."""
+        return step_all((self,), (perception,), (inbox,), (blocked,))[0]
+
+    def _tick(self, perception: Perception, inbox: Sequence[Message], blocked: bool) -> None:
+        """Process ``inbox`` and advance the protocol (the robot's role, then, if free, its
+        search for a task or a request to answer)."""
         s = self.auction
         self.now = perception.time + self.clock_offset
         if blocked and s.role == Role.WORKER and s.phase == Phase.TRAVEL:
@@ -164,7 +205,6 @@ class TaskAllocator(AuctionRobot):
             ROLE_STEPS[role](self)
         if s.role == Role.FREE:
             free.step(self)
-        return planner_output(self)
 
     @property
     def role(self) -> Role:

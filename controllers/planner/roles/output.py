@@ -7,7 +7,7 @@ from controllers.planner.roles.robot import AuctionRobot, dist
 from controllers.planner.roles.state import Phase, Role
 from mjswarm.types import PlannerOutput
 
-__all__ = ["planner_output"]
+__all__ = ["idle_output", "planner_output"]
 
 _OUTPUT_ROLE = {Role.MANAGER: "manager", Role.WORKER: "worker"}  # the others show as "free"
 
@@ -40,12 +40,18 @@ def planner_output(r: AuctionRobot) -> PlannerOutput:
 
 
 def _free_output(r: AuctionRobot) -> PlannerOutput:
-    """No goal, role "free", the fitness terms (the row's dict, shared: never changed). Most
-    ticks nothing is sent and the terms are those of the last tick (the same dict): the last
-    such output is then given again."""
-    terms = r.fitness.terms
+    """No goal, role "free", what was sent this tick and the fitness terms."""
     if r.out:
-        return PlannerOutput(outbox=tuple(r.out), role="free", fitness=terms)
-    if r.idle is None or r.idle[0] is not terms:
-        r.idle = terms, PlannerOutput(role="free", fitness=terms)
-    return r.idle[1]
+        return PlannerOutput(outbox=tuple(r.out), role="free", fitness=r.fitness.terms)
+    return idle_output(r)
+
+
+def idle_output(r: AuctionRobot) -> PlannerOutput:
+    """The output of a free robot that sends nothing: no goal, role "free", the fitness terms
+    (the row's dict, shared: never changed). Most ticks the terms are those of the last such
+    output (the same dict): the last one is then given again."""
+    terms = r.fitness.terms
+    idle = r.idle
+    if idle is None or idle[0] is not terms:
+        idle = r.idle = terms, PlannerOutput(role="free", fitness=terms)
+    return idle[1]

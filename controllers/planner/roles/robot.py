@@ -59,7 +59,8 @@ class AuctionRobot:
     for the whole swarm at once). ``stats`` counts tasks managed, allocated (acknowledged as worker),
     executed, responses sent and releases received.
 
-    Per tick (set by the allocator's step): ``now`` (own clock, s), ``p`` the perception,
+    Per tick it is stepped (set by the allocator, :func:`~controllers.planner.auction.step_all`:
+    a robot with nothing to do is not stepped): ``now`` (own clock, s), ``p`` the perception,
     ``targets`` the sensed (sub)tasks by id, ``out`` the messages sent so far.
     """
 

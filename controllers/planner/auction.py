@@ -107,20 +107,40 @@ def step_all(
     ``blocked`` (k): each robot's physical situation found it stuck or making no progress
     towards its goal (§3.2.2.9) on the last tick.
 
-    Only the robots with something to do are stepped: a role other than free, a message, a
-    sensed target or a buffered request. A free robot with none of these would only read its
-    clock (its forgetting of stale bookkeeping, which grows only on ticks it is stepped,
-    changes no decision), so it is left as it is and gives its idle output
-    (:func:`~controllers.planner.roles.output.idle_output`)."""
-    roles, buffers = map(_ROLE, allocators), map(_BUFFER, allocators)
-    sensed = map(_TARGETS, perceptions)
+    Only the robots with something to do are stepped (:func:`_due`); the others, free or
+    candidates with nothing to do but wait, are left as they are and give their idle output
+    (:func:`~controllers.planner.roles.output.idle_output`). A first pass over the swarm
+    keeps the robots with a message, a sensed target, a buffered request or a role other
+    than free; of those, the free ones and candidates without a message are stepped only
+    when due (:func:`_due`)."""
+    roles = list(map(_ROLE, allocators))
+    buffers, sensed = map(_BUFFER, allocators), map(_TARGETS, perceptions)
     busy = list(map(any, zip(roles, inboxes, sensed, buffers, strict=True)))
+    for j in compress(range(len(busy)), busy):
+        if not inboxes[j] and roles[j] in _WAITING:
+            busy[j] = _due(allocators[j], perceptions[j])
     outputs = [None if b else idle_output(r) for r, b in zip(allocators, busy, strict=True)]
     for j in compress(range(len(busy)), busy):
         r = allocators[j]
         r._tick(perceptions[j], inboxes[j], blocked[j])
         outputs[j] = planner_output(r)
     return outputs
+
+
+_WAITING = frozenset({Role.FREE, Role.CANDIDATE})  # roles whose tick may be only a wait
+
+
+def _due(r: TaskAllocator, p: Perception) -> bool:
+    """Whether a free robot or candidate with no message has anything to do this tick (at
+    its clock now, perception time + offset): a candidate whose wait for the acknowledge ran
+    out, a free robot that senses a target or whose first buffered request is due for an
+    answer. Otherwise its tick would change nothing that a later tick does not see the same:
+    it would forget stale bookkeeping and drop expired requests (which grow only on ticks
+    it is stepped, and change no decision)."""
+    now = p.time + r.clock_offset
+    if r.auction.role == Role.CANDIDATE:
+        return candidate.waited_out(r, now)
+    return bool(p.targets) or candidate.answer_due(r, now)
 
 
 def _on_release(r: AuctionRobot, rel: ReleaseCommandPacket) -> None:

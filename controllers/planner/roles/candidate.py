@@ -19,7 +19,7 @@ from mjswarm.messages import (
     TaskResponsePacket,
 )
 
-__all__ = ["respond", "step", "on_request", "on_acknowledge"]
+__all__ = ["answer_due", "respond", "step", "waited_out", "on_request", "on_acknowledge"]
 
 
 def respond(r: AuctionRobot) -> None:
@@ -30,7 +30,7 @@ def respond(r: AuctionRobot) -> None:
     if not market.buffer:
         return
     market.buffer = [b for b in market.buffer if b[1] > r.now]
-    if not market.buffer or r.now - market.buffer[0][0] < r.config.response_delay - EPS:
+    if not market.buffer or not answer_due(r, r.now):
         return
     candidates = market.buffer
     market.buffer = []
@@ -65,9 +65,20 @@ def respond(r: AuctionRobot) -> None:
     r.auction.deadline = r.local(best.own_id, best.expiration_time) + r.config.ack_wait
 
 
+def answer_due(r: AuctionRobot, now: float) -> bool:
+    """At ``now`` (own clock, s) the first of the robot's buffered TRPs (it has one) has been
+    held for the response delay: time to answer (:func:`respond`)."""
+    return not now - r.auction.market.buffer[0][0] < r.config.response_delay - EPS
+
+
+def waited_out(r: AuctionRobot, now: float) -> bool:
+    """At ``now`` (own clock, s) the candidate's wait for the acknowledge has run out."""
+    return now > r.auction.deadline
+
+
 def step(r: AuctionRobot) -> None:
     """No acknowledge within the wait: free again."""
-    if r.now > r.auction.deadline:
+    if waited_out(r, r.now):
         r.go_free()
 
 

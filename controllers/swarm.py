@@ -86,28 +86,29 @@ class Swarm:
 
     def __init__(self) -> None:
         self._controllers: tuple = ()
-        self._drives: list[tuple[DiffDriveParams, list[int]]] = []
-        self._maps: list[tuple[SwarmMaps, list[int], np.ndarray]] = []
-        self._situations: list[tuple[SwarmSituation, list[int], np.ndarray]] = []
+        self._drives: list[tuple[DiffDriveParams, Members]] = []
+        self._maps: list[tuple[SwarmMaps, Members, np.ndarray]] = []
+        self._situations: list[tuple[SwarmSituation, Members, np.ndarray]] = []
         # the task allocators' fitness: the state, its brains, their rows and clock offsets (s)
-        self._fitness: list[tuple[SwarmFitness, list[int], np.ndarray, np.ndarray]] = []
+        self._fitness: list[tuple[SwarmFitness, Members, np.ndarray, np.ndarray]] = []
         self._observers: list[int] = []  # brains whose (other) planner observes on its own
         # brains sharing their coordination, situation and wanders, their rows there and the
         # groups of their perception behaviors
-        self._passes: list[tuple[list[int], Rows, Groups]] = []
-        self._brains: list[int] = []
-        self._take = _everyone  # the brains' entries of a per-controller sequence
+        self._passes: list[tuple[Members, Rows, Groups]] = []
+        self._brains = Members([], 0)
 
     def _plan(self, controllers: Sequence) -> None:
+        n = len(controllers)
         drives: dict[DiffDriveParams, list[int]] = {}
         maps: dict[int, tuple[SwarmMaps, list[tuple[int, int]]]] = {}
         situations: dict[int, tuple[SwarmSituation, list[tuple[int, int]]]] = {}
         fitness: dict[int, tuple[SwarmFitness, list[tuple[int, int]]]] = {}
         passes: dict[tuple[int, ...], list[int]] = {}
-        self._brains, self._observers = [], []
+        brains: list[int] = []
+        self._observers = []
         for i, c in enumerate(controllers):
             if isinstance(c, Brain):
-                self._brains.append(i)
+                brains.append(i)
                 drives.setdefault(c.drive, []).append(i)
                 swarm_maps = c.maps.swarm
                 maps.setdefault(id(swarm_maps), (swarm_maps, []))[1].append((c.maps.robot, i))
@@ -120,27 +121,27 @@ class Swarm:
                     self._observers.append(i)
                 shared = tuple(map(id, shared_states(c)))
                 passes.setdefault(shared, []).append(i)
-        self._drives = list(drives.items())
-        self._maps = _by_row(maps.values(), "maps")
-        self._situations = _by_row(situations.values(), "physical situation")
+        self._brains = Members(brains, n)
+        self._drives = [(drive, Members(members, n)) for drive, members in drives.items()]
+        self._maps = _by_row(maps.values(), "maps", n)
+        self._situations = _by_row(situations.values(), "physical situation", n)
         self._fitness = [
-            (state, members, rows, np.array([controllers[i].planner.clock_offset for i in members]))
-            for state, members, rows in _by_row(fitness.values(), "fitness")
+            (
+                state,
+                members,
+                rows,
+                np.array([c.planner.clock_offset for c in members.take(controllers)]),
+            )
+            for state, members, rows in _by_row(fitness.values(), "fitness", n)
         ]
         self._passes = []
         for members in passes.values():
-            brains = [controllers[i] for i in members]
-            rows = rows_of(brains)
+            group = [controllers[i] for i in members]
+            rows = rows_of(group)
             for what, r in zip(SHARED, rows[1::2], strict=True):
                 if len(set(r.tolist())) != len(r):
                     raise ValueError(f"two brains share a row of the swarm's {what}")
-            self._passes.append((members, rows, perception_groups(brains)))
-        brains = self._brains
-        self._take = (
-            _everyone
-            if brains == list(range(len(controllers)))
-            else lambda seq: [seq[i] for i in brains]
-        )
+            self._passes.append((Members(members, n), rows, perception_groups(group)))
         self._controllers = tuple(controllers)
 
     def step(
@@ -154,84 +155,94 @@ class Swarm:
         known = self._controllers
         if len(known) != len(controllers) or not all(map(operator.is_, known, controllers)):
             self._plan(controllers)
-        coverage = np.zeros(len(controllers))  # each brain's fitness coverage (0-1)
+        n = len(controllers)
+        coverage = np.zeros(n)  # each brain's fitness coverage (0-1)
         for swarm_maps, members, rows in self._maps:
-            swarm_maps.update([perceptions[i] for i in members], rows)
-            coverage[members] = swarm_maps.fitness_coverage.fractions_occupied(rows)
+            swarm_maps.update(members.take(perceptions), rows)
+            coverage[members.index] = swarm_maps.fitness_coverage.fractions_occupied(rows)
         for fitness, members, rows, offsets in self._fitness:
-            observe_all(
-                fitness, rows, offsets, [perceptions[i] for i in members], coverage[members]
-            )
+            observe_all(fitness, rows, offsets, members.take(perceptions), coverage[members.index])
         covered = coverage.tolist()
         for i in self._observers:
             controllers[i].planner.observe(perceptions[i], covered[i])
-        blocked = np.zeros(len(controllers), dtype=bool)  # stuck on the last tick
+        blocked = np.zeros(n, dtype=bool)  # stuck on the last tick
         for situation, members, rows in self._situations:
-            blocked[members] = situation.kind[rows] != NOT_STUCK
-        brains, take = self._brains, self._take
-        planned: list = [None] * len(controllers)
-        if brains:
-            plans = plan_all(
+            blocked[members.index] = situation.kind[rows] != NOT_STUCK
+        brains = self._brains
+        take = brains.take
+        planned: list = [None] * n
+        brains.put(
+            plan_all(
                 take(controllers), take(perceptions), take(inboxes), take(covered), take(blocked)
-            )
-            for i, pl in zip(brains, plans, strict=True):
-                planned[i] = pl
+            ),
+            planned,
+        )
         for situation, members, rows in self._situations:
+            plans = members.take(planned)
             situation.update_from(
-                [perceptions[i] for i in members],
-                [planned[i].exempt for i in members],
-                [planned[i].reaching for i in members],
+                members.take(perceptions),
+                [pl.exempt for pl in plans],
+                [pl.reaching for pl in plans],
                 rows,
             )
-        ticks: list[Coordinated | None] = [None] * len(controllers)
+        ticks: list[Coordinated | None] = [None] * n
         for members, rows, groups in self._passes:
-            coordinated = coordinate(
-                [controllers[i] for i in members],
-                [planned[i] for i in members],
-                [perceptions[i] for i in members],
-                rows,
-                groups,
+            take = members.take
+            members.put(
+                coordinate(take(controllers), take(planned), take(perceptions), rows, groups),
+                ticks,
             )
-            for i, tick in zip(members, coordinated, strict=True):
-                ticks[i] = tick
-        wheels: list = [None] * len(controllers)
+        wheels: list = [None] * n
         for drive, members in self._drives:
-            holds = [planned[i].hold for i in members]
-            forces = [ticks[i].force for i in members]
-            for i, w in zip(
-                members,
-                _wheels(drive, holds, forces, [perceptions[i] for i in members]),
-                strict=True,
-            ):
-                wheels[i] = w
-        outputs: list = [None] * len(controllers)
-        if brains:
-            finished = finish_all(
+            holds = [pl.hold for pl in members.take(planned)]
+            forces = [t.force for t in members.take(ticks)]
+            members.put(_wheels(drive, holds, forces, members.take(perceptions)), wheels)
+        outputs: list = [None] * n
+        take = brains.take
+        brains.put(
+            finish_all(
                 take(controllers), take(planned), take(ticks), take(perceptions), take(wheels)
-            )
-            for i, out in zip(brains, finished, strict=True):
-                outputs[i] = out
+            ),
+            outputs,
+        )
         for i, (c, p, inbox) in enumerate(zip(controllers, perceptions, inboxes, strict=True)):
             if outputs[i] is None:
                 outputs[i] = c.step(p, inbox)
         return outputs
 
 
-def _everyone(seq: Sequence) -> Sequence:
-    """Every controller's entry of ``seq`` (all controllers are brains, in order)."""
-    return seq
+class Members:
+    """Some of n controllers: their indices ``index`` (in their group's order) and their
+    entries of a per-controller sequence, gathered and scattered back."""
+
+    def __init__(self, index: list[int], n: int) -> None:
+        self.index = index
+        self._everyone = index == list(range(n))
+
+    def take(self, seq: Sequence) -> Sequence:
+        """The members' entries of ``seq`` (n), in order (``seq`` itself for all n)."""
+        return seq if self._everyone else [seq[i] for i in self.index]
+
+    def put(self, values: Sequence, out: list) -> None:
+        """Set the members' entries of ``out`` (n) to ``values`` (one per member)."""
+        if self._everyone:
+            out[:] = values
+            return
+        for i, v in zip(self.index, values, strict=True):
+            out[i] = v
 
 
-def _by_row(shared, what: str) -> list[tuple]:
-    """Per swarm-wide state (the maps, the situation) and its (row, controller index) pairs:
-    the state, its controllers' indices and their rows (increasing)."""
+def _by_row(shared, what: str, n: int) -> list[tuple]:
+    """Per swarm-wide state (the maps, the situation) and its (row, controller index) pairs
+    among n controllers: the state, its controllers (:class:`Members`) and their rows
+    (increasing)."""
     out = []
     for state, members in shared:
         members.sort()  # by row
         rows = [r for r, _ in members]
         if len(set(rows)) != len(rows):
             raise ValueError(f"two brains share a row of the swarm's {what}")
-        out.append((state, [i for _, i in members], np.array(rows)))
+        out.append((state, Members([i for _, i in members], n), np.array(rows)))
     return out
 
 

@@ -45,9 +45,15 @@ def swarm_fitness(config: AllocationConfig, robots: int) -> SwarmFitness:
     return SwarmFitness(PRESETS[config.fitness], robots, config.terms, config.avoidance_clear_time)
 
 
-def dist(a: Sequence[float], b: Sequence[float]) -> float:
-    """Euclidean distance (m) between two points."""
-    return float(math.dist(tuple(a), tuple(b)))
+def dist(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> float:
+    """Euclidean distance (m) between two points (sequences or arrays of floats)."""
+    return math.dist(_floats(a), _floats(b))
+
+
+def _floats(x: Sequence[float] | np.ndarray) -> Sequence[float]:
+    """A point's coordinates for :func:`math.dist` (an array's as plain floats, the same
+    values, several times cheaper to read than its elements one by one)."""
+    return x.tolist() if isinstance(x, np.ndarray) else x
 
 
 class AuctionRobot:

@@ -37,6 +37,8 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
 from __future__ import annotations
 
 from collections.abc import Sequence
+from itertools import repeat
+from operator import attrgetter
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
@@ -347,19 +349,36 @@ def finish_all(
             b = brains[j]
             b._speed_sum += v
             b._speed_n += 1
-    return [
-        ControlOutput(
-            wheels=w,
-            outbox=tuple(pl.planner_output.outbox),
-            force=t.force,
-            behavior_forces=t.behavior_forces,
-            activity=Lazy(_activity, t.records, t.row, t.stuck, pl.hold, pl.coverage),
-            engaged_task=pl.planner_output.engaged_task,
-            role=pl.planner_output.role,
-            fitness=pl.planner_output.fitness,
+    outs = [pl.planner_output for pl in planned]
+    activity = map(
+        Lazy,
+        repeat(_activity),
+        map(_RECORDS, ticks),
+        map(_ROW, ticks),
+        map(_STUCK, ticks),
+        map(_HOLD, planned),
+        map(_COVERAGE, planned),
+    )
+    return list(  # positionally, in ControlOutput's order of fields (cheaper than by name)
+        map(
+            ControlOutput,
+            wheels,
+            map(_OUTBOX, outs),
+            map(_FORCE, ticks),
+            map(_BEHAVIOR_FORCES, ticks),
+            activity,
+            map(_ENGAGED, outs),
+            map(_ROLE, outs),
+            map(_FITNESS, outs),
         )
-        for pl, t, w in zip(planned, ticks, wheels, strict=True)
-    ]
+    )
+
+
+_RECORDS, _ROW, _STUCK = attrgetter("records"), attrgetter("row"), attrgetter("stuck")
+_FORCE, _BEHAVIOR_FORCES = attrgetter("force"), attrgetter("behavior_forces")
+_HOLD, _COVERAGE = attrgetter("hold"), attrgetter("coverage")
+_OUTBOX, _ENGAGED = attrgetter("outbox"), attrgetter("engaged_task")
+_ROLE, _FITNESS = attrgetter("role"), attrgetter("fitness")
 
 
 def _activity(

@@ -17,7 +17,11 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
    pass; :meth:`Brain.step` alone, a pass of one);
 3. asks the planner (if any) for a goal: ``goal_kind == "target"`` feeds target reaching,
    ``"communication"`` the communication behavior, ``hold`` stops the robot at its task; without
-   a planner target reaching pursues the nearest detected target it can serve (§3.2.3.1);
+   a planner target reaching pursues the nearest detected target it can serve (§3.2.3.1).
+   :func:`controllers.brain_pass.plan_all` plans every brain of the swarm in one pass
+   (:meth:`Brain.step` alone, a pass of one): the task allocators in one pass that steps only
+   those with something to do (:func:`controllers.planner.auction.step_all`), the goals'
+   status as arrays over the robots with a goal;
 4. runs the physical situation: its row of the swarm's stuck detector
    (:class:`controllers.behaviors.physical_situation.SwarmSituation`), which
    :mod:`controllers.swarm` advances for all robots at once once every brain has planned
@@ -31,15 +35,14 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
    from :mod:`controllers.swarm`, alone (a pass of one) by :meth:`Brain.step`;
 5. turns the force into wheel speeds with :mod:`controllers.lowlevel` (zero while holding;
    :mod:`controllers.swarm` turns every brain's force in one pass) and passes on the
-   planner's outbox, task, role and fitness terms.
+   planner's outbox, task, role and fitness terms (the planner's dict: nothing changes it),
+   every brain's in one pass (:func:`~controllers.brain_pass.finish_all`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from itertools import repeat
-from operator import attrgetter
-from typing import TYPE_CHECKING, NamedTuple, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -57,7 +60,8 @@ from controllers.behaviors.heuristic_wander import HeuristicWanderRow
 from controllers.behaviors.obstacle_avoidance import ObstacleAvoidance
 from controllers.behaviors.physical_situation import NOT_STUCK, SituationRow
 from controllers.behaviors.robot_separation import RobotSeparation
-from controllers.behaviors.target_reaching import TargetReaching, nearest_target
+from controllers.behaviors.target_reaching import TargetReaching
+from controllers.brain_pass import Planned, finish_all, plan_all
 from controllers.brain_states import (
     field_parameters,
     swarm_adaptive_wander,
@@ -67,11 +71,9 @@ from controllers.brain_states import (
     swarm_situation,
 )
 from controllers.coordination import COLUMN, OWN, CoordinationRow
-from controllers.coordination_pass import Coordinated, Lazy, Records, coordinate, rows_of
-from controllers.fields import FieldParams, point_distances
+from controllers.coordination_pass import coordinate, rows_of
 from controllers.lowlevel import command_from_force
 from controllers.maps import RobotMaps
-from controllers.planner.auction import TaskAllocator, step_all
 from mjswarm.types import ControlOutput, DiffDriveParams, Perception, PlannerOutput, WheelCommand
 
 if TYPE_CHECKING:
@@ -91,22 +93,6 @@ class Planner(Protocol):
 
 
 HALT = WheelCommand(0.0, 0.0)  # the wheels of a robot holding at its task
-
-
-class Planned(NamedTuple):
-    """One brain's tick up to the physical situation (:meth:`Brain.plan`): the planner's
-    output, the goals of target reaching and communication ((3,) m or None), whether the robot
-    holds at its task, whether it is meant to stand still (``exempt``: holding or at a goal),
-    the goal whose field pulls it now (``reaching``, for the progress watch) and its fitness
-    coverage (0-1)."""
-
-    planner_output: PlannerOutput
-    target_goal: np.ndarray | None
-    comm_goal: np.ndarray | None
-    hold: bool
-    exempt: bool
-    reaching: np.ndarray | None
-    coverage: float
 
 
 class Brain:
@@ -229,166 +215,3 @@ class Brain:
         (:mod:`controllers.coordination_pass`)."""
         stimulus = Stimulus(perception, planned.target_goal, planned.comm_goal)
         return [QUIET if suppress[j] else b.respond(stimulus) for b, j in self._own]
-
-
-def plan_all(
-    brains: Sequence[Brain],
-    perceptions: Sequence[Perception],
-    inboxes: Sequence[Sequence],
-    coverage: Sequence[float],
-    blocked: Sequence[bool],
-) -> list[Planned]:
-    """Steps 2-3 of the module docstring for k brains in one pass, once this tick's map
-    update and their planners' observations of ``coverage`` (k fitness coverages, 0-1) are
-    done: their planners' outputs (``blocked`` (k): each robot's physical situation found it
-    stuck on the last tick), their goals and the goals' status, each robot's
-    :class:`Planned` in order."""
-    outputs = _planner_outputs(brains, perceptions, inboxes, blocked)
-    k = len(brains)
-    holds = [bool(out.hold) for out in outputs]
-    exempt = holds.copy()
-    target: list[np.ndarray | None] = [None] * k
-    comm: list[np.ndarray | None] = [None] * k
-    reaching: list[np.ndarray | None] = [None] * k
-    goals = list(map(_goal, brains, perceptions, outputs))
-    at = [j for j, g in enumerate(goals) if g is not None]
-    if at:
-        kinds = [_GOAL_KINDS[outputs[j].goal_kind == "communication"] for j in at]
-        points = [goals[j] for j in at]
-        arrived, pulls = goal_status(
-            np.array([perceptions[j].position for j in at], dtype=float),
-            np.array(points),
-            [brains[j].fields[kind] for j, kind in zip(at, kinds, strict=True)],
-        )
-        for j, kind, goal, a, pull in zip(
-            at, kinds, points, arrived.tolist(), pulls.tolist(), strict=True
-        ):
-            (comm if kind == "communication" else target)[j] = goal
-            exempt[j] = holds[j] or a
-            if pull:
-                reaching[j] = goal
-    return list(map(Planned, outputs, target, comm, holds, exempt, reaching, coverage))
-
-
-_GOAL_KINDS = ("target_reaching", "communication")  # the field of a goal of another kind, of one
-NO_PLAN = PlannerOutput()  # the output of a brain without a planner
-
-
-def _planner_outputs(
-    brains: Sequence[Brain],
-    perceptions: Sequence[Perception],
-    inboxes: Sequence[Sequence],
-    blocked: Sequence[bool],
-) -> list[PlannerOutput]:
-    """Every brain's planner output of the tick: the task allocators' in one pass
-    (:func:`~controllers.planner.auction.step_all`), any other planner's on its own, none
-    (:data:`NO_PLAN`) without a planner."""
-    planners = [b.planner for b in brains]
-    outputs = [NO_PLAN] * len(brains)
-    allocators = [j for j, p in enumerate(planners) if isinstance(p, TaskAllocator)]
-    if len(allocators) == len(brains):
-        return step_all(planners, perceptions, inboxes, blocked)
-    if allocators:
-        stepped = step_all(
-            [planners[j] for j in allocators],
-            [perceptions[j] for j in allocators],
-            [inboxes[j] for j in allocators],
-            [blocked[j] for j in allocators],
-        )
-        for j, out in zip(allocators, stepped, strict=True):
-            outputs[j] = out
-    for j, p in enumerate(planners):
-        if p is not None and not isinstance(p, TaskAllocator):
-            outputs[j] = p.step(perceptions[j], inboxes[j], blocked=blocked[j])
-    return outputs
-
-
-def _goal(brain: Brain, perception: Perception, out: PlannerOutput) -> np.ndarray | None:
-    """The robot's goal (3,) m, or None: its planner's; without a planner the nearest
-    detected target it can serve (§3.2.3.1)."""
-    if brain.planner is None:
-        t = nearest_target(perception.position, perception.targets, perception.primary_type)
-        return None if t is None else np.asarray(t.position, dtype=float)
-    return None if out.goal is None else np.asarray(out.goal, dtype=float)
-
-
-def goal_status(
-    positions: np.ndarray, goals: np.ndarray, fields: Sequence[FieldParams]
-) -> tuple[np.ndarray, np.ndarray]:
-    """For the physical situation of m robots at ``positions`` (m, 3) m with one goal each
-    (``goals`` (m, 3) m, pursued under ``fields`` (m)): whether each is at its goal (within
-    the field's constant-force region R1, x1 m) and whether the goal's field pulls it now
-    (for the progress check), (m,) bool each."""
-    distance = point_distances(goals - positions)
-    at = np.empty(len(distance), dtype=bool)
-    pulls = np.empty(len(distance), dtype=bool)
-    groups: dict[FieldParams, list[int]] = {}
-    for j, field in enumerate(fields):
-        groups.setdefault(field, []).append(j)
-    for field, rows in groups.items():
-        d = distance[rows]
-        at[rows] = d < field.x1
-        pulls[rows] = field.magnitude(d) > 0.0
-    return at, pulls
-
-
-def finish_all(
-    brains: Sequence[Brain],
-    planned: Sequence[Planned],
-    ticks: Sequence[Coordinated],
-    perceptions: Sequence[Perception],
-    wheels: Sequence[WheelCommand],
-) -> list[ControlOutput]:
-    """Step 5 for k brains once the wheel commands for their forces are known: the mean-speed
-    records of those free to move (their measured speeds, m/s, in one pass) and every
-    brain's :class:`ControlOutput`, in order."""
-    moving = [j for j, pl in enumerate(planned) if not pl.hold]
-    if moving:
-        speeds = point_distances(np.array([perceptions[j].velocity for j in moving], dtype=float))
-        for j, v in zip(moving, speeds.tolist(), strict=True):
-            b = brains[j]
-            b._speed_sum += v
-            b._speed_n += 1
-    outs = [pl.planner_output for pl in planned]
-    activity = map(
-        Lazy,
-        repeat(_activity),
-        map(_RECORDS, ticks),
-        map(_ROW, ticks),
-        map(_STUCK, ticks),
-        map(_HOLD, planned),
-        map(_COVERAGE, planned),
-    )
-    return list(  # positionally, in ControlOutput's order of fields (cheaper than by name)
-        map(
-            ControlOutput,
-            wheels,
-            map(_OUTBOX, outs),
-            map(_FORCE, ticks),
-            map(_BEHAVIOR_FORCES, ticks),
-            activity,
-            map(_ENGAGED, outs),
-            map(_ROLE, outs),
-            map(_FITNESS, outs),
-        )
-    )
-
-
-_RECORDS, _ROW, _STUCK = attrgetter("records"), attrgetter("row"), attrgetter("stuck")
-_FORCE, _BEHAVIOR_FORCES = attrgetter("force"), attrgetter("behavior_forces")
-_HOLD, _COVERAGE = attrgetter("hold"), attrgetter("coverage")
-_OUTBOX, _ENGAGED = attrgetter("outbox"), attrgetter("engaged_task")
-_ROLE, _FITNESS = attrgetter("role"), attrgetter("fitness")
-
-
-def _activity(
-    records: Records, row: int, stuck: int, hold: bool, coverage: float
-) -> dict[str, float]:
-    """A brain's activity of a tick (a fresh dict): the coordination's (its ``row`` of
-    ``records``), then its physical situation's ``stuck`` code, whether it holds (state
-    evaluation) and its fitness ``coverage`` (0-1)."""
-    activity = dict(records.activity(row))
-    activity["physical_situation"] = float(stuck)
-    activity["state_evaluation"] = float(hold)
-    activity["fitness_coverage"] = coverage
-    return activity

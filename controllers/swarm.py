@@ -17,8 +17,8 @@ over the swarm:
 - the physical situation (§3.2.2.9): the brains' stuck detectors are rows of one
   :class:`controllers.behaviors.physical_situation.SwarmSituation` (position windows as
   (n, capacity) rings, escape timers and the goal watch as (n,) arrays), advanced once per
-  tick for all its robots after every brain has planned (:meth:`Brain.plan`: it needs the
-  planner's goal and hold) and before any coordinates (the coordination reads its rows'
+  tick for all its robots after every brain has planned (:func:`controllers.brain_pass.plan_all`,
+  one pass over the brains: it needs the planner's goal and hold) and before any coordinates (the coordination reads its rows'
   verdicts); each robot's noise comes from its own generator, as alone;
 - the coordination (§3.2.1.1) with the state evaluation (§3.2.2.8) and the wanders: the
   brains' coordinations are rows of one :class:`controllers.coordination.SwarmCoordination`
@@ -41,8 +41,8 @@ over the swarm:
   of equal parameters, worked out once), and hand the coordination their answers as columns
   (:class:`~controllers.behaviors.base.Answers`), as adaptive wander does;
 - the low-level controller: the wheel commands of every coordinated force come from
-  :func:`controllers.lowlevel.wheel_commands`, and
-  each brain finishes its output (:meth:`Brain.finish`). Brains do not share state (each
+  :func:`controllers.lowlevel.wheel_commands`, and every brain's output is finished in
+  one pass (:func:`controllers.brain_pass.finish_all`). Brains do not share state (each
   reads only its own rows of the swarm's states, and draws from its own
   generators), so planning all of them before coordinating any, and coordinating all before
   finishing any, changes nothing but the order of the work.
@@ -61,7 +61,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from controllers.behaviors.physical_situation import NOT_STUCK, SwarmSituation
-from controllers.brain import HALT, Brain, finish_all, plan_all
+from controllers.brain import HALT, Brain
+from controllers.brain_pass import finish_all, plan_all
 from controllers.coordination_pass import (
     SHARED,
     Coordinated,

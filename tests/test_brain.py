@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from controllers.behaviors.base import QUIET, Answers
-from controllers.brain import Brain, goal_status, plan_all
+from controllers.brain import Brain
+from controllers.brain_pass import goal_status, plan_all
 from controllers.coordination import raw_responses
 from controllers.coordination_pass import perceived, perception_groups
 from controllers.coverage import CoverageMeter

@@ -103,7 +103,8 @@ class Brain:
     latter's row searches ``maps``), ``coordination`` its row of the swarm's coordination and
     state evaluation (:func:`swarm_coordination`); by default a swarm of its own each (n = 1).
     ``behaviors``: its behaviors by name, in the order of
-    :data:`controllers.behaviors.state_evaluation.UNITS`."""
+    :data:`controllers.behaviors.state_evaluation.UNITS`. ``speed_sum`` (m/s) sums its
+    measured speed over the ``speed_ticks`` ticks it was free to move (:attr:`mean_speed`)."""
 
     def __init__(
         self,
@@ -165,14 +166,14 @@ class Brain:
             situation if situation is not None else swarm_situation(scenario, drive, 1).row(0)
         )
         self.situation.rng = rng_ps
-        self._speed_sum = 0.0
-        self._speed_n = 0
+        self.speed_sum = 0.0
+        self.speed_ticks = 0
 
     @property
     def mean_speed(self) -> float:
         """E{v_r} in m/s: mean measured speed over the ticks it was free to move (the maximum
         speed before any), at least 20 % of the maximum."""
-        v = self._speed_sum / self._speed_n if self._speed_n else self.drive.max_speed
+        v = self.speed_sum / self.speed_ticks if self.speed_ticks else self.drive.max_speed
         return max(v, 0.2 * self.drive.max_speed)
 
     def coverage(self) -> float:

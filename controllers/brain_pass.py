@@ -12,8 +12,8 @@ for one (k = 1): a robot's plan and output do not depend on the others in the pa
 
 A brain here is anything with ``planner`` (None, a
 :class:`~controllers.planner.auction.TaskAllocator` or another planner with ``step``),
-``fields`` (its field parameters by behavior name) and the mean-speed sums ``_speed_sum``
-(m/s) and ``_speed_n``.
+``fields`` (its field parameters by behavior name) and its mean-speed record ``speed_sum``
+(m/s, summed over ``speed_ticks`` ticks).
 """
 
 from __future__ import annotations
@@ -158,16 +158,16 @@ def finish_all(
     perceptions: Sequence[Perception],
     wheels: Sequence[WheelCommand],
 ) -> list[ControlOutput]:
-    """Step 5 of :mod:`controllers.brain` for k brains once the wheel commands for their forces are known: the mean-speed
-    records of those free to move (their measured speeds, m/s, in one pass) and every
-    brain's :class:`ControlOutput`, in order."""
+    """Step 5 of :mod:`controllers.brain` for k brains once the wheel commands for their
+    forces are known: the mean-speed records of those free to move (their measured speeds,
+    m/s, in one pass) and every brain's :class:`ControlOutput`, in order."""
     moving = [j for j, pl in enumerate(planned) if not pl.hold]
     if moving:
         speeds = point_distances(np.array([perceptions[j].velocity for j in moving], dtype=float))
         for j, v in zip(moving, speeds.tolist(), strict=True):
             b = brains[j]
-            b._speed_sum += v
-            b._speed_n += 1
+            b.speed_sum += v
+            b.speed_ticks += 1
     outs = [pl.planner_output for pl in planned]
     activity = map(
         Lazy,

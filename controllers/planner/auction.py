@@ -107,22 +107,25 @@ def step_all(
     ``blocked`` (k): each robot's physical situation found it stuck or making no progress
     towards its goal (§3.2.2.9) on the last tick.
 
-    Only the robots with something to do are stepped (:func:`_due`); the others, free or
-    candidates with nothing to do but wait, are left as they are and give their idle output
-    (:func:`~controllers.planner.roles.output.idle_output`). A first pass over the swarm
-    keeps the robots with a message, a sensed target, a buffered request or a role other
-    than free; of those, the free ones and candidates without a message are stepped only
-    when due (:func:`_due`)."""
+    Every robot reads its clock and takes its perception; only the robots with something to
+    do are then stepped (:meth:`TaskAllocator._tick`). A first pass over the swarm keeps
+    those with a message, a sensed target, a buffered request or a role other than free; of
+    those, the free ones and candidates without a message are stepped only when due
+    (:func:`_due`). The others, free or candidates with nothing to do but wait, are left as
+    they are and give their idle output
+    (:func:`~controllers.planner.roles.output.idle_output`)."""
+    for r, p in zip(allocators, perceptions, strict=True):
+        r.now, r.p = p.time + r.clock_offset, p
     roles = list(map(_ROLE, allocators))
     buffers, sensed = map(_BUFFER, allocators), map(_TARGETS, perceptions)
     busy = list(map(any, zip(roles, inboxes, sensed, buffers, strict=True)))
     for j in compress(range(len(busy)), busy):
         if not inboxes[j] and roles[j] in _WAITING:
-            busy[j] = _due(allocators[j], perceptions[j])
+            busy[j] = _due(allocators[j])
     outputs = [None if b else idle_output(r) for r, b in zip(allocators, busy, strict=True)]
     for j in compress(range(len(busy)), busy):
         r = allocators[j]
-        r._tick(perceptions[j], inboxes[j], blocked[j])
+        r._tick(inboxes[j], blocked[j])
         outputs[j] = planner_output(r)
     return outputs
 
@@ -130,17 +133,16 @@ def step_all(
 _WAITING = frozenset({Role.FREE, Role.CANDIDATE})  # roles whose tick may be only a wait
 
 
-def _due(r: TaskAllocator, p: Perception) -> bool:
+def _due(r: TaskAllocator) -> bool:
     """Whether a free robot or candidate with no message has anything to do this tick (at
-    its clock now, perception time + offset): a candidate whose wait for the acknowledge ran
-    out, a free robot that senses a target or whose first buffered request is due for an
-    answer. Otherwise its tick would change nothing that a later tick does not see the same:
-    it would forget stale bookkeeping and drop expired requests (which grow only on ticks
-    it is stepped, and change no decision)."""
-    now = p.time + r.clock_offset
+    its clock ``now``): a candidate whose wait for the acknowledge ran out, a free robot
+    that senses a target or whose first buffered request is due for an answer. Otherwise
+    its tick would change nothing that a later tick does not see the same: it would forget
+    stale bookkeeping and drop expired requests (which grow only on ticks it is stepped,
+    and change no decision)."""
     if r.auction.role == Role.CANDIDATE:
-        return candidate.waited_out(r, now)
-    return bool(p.targets) or candidate.answer_due(r, now)
+        return candidate.waited_out(r, r.now)
+    return bool(r.p.targets) or candidate.answer_due(r, r.now)
 
 
 def _on_release(r: AuctionRobot, rel: ReleaseCommandPacket) -> None:
@@ -204,16 +206,16 @@ class TaskAllocator(AuctionRobot):
         progress towards its goal (§3.2.2.9) on the last tick."""
         return step_all((self,), (perception,), (inbox,), (blocked,))[0]
 
-    def _tick(self, perception: Perception, inbox: Sequence[Message], blocked: bool) -> None:
+    def _tick(self, inbox: Sequence[Message], blocked: bool) -> None:
         """Process ``inbox`` and advance the protocol (the robot's role, then, if free, its
-        search for a task or a request to answer)."""
+        search for a task or a request to answer), once :func:`step_all` has set this tick's
+        clock and perception."""
         s = self.auction
-        self.now = perception.time + self.clock_offset
         if blocked and s.role == Role.WORKER and s.phase == Phase.TRAVEL:
             s.commitment.blocked = True
-        self.p = perception
         self.out = []
-        self.targets = {d.task_id: d for d in perception.targets} if perception.targets else {}
+        targets = self.p.targets
+        self.targets = {d.task_id: d for d in targets} if targets else {}
         for msg in inbox:
             packet = msg.packet()
             if packet is not None:

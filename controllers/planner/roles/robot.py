@@ -65,9 +65,9 @@ class AuctionRobot:
     for the whole swarm at once). ``stats`` counts tasks managed, allocated (acknowledged as worker),
     executed, responses sent and releases received.
 
-    Per tick it is stepped (set by the allocator, :func:`~controllers.planner.auction.step_all`:
-    a robot with nothing to do is not stepped): ``now`` (own clock, s), ``p`` the perception,
-    ``targets`` the sensed (sub)tasks by id, ``out`` the messages sent so far.
+    Per tick (set by the allocator, :func:`~controllers.planner.auction.step_all`): ``now``
+    (own clock, s) and ``p`` the perception; on the ticks it is stepped (it has something to
+    do), ``targets`` the sensed (sub)tasks by id and ``out`` the messages sent so far.
     """
 
     def __init__(

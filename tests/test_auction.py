@@ -12,6 +12,7 @@ import typing
 import numpy as np
 import pytest
 
+from controllers.planner import auction
 from controllers.planner.auction import (
     HANDLERS,
     ROLE_STEPS,
@@ -19,7 +20,9 @@ from controllers.planner.auction import (
     Role,
     TaskAllocator,
     draw_clock_offsets,
+    step_all,
 )
+from controllers.planner.roles.state import Market
 from mjswarm.comms import Medium
 from mjswarm.messages import (
     Packet,
@@ -73,8 +76,10 @@ class World:
         lock_faulty=(),
         has_unit=None,
         seed=0,
+        together=False,
     ):
         n = len(robots)
+        self.together = together  # step every planner in one pass (step_all), else one by one
         self.tm = TaskManager(
             TasksConfig(specs=specs, deployment="fixed"),
             100.0,
@@ -112,27 +117,20 @@ class World:
             inboxes[i] = list(inboxes[i]) + list(msgs)
         sources = self.tm.sources()
         engaged, self.outboxes, self.outputs = [], [], []
-        for i, planner in enumerate(self.robots):
-            seen = tuple(
-                detection(s, self.pos[i])
-                for s in sources
-                if np.linalg.norm(s.position[:2] - self.pos[i, :2]) <= PSR
-            )
-            perception = Perception(
-                i,
-                self.t,
-                self.pos[i].copy(),
-                0.0,
-                np.array([1.0, 0, 0]),
-                np.zeros(3),
-                np.array([0, 0, 1.0]),
-                int(self.types[i]),
-                bool(self.has_unit[i]),
-                targets=seen,
-                target_lock_ok=i not in self.lock_faulty,
-            )
+        perceptions = [self.perception(i, sources) for i in range(len(self.robots))]
+        for planner, perception in zip(self.robots, perceptions, strict=True):
             planner.observe(perception, coverage=0.6)
-            out = planner.step(perception, inboxes[i], blocked=i in self.blocked)
+        if self.together:
+            blocked = [i in self.blocked for i in range(len(self.robots))]
+            outputs = step_all(self.robots, perceptions, inboxes, blocked)
+        else:
+            outputs = [
+                planner.step(perception, inboxes[i], blocked=i in self.blocked)
+                for i, (planner, perception) in enumerate(
+                    zip(self.robots, perceptions, strict=True)
+                )
+            ]
+        for i, out in enumerate(outputs):
             self.outputs.append(out)
             self.outboxes.append(list(out.outbox))
             self.sent += [(self.t, i, m.packet()) for m in out.outbox]
@@ -143,6 +141,27 @@ class World:
                 if d > 1e-9:
                     self.pos[i, :2] += step / d * min(d, self.speed[i] * DT)
         self.events += self.tm.step(self.t, DT, self.pos, self.types, engaged)
+
+    def perception(self, i, sources):
+        """Robot ``i``'s perception now: its position and the (sub)tasks within PSR."""
+        seen = tuple(
+            detection(s, self.pos[i])
+            for s in sources
+            if np.linalg.norm(s.position[:2] - self.pos[i, :2]) <= PSR
+        )
+        return Perception(
+            i,
+            self.t,
+            self.pos[i].copy(),
+            0.0,
+            np.array([1.0, 0, 0]),
+            np.zeros(3),
+            np.array([0, 0, 1.0]),
+            int(self.types[i]),
+            bool(self.has_unit[i]),
+            targets=seen,
+            target_lock_ok=i not in self.lock_faulty,
+        )
 
     def run(self, seconds, until=None):
         for _ in range(round(seconds / DT)):
@@ -429,6 +448,65 @@ def test_same_seed_gives_the_same_allocation():
         return [(round(e.time, 6), e.kind, e.task_id, e.robots) for e in w.events], len(w.sent)
 
     assert history(7) == history(7)
+
+
+def test_a_swarm_stepped_in_one_pass_allocates_as_its_robots_stepped_alone():
+    def history(together):
+        w = World(
+            [sync_at(30, 50), sync_at(70, 50), sync_at(50, 80)],
+            [(25, 50), (50, 50), (75, 50), (50, 75), (40, 60)],
+            comms=CommsConfig(range=50.0, loss=0.2),
+            offsets=draw_clock_offsets(AllocationConfig(), 5, np.random.default_rng(2)),
+            seed=3,
+            together=together,
+        )
+        w.run(90.0)
+        events = [(round(e.time, 6), e.kind, e.task_id, e.robots) for e in w.events]
+        return events, w.sent, [r.stats for r in w.robots]
+
+    alone = history(False)
+    assert alone == history(True)
+    assert any(kind == "complete" for _t, kind, _task, _robots in alone[0])
+
+
+def test_robots_with_nothing_to_do_are_not_stepped_and_that_changes_nothing(monkeypatch):
+    def history():
+        w = World(
+            [sync_at(30, 50), sync_at(70, 50)],
+            [(25, 50), (50, 50), (75, 50), (50, 30)],
+            comms=CommsConfig(range=50.0, loss=0.2),
+            offsets=draw_clock_offsets(AllocationConfig(), 4, np.random.default_rng(5)),
+            together=True,
+        )
+        w.run(60.0)
+        events = [(round(e.time, 6), e.kind, e.task_id, e.robots) for e in w.events]
+        rngs = [r.rng.bit_generator.state for r in w.robots]
+        goals = [None if o.goal is None else o.goal.tolist() for o in w.outputs]
+        return events, w.sent, [r.stats for r in w.robots], rngs, goals
+
+    ticks = []
+    tick = TaskAllocator._tick
+    monkeypatch.setattr(TaskAllocator, "_tick", lambda r, *a: ticks.append(1) or tick(r, *a))
+    skipping = history()
+    stepped_some = len(ticks)
+    monkeypatch.setattr(auction, "_busy", lambda allocators, inboxes: [True] * len(allocators))
+    assert history() == skipping  # every robot stepped every tick: the same run
+    assert stepped_some < 0.8 * (len(ticks) - stepped_some)
+
+
+def test_a_free_robot_with_nothing_to_do_keeps_its_state_but_reads_its_clock():
+    planner = TaskAllocator(0, 0, CFG, np.random.default_rng(0), clock_offset=0.25)
+    rng = planner.rng.bit_generator.state
+    outputs = []
+    for k in range(1, 6):
+        p = standing(0.1 * k)
+        planner.observe(p, 0.2)
+        outputs.append(planner.step(p, ()))
+        assert planner.now == p.time + 0.25 and planner.p is p  # this tick's clock and sensing
+    assert all(out is outputs[0] for out in outputs)  # the same idle output
+    assert outputs[0].goal is None and outputs[0].role == "free" and outputs[0].outbox == ()
+    assert planner.role == Role.FREE and planner.auction.market == Market()
+    assert planner.rng.bit_generator.state == rng  # nothing drawn
 
 
 def standing(t: float) -> Perception:

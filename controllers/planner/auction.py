@@ -94,7 +94,7 @@ def observe_all(
 
 _ROLE = attrgetter("auction.role")
 _BUFFER = attrgetter("auction.market.buffer")
-_TARGETS = attrgetter("targets")
+_SENSED = attrgetter("p.targets")
 
 
 def step_all(
@@ -108,26 +108,32 @@ def step_all(
     towards its goal (§3.2.2.9) on the last tick.
 
     Every robot reads its clock and takes its perception; only the robots with something to
-    do are then stepped (:meth:`TaskAllocator._tick`). A first pass over the swarm keeps
-    those with a message, a sensed target, a buffered request or a role other than free; of
-    those, the free ones and candidates without a message are stepped only when due
-    (:func:`_due`). The others, free or candidates with nothing to do but wait, are left as
-    they are and give their idle output
+    do (:func:`_busy`) are then stepped (:meth:`TaskAllocator._tick`). The others, free or
+    candidates with nothing to do but wait, are left as they are and give their idle output
     (:func:`~controllers.planner.roles.output.idle_output`)."""
     for r, p in zip(allocators, perceptions, strict=True):
         r.now, r.p = p.time + r.clock_offset, p
-    roles = list(map(_ROLE, allocators))
-    buffers, sensed = map(_BUFFER, allocators), map(_TARGETS, perceptions)
-    busy = list(map(any, zip(roles, inboxes, sensed, buffers, strict=True)))
-    for j in compress(range(len(busy)), busy):
-        if not inboxes[j] and roles[j] in _WAITING:
-            busy[j] = _due(allocators[j])
+    busy = _busy(allocators, inboxes)
     outputs = [None if b else idle_output(r) for r, b in zip(allocators, busy, strict=True)]
     for j in compress(range(len(busy)), busy):
         r = allocators[j]
         r._tick(inboxes[j], blocked[j])
         outputs[j] = planner_output(r)
     return outputs
+
+
+def _busy(allocators: Sequence[TaskAllocator], inboxes: Sequence[Sequence[Message]]) -> list[bool]:
+    """Which of k allocators, their clock and perception set for this tick, have anything to
+    do (k): a first pass over the swarm keeps those with a message, a sensed target, a
+    buffered request or a role other than free; of those, the free ones and candidates
+    without a message only when due (:func:`_due`)."""
+    roles = list(map(_ROLE, allocators))
+    buffers, sensed = map(_BUFFER, allocators), map(_SENSED, allocators)
+    busy = list(map(any, zip(roles, inboxes, sensed, buffers, strict=True)))
+    for j in compress(range(len(busy)), busy):
+        if not inboxes[j] and roles[j] in _WAITING:
+            busy[j] = _due(allocators[j])
+    return busy
 
 
 _WAITING = frozenset({Role.FREE, Role.CANDIDATE})  # roles whose tick may be only a wait

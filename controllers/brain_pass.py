@@ -79,9 +79,7 @@ def plan_all(
             np.array(points),
             [brains[j].fields[kind] for j, kind in zip(at, kinds, strict=True)],
         )
-        for j, kind, goal, a, pull in zip(
-            at, kinds, points, arrived.tolist(), pulls.tolist(), strict=True
-        ):
+        for j, kind, goal, a, pull in zip(at, kinds, points, arrived, pulls, strict=True):
             (comm if kind == "communication" else target)[j] = goal
             exempt[j] = holds[j] or a
             if pull:
@@ -133,21 +131,15 @@ def _goal(brain, perception: Perception, out: PlannerOutput) -> np.ndarray | Non
 
 def goal_status(
     positions: np.ndarray, goals: np.ndarray, fields: Sequence[FieldParams]
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[list[bool], list[bool]]:
     """For the physical situation of m robots at ``positions`` (m, 3) m with one goal each
     (``goals`` (m, 3) m, pursued under ``fields`` (m)): whether each is at its goal (within
     the field's constant-force region R1, x1 m) and whether the goal's field pulls it now
-    (for the progress check), (m,) bool each."""
-    distance = point_distances(goals - positions)
-    at = np.empty(len(distance), dtype=bool)
-    pulls = np.empty(len(distance), dtype=bool)
-    groups: dict[FieldParams, list[int]] = {}
-    for j, field in enumerate(fields):
-        groups.setdefault(field, []).append(j)
-    for field, rows in groups.items():
-        d = distance[rows]
-        at[rows] = d < field.x1
-        pulls[rows] = field.magnitude(d) > 0.0
+    (for the progress check), m each. The distances come in one pass; each field is read
+    at its robot's distance in floats (:meth:`FieldParams.at`)."""
+    distance = point_distances(goals - positions).tolist()
+    at = [d < field.x1 for d, field in zip(distance, fields, strict=True)]
+    pulls = [field.at(d) > 0.0 for d, field in zip(distance, fields, strict=True)]
     return at, pulls
 
 

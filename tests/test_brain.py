@@ -396,8 +396,8 @@ def test_goal_status_is_at_a_goal_inside_r1_and_says_whether_the_goal_pulls():
         ]
     )
     at, pulls = goal_status(np.tile(pos, (4, 1)), goals, [target, target, comm, comm])
-    assert at.tolist() == [True, False, False, True]
-    assert pulls.tolist() == [True, False, True, True]
+    assert at == [True, False, False, True]
+    assert pulls == [True, False, True, True]
     # each robot's status is its own: alone (a pass of one) it is the same
     for j, field in enumerate([target, target, comm, comm]):
         alone = goal_status(pos[None], goals[j : j + 1], [field])

@@ -17,9 +17,10 @@ over the swarm:
 - the physical situation (§3.2.2.9): the brains' stuck detectors are rows of one
   :class:`controllers.behaviors.physical_situation.SwarmSituation` (position windows as
   (n, capacity) rings, escape timers and the goal watch as (n,) arrays), advanced once per
-  tick for all its robots after every brain has planned (:func:`controllers.brain_pass.plan_all`,
-  one pass over the brains: it needs the planner's goal and hold) and before any coordinates (the coordination reads its rows'
-  verdicts); each robot's noise comes from its own generator, as alone;
+  tick for all its robots after every brain has planned
+  (:func:`controllers.brain_pass.plan_all`, one pass over the brains: it needs the planner's
+  goal and hold) and before any coordinates (the coordination reads its rows' verdicts);
+  each robot's noise comes from its own generator, as alone;
 - the coordination (§3.2.1.1) with the state evaluation (§3.2.2.8) and the wanders: the
   brains' coordinations are rows of one :class:`controllers.coordination.SwarmCoordination`
   (each robot's state as (n,) arrays), their adaptive wanders (§3.2.3.5.2) rows of one

@@ -13,9 +13,10 @@ deadline). This module is the thin allocator that steps them: each tick it dispa
 inbox by packet type (:data:`HANDLERS`), steps the robot's role (:data:`ROLE_STEPS`) and says
 where to go, for the swarm in one pass (:func:`step_all`: only the robots with something to
 do are stepped, most robots most ticks being free with nothing heard, sensed or buffered) or
-for one robot alone (:meth:`TaskAllocator.step`, a pass of one). Its fitness (:class:`~controllers.planner.fitness.SwarmFitness`: the swarm's,
-one row per robot) is updated before that, for the whole swarm in one pass
-(:func:`observe_all`) or for one robot alone (:meth:`TaskAllocator.observe`).
+for one robot alone (:meth:`TaskAllocator.step`, a pass of one). Its fitness
+(:class:`~controllers.planner.fitness.SwarmFitness`: the swarm's, one row per robot) is
+updated before that, for the whole swarm in one pass (:func:`observe_all`) or for one robot
+alone (:meth:`TaskAllocator.observe`).
 
 A worker answers one TRP, so it is never committed to two managers; an unexpected acknowledge
 is refused with an error report. Clocks are not synchronised: every robot has an offset and

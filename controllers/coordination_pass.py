@@ -41,7 +41,7 @@ from controllers.coordination import (
     SwarmCoordination,
     raw_responses,
 )
-from mjswarm.types import Perception
+from mjswarm.types import Perception, Perceptions
 
 
 class Lazy(Mapping):
@@ -165,12 +165,12 @@ def perception_groups(brains: Sequence) -> dict[str, list[tuple[object, np.ndarr
 
 
 def perceived(
-    groups: Groups, perceptions: Sequence[Perception], planned: Sequence
+    groups: Groups, perceptions: Perceptions, at: np.ndarray, planned: Sequence
 ) -> dict[str, Answers]:
-    """The answers (k rows) of the behaviors of ``groups`` to the pass's k ``perceptions``
-    and ``planned`` goals: one ``respond_all`` (``respond_goals``) per group; a brain without
-    the behavior answers nothing."""
-    k = len(perceptions)
+    """The answers (k rows) of the behaviors of ``groups`` to the perceptions of the pass's k
+    robots, ``at`` (k,) of ``perceptions``, and their ``planned`` goals: one ``respond_all``
+    (``respond_goals``) per group; a brain without the behavior answers nothing."""
+    k = len(at)
     goals = {
         GOALS[0]: [p.target_goal for p in planned],
         GOALS[1]: [p.comm_goal for p in planned],
@@ -180,12 +180,16 @@ def perceived(
         answers = []
         for b, rows in parts:
             if len(rows) == k:
-                ps, gs = perceptions, goals.get(name)
+                where, gs = at, goals.get(name)
             else:
-                at = rows.tolist()
-                ps = [perceptions[j] for j in at]
-                gs = [goals[name][j] for j in at] if name in goals else None
-            answers.append((rows, b.respond_all(ps) if gs is None else b.respond_goals(ps, gs)))
+                where = at[rows]
+                gs = [goals[name][j] for j in rows.tolist()] if name in goals else None
+            answer = (
+                b.respond_all(perceptions, where)
+                if gs is None
+                else b.respond_goals(perceptions, gs, where)
+            )
+            answers.append((rows, answer))
         out[name] = (
             answers[0][1]
             if len(parts) == 1 and len(parts[0][1]) == k
@@ -200,12 +204,16 @@ def coordinate(
     perceptions: Sequence[Perception],
     rows: Rows,
     groups: Groups | None = None,
+    at: np.ndarray | None = None,
 ) -> list[Coordinated]:
-    """Coordinate one tick of ``brains`` (their plans and perceptions, one each) whose shared
-    states and rows are ``rows`` and whose perception behaviors' groups are ``groups``
+    """Coordinate one tick of ``brains`` (their plans, one each) whose shared states and rows
+    are ``rows`` and whose perception behaviors' groups are ``groups``
     (:func:`perception_groups`, worked out here when None): every brain's
-    :class:`Coordinated`, in order. The physical situation must have been updated for this
-    tick."""
+    :class:`Coordinated`, in order. Their perceptions are robots ``at`` (None: every robot,
+    in order) of ``perceptions``, a batch (:class:`~mjswarm.types.Perceptions`) or per-robot
+    objects (made a batch). The physical situation must have been updated for this tick."""
+    perceptions = Perceptions.of(perceptions)
+    at = perceptions.rows(at)
     coordination, situation = rows.coordination, rows.situation
     hold = np.array([p.hold for p in planned], dtype=bool)
     stuck = situation.kind[rows.situation_rows]
@@ -213,22 +221,23 @@ def coordinate(
         rows.coordination_rows, hold, stuck, situation.onset[rows.situation_rows]
     )
     suppress = lines.suppress
-    columns: dict[str, Answers] = {A_NAME: _adaptive(brains, perceptions, rows, lines)}
+    columns: dict[str, Answers] = {A_NAME: _adaptive(brains, perceptions, at, rows, lines)}
     groups = perception_groups(brains) if groups is None else groups
-    answers = perceived(groups, perceptions, planned)
+    answers = perceived(groups, perceptions, at, planned)
     for name in (*PERCEIVED, *GOALS):
         got = answers.get(name)
         columns[name] = Answers.quiet(len(brains)) if got is None else got
+    own = perceptions.picked(at)
     responses = [
         b.respond(pl, p, sup)
-        for b, pl, p, sup in zip(brains, planned, perceptions, suppress.tolist(), strict=True)
+        for b, pl, p, sup in zip(brains, planned, own, suppress.tolist(), strict=True)
     ]
     for name, col in zip(OWN, zip(*responses, strict=True), strict=True):
         columns[name] = Answers.of(col)
     # a suppressed behavior answers nothing (those of the passes answered without looking)
     raw = raw_responses([columns[name] for name in SENSED], suppress[:, : len(SENSED)].T)
     goals = [(p.target_goal, p.comm_goal) for p in planned]
-    request = coordination.begin(rows.coordination_rows, lines, raw, perceptions, goals)
+    request = coordination.begin(rows.coordination_rows, lines, raw, own, goals)
     heuristic: list[BehaviorOutput | None] = [None] * len(brains)
     on = (request >= 0).nonzero()[0]
     if len(on):
@@ -236,7 +245,7 @@ def coordinate(
         afresh = request[on] == 1
         if np.count_nonzero(afresh):
             rows.wander.reset(run[afresh])
-        ran = rows.wander.respond(run, [perceptions[j] for j in on.tolist()])
+        ran = rows.wander.respond(run, perceptions, at[on])
         for j, out in zip(on.tolist(), ran, strict=True):
             heuristic[j] = out
     result = coordination.end(heuristic, situation.noise[rows.situation_rows])
@@ -251,10 +260,12 @@ def coordinate(
 A_NAME = SENSED[A]
 
 
-def _adaptive(brains: Sequence, perceptions: Sequence[Perception], rows: Rows, lines) -> Answers:
-    """Adaptive wander's answers of the pass (k): the rows whose reset line is raised are
-    reset, those not suppressed answer in one pass (with their brains' mean speeds), the
-    suppressed ones answer nothing."""
+def _adaptive(
+    brains: Sequence, perceptions: Perceptions, at: np.ndarray, rows: Rows, lines
+) -> Answers:
+    """Adaptive wander's answers of the pass (k; robots ``at`` (k,) of ``perceptions``): the
+    rows whose reset line is raised are reset, those not suppressed answer in one pass (with
+    their brains' mean speeds), the suppressed ones answer nothing."""
     suppress, reset = lines.suppress[:, A], lines.reset[:, A]
     if np.count_nonzero(reset):
         rows.adaptive.reset(rows.adaptive_rows[reset])
@@ -262,8 +273,10 @@ def _adaptive(brains: Sequence, perceptions: Sequence[Perception], rows: Rows, l
     run = (~suppress).nonzero()[0]
     if not len(run):
         return Answers.quiet(k)
-    at = run.tolist()
     answers = rows.adaptive.respond(
-        rows.adaptive_rows[run], [perceptions[j] for j in at], [brains[j].mean_speed for j in at]
+        rows.adaptive_rows[run],
+        perceptions,
+        [brains[j].mean_speed for j in run.tolist()],
+        at[run],
     )
     return answers if len(run) == k else answers.placed(run, k)

@@ -17,11 +17,9 @@ call the same functions with one row).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
-from mjswarm.types import DiffDriveParams, Perception, WheelCommand
+from mjswarm.types import DiffDriveParams, Perception, Perceptions, WheelCommand
 
 
 def wheels_from_twists(
@@ -113,16 +111,16 @@ def commands_from_forces(
 
 
 def wheel_commands(
-    forces: Sequence[np.ndarray], perceptions: Sequence[Perception], p: DiffDriveParams
+    forces: np.ndarray, perceptions: Perceptions, at: np.ndarray, p: DiffDriveParams
 ) -> list[WheelCommand]:
-    """:func:`commands_from_forces` for robots given by their forces (3,) and perceptions
-    (terrain normal, heading, velocity), one wheel command each."""
+    """:func:`commands_from_forces` for robots ``at`` (k,) of ``perceptions`` (their terrain
+    normals, headings and velocities) with forces (k, 3), one wheel command each."""
     left, right = commands_from_forces(
-        np.array(forces, dtype=float).reshape(-1, 3),
-        np.array([q.terrain_normal for q in perceptions], dtype=float).reshape(-1, 3),
-        np.array([q.heading for q in perceptions], dtype=float).reshape(-1, 3),
+        np.asarray(forces, dtype=float).reshape(-1, 3),
+        perceptions.terrain_normal[at],
+        perceptions.heading[at],
         p,
-        np.array([q.velocity for q in perceptions], dtype=float).reshape(-1, 3),
+        perceptions.velocity[at],
     )
     return [WheelCommand(lw, rw) for lw, rw in zip(left.tolist(), right.tolist(), strict=True)]
 
@@ -131,7 +129,10 @@ def command_from_force(
     force: np.ndarray, perception: Perception, p: DiffDriveParams
 ) -> WheelCommand:
     """One robot's wheel command for a potential-field force (3,) (:func:`wheel_commands`)."""
-    return wheel_commands([force], [perception], p)[0]
+    return wheel_commands(force, Perceptions.of([perception]), _ONE, p)[0]
+
+
+_ONE = np.zeros(1, dtype=np.intp)  # the robot of a batch of one
 
 
 def twist_towards(

@@ -28,7 +28,7 @@ import numpy as np
 
 from controllers.swarm_rows import grow_rings, ring_capacity, ring_runs
 from mjswarm.grid import GridSpec
-from mjswarm.types import Perception
+from mjswarm.types import Perception, Perceptions
 
 
 def coverage_grid(size: float, psr: float, rho: float = 0.8) -> GridSpec:
@@ -273,28 +273,29 @@ class SwarmMaps:
         """Robot ``robot``'s maps."""
         return RobotMaps(self, robot)
 
-    def update(self, perceptions: Sequence[Perception], rows: np.ndarray) -> np.ndarray:
-        """Record this tick for the robots ``rows`` (k,) (increasing) from their
-        ``perceptions`` (k, all at one time) where an update is due; always expire. Returns
+    def update(self, perceptions: Perceptions, at: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Record this tick for the robots ``rows`` (k,) (increasing) from their perceptions,
+        robots ``at`` (k,) of ``perceptions``, where an update is due; always expire. Returns
         the mask (k,) of the robots that were due."""
         rows = np.asarray(rows, dtype=np.int64)
-        if len(rows) != len(perceptions):
-            raise ValueError(f"{len(perceptions)} perceptions for {len(rows)} robots")
+        if len(rows) != len(at):
+            raise ValueError(f"{len(at)} perceptions for {len(rows)} robots")
         if len(rows) == 0:
             return np.zeros(0, dtype=bool)
-        time = perceptions[0].time
+        time = perceptions.time
         due = time >= self._next[rows] - 1e-9
         if np.count_nonzero(due):
-            idx = due.nonzero()[0].tolist()
+            seen = at[due]
             who = rows[due]
             self._next[who] = time + self.update_period
-            seen = [perceptions[i] for i in idx]
-            pos = np.array([p.position for p in seen], dtype=float).reshape(-1, 3)
+            pos = perceptions.position[seen]
             self.coverage.add(time, who, pos)
             self.fitness_coverage.add(time, who, pos)
-            self.obstacle.add_per_cell(time, *_points(who, [p.obstacle_points for p in seen]))
-            targets = [[t.position for t in p.targets] for p in seen]
-            self.target.add_per_cell(time, *_points(who, targets))
+            counts, points = perceptions.obstacles(seen)
+            self.obstacle.add_per_cell(time, who.repeat(counts), points)
+            targets = perceptions.targets
+            found = [[t.position for t in targets[i]] for i in seen.tolist()]
+            self.target.add_per_cell(time, *_points(who, found))
         for m in self._maps:
             m.expire(time)
         return due
@@ -314,7 +315,8 @@ class RobotMaps:
 
     def update(self, perception: Perception) -> bool:
         """:meth:`SwarmMaps.update` of this robot alone (a pass of one); True if it was due."""
-        return bool(self.swarm.update((perception,), np.array([self.robot]))[0])
+        one = np.array([self.robot])
+        return bool(self.swarm.update(Perceptions.of([perception]), _ONE, one)[0])
 
     def all(self) -> dict[str, MapRow]:
         """The maps by name."""
@@ -333,3 +335,6 @@ def _points(robots: np.ndarray, points: Sequence) -> tuple[np.ndarray, np.ndarra
     if not sum(lengths):
         return robots[:0], np.zeros((0, 3))
     return np.repeat(robots, lengths), np.concatenate(arrays)
+
+
+_ONE = np.zeros(1, dtype=np.intp)  # the robot of a batch of one

@@ -76,7 +76,7 @@ from controllers.lowlevel import wheel_commands
 from controllers.maps import SwarmMaps
 from controllers.planner.auction import TaskAllocator, observe_all
 from controllers.planner.fitness import SwarmFitness
-from mjswarm.types import ControlOutput, DiffDriveParams, Perception, WheelCommand
+from mjswarm.types import ControlOutput, DiffDriveParams, Perception, Perceptions, WheelCommand
 
 
 class Swarm:
@@ -86,15 +86,17 @@ class Swarm:
 
     def __init__(self) -> None:
         self._controllers: tuple = ()
-        self._drives: list[tuple[DiffDriveParams, list[int]]] = []
-        self._maps: list[tuple[SwarmMaps, list[int], np.ndarray]] = []
-        self._situations: list[tuple[SwarmSituation, list[int], np.ndarray]] = []
+        # per shared state: the state, its brains (their indices as a list and as an array)
+        # and their rows there
+        self._drives: list[tuple[DiffDriveParams, list[int], np.ndarray]] = []
+        self._maps: list[tuple[SwarmMaps, list[int], np.ndarray, np.ndarray]] = []
+        self._situations: list[tuple[SwarmSituation, list[int], np.ndarray, np.ndarray]] = []
         # the task allocators' fitness: the state, its brains, their rows and clock offsets (s)
         self._fitness: list[tuple[SwarmFitness, list[int], np.ndarray, np.ndarray]] = []
         self._observers: list[int] = []  # brains whose (other) planner observes on its own
         # brains sharing their coordination, situation and wanders, their rows there and the
         # groups of their perception behaviors
-        self._passes: list[tuple[list[int], Rows, Groups]] = []
+        self._passes: list[tuple[list[int], np.ndarray, Rows, Groups]] = []
         self._brains: list[int] = []
 
     def _plan(self, controllers: Sequence) -> None:
@@ -119,12 +121,12 @@ class Swarm:
                     self._observers.append(i)
                 shared = tuple(map(id, shared_states(c)))
                 passes.setdefault(shared, []).append(i)
-        self._drives = list(drives.items())
+        self._drives = [(d, members, _indices(members)) for d, members in drives.items()]
         self._maps = _by_row(maps.values(), "maps")
         self._situations = _by_row(situations.values(), "physical situation")
         self._fitness = [
             (state, members, rows, np.array([controllers[i].planner.clock_offset for i in members]))
-            for state, members, rows in _by_row(fitness.values(), "fitness")
+            for state, members, _, rows in _by_row(fitness.values(), "fitness")
         ]
         self._passes = []
         for members in passes.values():
@@ -133,7 +135,7 @@ class Swarm:
             for what, r in zip(SHARED, rows[1::2], strict=True):
                 if len(set(r.tolist())) != len(r):
                     raise ValueError(f"two brains share a row of the swarm's {what}")
-            self._passes.append((members, rows, perception_groups(brains)))
+            self._passes.append((members, _indices(members), rows, perception_groups(brains)))
         self._controllers = tuple(controllers)
 
     def step(
@@ -143,13 +145,16 @@ class Swarm:
         inboxes: Sequence[Sequence],
     ) -> list[ControlOutput]:
         """One control tick of every robot: ``controllers[i]`` gets ``perceptions[i]`` and
-        ``inboxes[i]``; returns their outputs in order."""
+        ``inboxes[i]``; returns their outputs in order. ``perceptions`` is the swarm's batch
+        (:class:`~mjswarm.types.Perceptions`, whose columns the passes read) or per-robot
+        objects (made a batch)."""
         known = self._controllers
         if len(known) != len(controllers) or not all(map(operator.is_, known, controllers)):
             self._plan(controllers)
+        batch = Perceptions.of(perceptions)
         coverage = np.zeros(len(controllers))  # each brain's fitness coverage (0-1)
-        for swarm_maps, members, rows in self._maps:
-            swarm_maps.update([perceptions[i] for i in members], rows)
+        for swarm_maps, members, at, rows in self._maps:
+            swarm_maps.update(batch, at, rows)
             coverage[members] = swarm_maps.fitness_coverage.fractions_occupied(rows)
         for fitness, members, rows, offsets in self._fitness:
             observe_all(
@@ -161,29 +166,31 @@ class Swarm:
         planned: list = [None] * len(controllers)
         for i in self._brains:
             planned[i] = controllers[i].plan(perceptions[i], inboxes[i], covered[i])
-        for situation, members, rows in self._situations:
+        for situation, members, at, rows in self._situations:
             situation.update_from(
-                [perceptions[i] for i in members],
+                batch,
+                at,
                 [planned[i].exempt for i in members],
                 [planned[i].reaching for i in members],
                 rows,
             )
         ticks: list[Coordinated | None] = [None] * len(controllers)
-        for members, rows, groups in self._passes:
+        for members, at, rows, groups in self._passes:
             coordinated = coordinate(
                 [controllers[i] for i in members],
                 [planned[i] for i in members],
-                [perceptions[i] for i in members],
+                batch,
                 rows,
                 groups,
+                at,
             )
             for i, tick in zip(members, coordinated, strict=True):
                 ticks[i] = tick
         outputs: list = [None] * len(controllers)
-        for drive, members in self._drives:
+        for drive, members, at in self._drives:
             holds = [planned[i].hold for i in members]
             forces = [ticks[i].force for i in members]
-            wheels = _wheels(drive, holds, forces, [perceptions[i] for i in members])
+            wheels = _wheels(drive, holds, forces, batch, at)
             for i, w in zip(members, wheels, strict=True):
                 outputs[i] = controllers[i].finish(planned[i], ticks[i], perceptions[i], w)
         for i, (c, p, inbox) in enumerate(zip(controllers, perceptions, inboxes, strict=True)):
@@ -194,30 +201,41 @@ class Swarm:
 
 def _by_row(shared, what: str) -> list[tuple]:
     """Per swarm-wide state (the maps, the situation) and its (row, controller index) pairs:
-    the state, its controllers' indices and their rows (increasing)."""
+    the state, its controllers' indices (a list and an array) and their rows (increasing)."""
     out = []
     for state, members in shared:
         members.sort()  # by row
         rows = [r for r, _ in members]
         if len(set(rows)) != len(rows):
             raise ValueError(f"two brains share a row of the swarm's {what}")
-        out.append((state, [i for _, i in members], np.array(rows)))
+        indices = [i for _, i in members]
+        out.append((state, indices, _indices(indices), np.array(rows)))
     return out
+
+
+def _indices(members: list[int]) -> np.ndarray:
+    """Controller indices as an index array (their rows of the tick's perceptions)."""
+    return np.array(members, dtype=np.intp)
 
 
 def _wheels(
     drive: DiffDriveParams,
     holds: list[bool],
     forces: list[np.ndarray],
-    perceptions: list[Perception],
+    perceptions: Perceptions,
+    at: np.ndarray,
 ) -> list[WheelCommand]:
-    """The wheel commands of coordinated brains: their forces (3,) through the low-level
-    controller in one pass; a robot holding at its task stops."""
+    """The wheel commands of coordinated brains, robots ``at`` of ``perceptions``: their
+    forces (3,) through the low-level controller in one pass; a robot holding at its task
+    stops."""
     moving = [i for i, hold in enumerate(holds) if not hold]
     wheels = [HALT] * len(holds)
     if moving:
         commands = wheel_commands(
-            [forces[i] for i in moving], [perceptions[i] for i in moving], drive
+            np.array([forces[i] for i in moving], dtype=float).reshape(-1, 3),
+            perceptions,
+            at[moving],
+            drive,
         )
         for i, w in zip(moving, commands, strict=True):
             wheels[i] = w

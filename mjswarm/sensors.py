@@ -1,4 +1,4 @@
-"""Sensors: MuJoCo ray casts and terrain queries → one frozen Perception per robot per tick.
+"""Sensors: MuJoCo ray casts and terrain queries → the swarm's Perceptions of each tick.
 
 Thesis §3.1 (primary + auxiliary sensors), §5.5 (noisy range S_R = R + N(0, (0.05 R)²) per
 direction, line of sight). Rays are masked to the obstacle group: rays that may hit the hfield
@@ -31,7 +31,7 @@ from mjswarm.ray_tiles import SEGMENT_TILE_SIZE, TILE_SIZE
 from mjswarm.scenario import SensorsConfig
 from mjswarm.sensor_geometry import last_axis_norms, pairs_within, row_norms
 from mjswarm.sensor_noise import NormalStreams
-from mjswarm.types import NO_ROBOTS, Perception, RobotDetections, TargetDetection, TaskKind
+from mjswarm.types import NO_ROBOTS, Perceptions, TargetDetection, TaskKind
 from mjswarm.world.arena import World
 
 SENSOR_HEIGHT = 0.15  # m above the axle midpoint: where rays start
@@ -149,11 +149,15 @@ class Sensors:
         return pts.reshape(-1, 3)
 
     # -- individual sensors, all robots at once -----------------------------------------------
-    def obstacle_points(self, origins: np.ndarray, xmat: np.ndarray) -> list[np.ndarray]:
-        """Obstacle-sensor hit points of every robot, (k_i, 3) m each in world coordinates: one
-        mj_multiRay fan per robot in its chassis plane, from ``origins`` (n, 3) m with chassis
-        rotations ``xmat`` (n, 3, 3). Draws, per robot whose sensor works, the noisy range of
-        every ray (§5.5) and then the noisy distance of every hit."""
+    def obstacle_points(
+        self, origins: np.ndarray, xmat: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Obstacle-sensor hit points of every robot in world coordinates, robot after robot:
+        offsets (n + 1,) (robot ``i``'s are rows ``offsets[i]:offsets[i + 1]``) and the points
+        (P, 3) m, in ray order. One mj_multiRay fan per robot in its chassis plane, from
+        ``origins`` (n, 3) m with chassis rotations ``xmat`` (n, 3, 3). Draws, per robot whose
+        sensor works, the noisy range of every ray (§5.5) and then the noisy distance of every
+        hit."""
         h, n, k = self.health, self.n, len(self.ray_angles)
         vec = np.matmul(self._ray_local, xmat.transpose(0, 2, 1))  # (n, k, 3) world directions
         sigma = self.cfg.noise * h.noise_scale
@@ -171,16 +175,14 @@ class Sensors:
             start, width = h.dead_sector[dead, :1], h.dead_sector[dead, 1:]
             hit[dead] &= np.mod(self.ray_angles - start, 2 * np.pi) >= width
         counts = hit.sum(axis=1)
+        offsets = np.zeros(n + 1, dtype=np.intp)
+        np.cumsum(counts, out=offsets[1:])
         seen = counts.nonzero()[0]
         if seen.size == 0:
-            return [_NOTHING] * n
+            return offsets, _NOTHING
         draws = self.noise.take(seen, counts[seen])
         meas = dist[hit] * (1.0 + sigma.repeat(counts) * draws)
-        pts = origins.repeat(counts, axis=0) + vec[hit] * meas[:, None]
-        ends = counts.cumsum().tolist()
-        return [
-            pts[e - c : e] if c else _NOTHING for e, c in zip(ends, counts.tolist(), strict=True)
-        ]
+        return offsets, origins.repeat(counts, axis=0) + vec[hit] * meas[:, None]
 
     def targets(
         self, origins: np.ndarray, sources: TaskSourceView
@@ -264,12 +266,16 @@ class Sensors:
             )
         return tuple(out)
 
-    def robots(self, origins: np.ndarray) -> list[RobotDetections]:
+    def robots(self, origins: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Robot detector for all robots at ``origins`` (n, 3) m: neighbours within RSDSR
-        (horizontally) with line of sight, ordered by robot id."""
+        (horizontally) with line of sight, robot after robot, each robot's by id: offsets
+        (n + 1,) (robot ``i``'s are entries ``offsets[i]:offsets[i + 1]``), the ids (m,) int,
+        positions (m, 3) m and distances (m,) m of the robots seen."""
+        n = self.n
+        offsets = np.zeros(n + 1, dtype=np.intp)
         pairs = pairs_within(origins[:, :2], self.cfg.rsdsr)
         if len(pairs) == 0:
-            return [NO_ROBOTS] * self.n
+            return offsets, NO_ROBOTS.ids, NO_ROBOTS.positions, NO_ROBOTS.distances
         pairs = pairs[self.rays.segment_clear(origins[pairs[:, 0]], origins[pairs[:, 1]])]
         a, b = pairs[:, 0], pairs[:, 1]
         dist = row_norms(origins[a] - origins[b])
@@ -280,14 +286,10 @@ class Sensors:
         # Robot by robot, neighbours by id: each (seer, seen) is one pair, so the single key
         # seer·n + seen is unique and sorts in the same order as lexsort((seen, seer)), ~7×
         # faster (measured on 7,000 keys).
-        order = np.argsort(seer * self.n + seen)
-        seer, seen, dist = seer[order], seen[order], dist[order]
-        where = origins[seen]
-        ends = np.bincount(seer, minlength=self.n).cumsum().tolist()
-        return [
-            RobotDetections(seen[s:e], where[s:e], dist[s:e]) if e > s else NO_ROBOTS
-            for s, e in zip([0, *ends[:-1]], ends, strict=True)
-        ]
+        order = np.argsort(seer * n + seen)
+        seer, seen = seer[order], seen[order]
+        np.cumsum(np.bincount(seer, minlength=n), out=offsets[1:])
+        return offsets, seen, origins[seen], dist[order]
 
     def steep_points(self, positions: np.ndarray) -> list[np.ndarray]:
         """Per robot at ``positions`` (n, 3) m: terrain points within STEEP_RADIUS whose slope
@@ -298,42 +300,37 @@ class Sensors:
         return [self._steep[np.sort(np.asarray(idx, dtype=int))] for idx in near]
 
     # -- all together -----------------------------------------------------------------------
-    def sense(self, t: float, state: RobotState, sources: TaskSourceView) -> list[Perception]:
-        """One Perception per robot for time ``t`` (s). Call after mj_forward/mj_step."""
+    def sense(self, t: float, state: RobotState, sources: TaskSourceView) -> Perceptions:
+        """Every robot's perception for time ``t`` (s), as columns (and per-robot objects).
+        Call after mj_forward/mj_step."""
         xmat = self.data.xmat[self._body_root].reshape(-1, 3, 3)
         origins = state.position + SENSOR_HEIGHT * xmat[:, :, 2]
         normals = np.asarray(
             self.terrain.normal(state.position[:, 0], state.position[:, 1])
         ).reshape(-1, 3)
-        neighbours = self.robots(origins)
+        robot_offsets, robot_ids, robot_positions, robot_distances = self.robots(origins)
         targets = self.targets(origins, sources)  # each robot's draws: targets, then obstacles
-        obstacles = self.obstacle_points(origins, xmat)
-        steep = self.steep_points(state.position)
-        yaw = state.yaw.tolist()
-        contact = state.chassis_contact.astype(bool).tolist()
-        types = self.primary_types.tolist()
-        comm = self.comm_units.astype(bool).tolist()
-        tipped = self.health.tipped.tolist()
-        lock_ok = self.health.target_lock_ok.tolist()
-        return [
-            Perception(
-                robot_id=i,
-                time=t,
-                position=state.position[i],
-                yaw=yaw[i],
-                heading=state.heading[i],
-                velocity=state.velocity[i],
-                terrain_normal=normals[i],
-                primary_type=types[i],
-                has_comm_unit=comm[i],
-                targets=targets[i],
-                robots=neighbours[i],
-                obstacle_points=obstacles[i],
-                steep_points=steep[i],
-                wheel_speeds=state.wheel_speeds[i],
-                chassis_contact=contact[i],
-                tipped=tipped[i],
-                target_lock_ok=lock_ok[i],
-            )
-            for i in range(self.n)
-        ]
+        obstacle_offsets, obstacle_points = self.obstacle_points(origins, xmat)
+        return Perceptions(
+            time=t,
+            robot_id=np.arange(self.n),
+            position=state.position,
+            yaw=state.yaw,
+            heading=state.heading,
+            velocity=state.velocity,
+            terrain_normal=normals,
+            wheel_speeds=state.wheel_speeds,
+            primary_type=self.primary_types,
+            has_comm_unit=self.comm_units.astype(bool),
+            chassis_contact=state.chassis_contact.astype(bool),
+            tipped=self.health.tipped.copy(),
+            target_lock_ok=self.health.target_lock_ok.copy(),
+            targets=targets,
+            steep_points=self.steep_points(state.position),
+            obstacle_offsets=obstacle_offsets,
+            obstacle_points=obstacle_points,
+            robot_offsets=robot_offsets,
+            robot_ids=robot_ids,
+            robot_positions=robot_positions,
+            robot_distances=robot_distances,
+        )

@@ -22,7 +22,14 @@ from controllers.coverage import CoverageMeter
 from controllers.lowlevel import DiffDriveParams
 from controllers.maps import coverage_grid
 from mjswarm.scenario import default_scenario
-from mjswarm.types import Perception, PlannerOutput, RobotDetections, TargetDetection, TaskKind
+from mjswarm.types import (
+    Perception,
+    Perceptions,
+    PlannerOutput,
+    RobotDetections,
+    TargetDetection,
+    TaskKind,
+)
 
 UP = np.array([0.0, 0.0, 1.0])
 Box = tuple[float, float, float, float]
@@ -336,7 +343,9 @@ def test_a_suppressed_behavior_gets_no_input_and_answers_nothing():
     assert not own.triggered  # open ground
     (quiet,) = brain.respond(planned, p, [False, True, False, False, False, False, False])
     assert quiet is QUIET
-    target = perceived(perception_groups([brain]), [p], [planned])["target_reaching"]
+    one = Perceptions.of([p])  # a batch of one
+    target = perceived(perception_groups([brain]), one, one.rows(None), [planned])
+    target = target["target_reaching"]
     assert target[0].triggered and target[0].info["distance"] == pytest.approx(5.0)
     quiet = np.zeros((6, 1), dtype=bool)
     quiet[3] = True  # the pass blanks a suppressed behavior's row

@@ -27,7 +27,7 @@ from controllers.maps import (
     obstacle_grid,
 )
 from mjswarm.scenario import BehaviorsConfig, MapsConfig
-from mjswarm.types import Perception
+from mjswarm.types import Perception, Perceptions
 
 
 def test_map_cells_are_two_rho_times_the_sensor_range():
@@ -162,7 +162,7 @@ def test_one_robot_alone_keeps_the_maps_it_keeps_in_a_swarm():
             )
             for _ in range(3)
         ]
-        swarm.update(ps, np.arange(3))
+        swarm.update(Perceptions.of(ps), np.arange(3), np.arange(3))
         alone.row(0).update(ps[1])
     for name in MAP_NAMES:
         mine, lone = swarm.row(1).all()[name], alone.row(0).all()[name]

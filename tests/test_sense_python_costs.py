@@ -8,6 +8,7 @@ import pytest
 
 from mjswarm.scenario import default_scenario
 from mjswarm.sim import Simulation
+from mjswarm.types import RobotDetections
 from tests.helpers import ConstantWheels
 
 
@@ -32,7 +33,11 @@ def test_robot_detector_reports_each_neighbour_once_in_id_order(crowd, spread):
             origins[rng.integers(0, n, n // 4)] = origins[0]  # coincident robots
         ok = rng.random(n) > (0.3 if trial % 3 else 0.0)
         sensors.health.robot_ok = ok
-        readings = sensors.robots(origins)
+        offsets, seen, where, far = sensors.robots(origins)
+        readings = [
+            RobotDetections(seen[s:e], where[s:e], far[s:e])
+            for s, e in zip(offsets[:-1].tolist(), offsets[1:].tolist(), strict=True)
+        ]
         for i, r in enumerate(readings):
             ids = r.ids.tolist()
             assert ids == sorted(set(ids)) and i not in ids  # once each, by id, not itself

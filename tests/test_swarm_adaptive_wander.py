@@ -20,7 +20,7 @@ from controllers.maps import RobotMaps, SwarmMaps
 from mjswarm.bench import bench_scenario
 from mjswarm.scenario import BehaviorsConfig, MapsConfig
 from mjswarm.sim import Simulation
-from mjswarm.types import Perception
+from mjswarm.types import Perception, Perceptions
 
 SIZE, PSR, ODSR = 100.0, 10.0, 5.0  # coverage cells 16 m (7 × 7), obstacle cells 8 m
 TO_COV = 100.0  # s
@@ -124,19 +124,21 @@ def test_each_row_is_what_its_robot_gets_alone_bit_for_bit():
         t = 0.1 * k
         yaw = rng.uniform(-np.pi, np.pi, n)
         xy = np.clip(xy + rng.normal(0.0, 0.6, (n, 2)), 0.0, SIZE)
-        ps = [perception(t, xy[i], (np.cos(yaw[i]), np.sin(yaw[i]))) for i in range(n)]
-        shared.update(ps, np.arange(n))
+        ps = Perceptions.of(
+            [perception(t, xy[i], (np.cos(yaw[i]), np.sin(yaw[i]))) for i in range(n)]
+        )
+        shared.update(ps, np.arange(n), np.arange(n))
         for i in range(n):
-            alone_maps[i].update([ps[i]], np.array([0]))
+            alone_maps[i].row(0).update(ps[i])
         on = np.flatnonzero(rng.random(n) < 0.8)  # the rows not suppressed this tick
         fresh = on[rng.random(len(on)) < 0.02]  # and those reset first
         speeds = rng.uniform(0.3, 2.0, n)
         together.reset(fresh)
-        outs = together.respond(on, [ps[i] for i in on], speeds[on].tolist())
+        outs = together.respond(on, ps, speeds[on].tolist(), on)  # rows on of the batch
         for i, out in zip(on.tolist(), outs, strict=True):
             if i in fresh:
                 alone[i].reset(np.array([0]))
-            (one,) = alone[i].respond(np.array([0]), [ps[i]], [float(speeds[i])])
+            (one,) = alone[i].respond(np.array([0]), Perceptions.of([ps[i]]), [float(speeds[i])])
             assert out.force.tobytes() == one.force.tobytes()
             assert out.triggered == one.triggered and out.info == one.info
             held += out.triggered

@@ -19,7 +19,7 @@ from controllers.fields import table1
 from controllers.lowlevel import DiffDriveParams, command_from_force, commands_from_forces
 from mjswarm.bench import bench_scenario
 from mjswarm.sim import Simulation
-from mjswarm.types import Perception, RobotDetections
+from mjswarm.types import Perception, Perceptions, RobotDetections
 
 T1 = table1(psr=10.0, odsr=10.0, rsdsr=10.0, cr=50.0)
 
@@ -64,10 +64,10 @@ def perception(rng: np.random.Generator, robot_id: int) -> Perception:
     )
 
 
-def perceptions(seed: int, n: int) -> list[Perception]:
-    """``n`` robots' perceptions (:func:`perception`) drawn from ``seed``."""
+def perceptions(seed: int, n: int) -> Perceptions:
+    """``n`` robots' perceptions (:func:`perception`) drawn from ``seed``, as a batch."""
     rng = np.random.default_rng(seed)
-    return [perception(rng, i) for i in range(n)]
+    return Perceptions.of([perception(rng, i) for i in range(n)])
 
 
 BEHAVIORS = {
@@ -87,8 +87,10 @@ def test_a_robots_answer_does_not_depend_on_the_others_in_the_pass(name):
     ps = perceptions(12, 120)
     everyone = behavior.respond_all(ps)
     some = list(range(3, 120, 7))
-    for members in (some, *([i] for i in some[:5])):  # a pass of many, passes of one
-        for i, got in zip(members, behavior.respond_all([ps[i] for i in members]), strict=True):
+    passes = [(some, behavior.respond_all(ps, np.array(some)))]  # some rows of the batch
+    passes += [([i], behavior.respond_all(Perceptions.of([ps[i]]))) for i in some[:5]]  # alone
+    for members, answers in passes:
+        for i, got in zip(members, answers, strict=True):
             assert got.force.tobytes() == everyone[i].force.tobytes()
             assert got.triggered == everyone[i].triggered and got.info == everyone[i].info
     tangential = sum(out.info.get("tangential", 0.0) > 0.0 for out in everyone)
@@ -98,7 +100,7 @@ def test_a_robots_answer_does_not_depend_on_the_others_in_the_pass(name):
 def test_a_precomputed_answer_is_what_the_behavior_responds():
     behavior = BEHAVIORS["robot_separation"]
     p = perception(np.random.default_rng(14), 0)
-    answer = behavior.respond_all([p])[0]
+    answer = behavior.respond_all(Perceptions.of([p]))[0]
     assert behavior.respond(Stimulus(p, precomputed={behavior.name: answer})) is answer
 
 
@@ -116,7 +118,7 @@ def test_a_passes_columns_are_its_robots_answers(name):
     assert np.isinf(nearest).any() and np.isfinite(nearest).any()  # some see nothing
     # rows answered apart and merged back are the rows answered together
     odd, even = np.arange(1, 60, 2), np.arange(0, 60, 2)
-    parts = [(r, behavior.respond_all([ps[i] for i in r.tolist()])) for r in (odd, even)]
+    parts = [(r, behavior.respond_all(ps, r)) for r in (odd, even)]
     merged = Answers.merged(parts, 60)
     assert merged.force.tobytes() == answers.force.tobytes()
     assert [o.info for o in merged] == [o.info for o in answers]
@@ -308,7 +310,7 @@ def test_goal_attractions_of_a_pass_pull_each_robot_to_its_own_goal():
     ]
     together = tr.respond_goals(ps, goals)
     for j, (p, goal) in enumerate(zip(ps, goals, strict=True)):
-        (alone,) = tr.respond_goals([p], [goal])  # a pass of one
+        (alone,) = tr.respond_goals(Perceptions.of([p]), [goal])  # a pass of one
         assert alone.force.tobytes() == together.force[j].tobytes()
         if goal is None:  # no goal: no answer
             assert not together[j].triggered and not together[j].info

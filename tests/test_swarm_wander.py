@@ -14,7 +14,7 @@ from controllers.behaviors.heuristic_wander import SwarmHeuristicWander, tangent
 from controllers.fields import FieldParams
 from mjswarm.bench import bench_scenario
 from mjswarm.sim import Simulation
-from mjswarm.types import Perception
+from mjswarm.types import Perception, Perceptions
 
 DT = 0.1  # s
 THETA_MAX, THETA_RES, DWELL = math.radians(60), math.radians(10), 4.0
@@ -31,7 +31,7 @@ def perception(t: float, heading: np.ndarray, normal: np.ndarray) -> Perception:
 
 def respond_all(s: SwarmHeuristicWander, t: float, headings, normals):
     ps = [perception(t, h, n) for h, n in zip(headings, normals, strict=True)]
-    return s.respond(np.arange(len(ps)), ps)
+    return s.respond(np.arange(len(ps)), Perceptions.of(ps))
 
 
 def test_each_robot_holds_its_direction_for_the_dwell_and_pulls_on_its_tangent_plane():
@@ -69,13 +69,13 @@ def test_each_row_is_what_its_robot_gets_alone_bit_for_bit():
         normals = np.column_stack([np.zeros(n), np.sin(tilt), np.cos(tilt)])
         yaw = rng.uniform(-np.pi, np.pi, n)
         headings = np.column_stack([np.cos(yaw), np.sin(yaw), np.zeros(n)])
-        ps = [perception(t, headings[i], normals[i]) for i in range(n)]
+        ps = Perceptions.of([perception(t, headings[i], normals[i]) for i in range(n)])
         together.reset(fresh)
-        outs = together.respond(on, [ps[i] for i in on])
+        outs = together.respond(on, ps, on)  # rows on of the batch
         for i, out in zip(on.tolist(), outs, strict=True):
             if i in fresh:
                 alone[i].reset(np.array([0]))
-            (one,) = alone[i].respond(np.array([0]), [ps[i]])
+            (one,) = alone[i].respond(np.array([0]), Perceptions.of([ps[i]]))
             assert out.force.tobytes() == one.force.tobytes()
             assert out.info == one.info and out.triggered == one.triggered
             if tilt[i] > 0:

@@ -32,7 +32,7 @@ from controllers.behaviors.wander_point import next_wander_point
 from controllers.fields import FieldParams
 from controllers.maps import RobotMaps
 from controllers.swarm_rows import SwarmRow, row_generators
-from mjswarm.types import Perception
+from mjswarm.types import Perceptions
 
 if TYPE_CHECKING:
     from mjswarm.scenario_behaviors import BehaviorsConfig
@@ -84,10 +84,15 @@ class SwarmAdaptiveWander:
         self.searched[rows] = False
 
     def respond(
-        self, rows: np.ndarray, perceptions: Sequence[Perception], mean_speeds: Sequence[float]
+        self,
+        rows: np.ndarray,
+        perceptions: Perceptions,
+        mean_speeds: Sequence[float],
+        at: np.ndarray | None = None,
     ) -> Answers:
-        """The responses of robots ``rows`` (k,) to their ``perceptions`` (k, all at one time)
-        with their mean speeds E{v_r} ``mean_speeds`` (k,) m/s, in order: a held point is
+        """The responses of robots ``rows`` (k,) to their perceptions, robots ``at`` (k,) of
+        ``perceptions`` (None: every robot), with their mean speeds E{v_r} ``mean_speeds``
+        (k,) m/s, in order: a held point is
         dropped once its t_est is over or the robot is within ``arrive`` m of it; a robot
         without one searches (when its retry time has come); a robot with one is pulled
         towards it (``info``: the last search's ``free`` and ``candidates``, ``distance`` m
@@ -96,8 +101,9 @@ class SwarmAdaptiveWander:
         k = len(rows)
         if k == 0:
             return Answers.quiet(0)
-        t = perceptions[0].time
-        xy = np.array([p.position for p in perceptions], dtype=float).reshape(k, 3)[:, :2]
+        at = perceptions.rows(at)
+        t = perceptions.time
+        xy = perceptions.position[at, :2]
         point = self.point[rows]
         dist = _lengths(point - xy)
         holding = self.holding[rows]
@@ -109,7 +115,7 @@ class SwarmAdaptiveWander:
             found, info = next_wander_point(
                 self.maps[r],
                 xy[j],
-                perceptions[j].heading[:2],
+                perceptions.heading[at.item(j), :2],
                 self.rngs[r],
                 self.cfg,
                 self.angle,
@@ -197,4 +203,6 @@ class AdaptiveWanderRow(SwarmRow, Behavior):
 
     def respond(self, stimulus: Stimulus) -> BehaviorOutput:
         r = np.array([self.robot])
-        return self.swarm.respond(r, [stimulus.perception], [stimulus.mean_speed])[0]
+        return self.swarm.respond(r, Perceptions.of([stimulus.perception]), [stimulus.mean_speed])[
+            0
+        ]

@@ -19,7 +19,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from mjswarm.types import Perception
+from mjswarm.types import Perception, Perceptions
 
 ZERO3 = np.zeros(3)
 ZERO3.flags.writeable = False
@@ -223,10 +223,13 @@ class PerceptionBehavior(Behavior):
         """What the responses depend on besides the perception (its parameters)."""
         raise NotImplementedError
 
-    def respond_all(self, perceptions: Sequence[Perception]) -> Answers:
-        """The response to each of ``perceptions`` (one per robot), in order."""
+    def respond_all(self, perceptions: Perceptions, at: np.ndarray | None = None) -> Answers:
+        """The response of each robot ``at`` (k,) of ``perceptions`` (None: every robot), in
+        order."""
         raise NotImplementedError
 
     def respond(self, stimulus: Stimulus) -> BehaviorOutput:
         out = stimulus.precomputed.get(self.name)
-        return out if out is not None else self.respond_all([stimulus.perception])[0]
+        if out is not None:
+            return out
+        return self.respond_all(Perceptions.of([stimulus.perception]))[0]

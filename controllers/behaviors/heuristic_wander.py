@@ -27,7 +27,7 @@ import numpy as np
 from controllers.behaviors.base import ZERO3, Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, vector_length
 from controllers.swarm_rows import SwarmRow, row_generators
-from mjswarm.types import Perception
+from mjswarm.types import Perceptions
 
 X_AXIS = np.array([1.0, 0.0, 0.0])
 
@@ -118,19 +118,24 @@ class SwarmHeuristicWander:
         self.since[rows] = -math.inf
         self._projected[rows] = False
 
-    def respond(self, rows: np.ndarray, perceptions: Sequence[Perception]) -> list[BehaviorOutput]:
-        """The responses of robots ``rows`` (k,) to their ``perceptions`` (k, all at one time),
-        in order: a new direction where none is held or the dwell is over, then the pull
-        along it on the terrain's tangent plane (``info["age"]`` s since it was drawn)."""
+    def respond(
+        self, rows: np.ndarray, perceptions: Perceptions, at: np.ndarray | None = None
+    ) -> list[BehaviorOutput]:
+        """The responses of robots ``rows`` (k,) to their perceptions, robots ``at`` (k,) of
+        ``perceptions`` (None: every robot), in order: a new direction where none is held or
+        the dwell is over, then the pull along it on the terrain's tangent plane
+        (``info["age"]`` s since it was drawn)."""
         rows = np.asarray(rows, dtype=np.int64)
         if len(rows) == 0:
             return []
-        t = perceptions[0].time
+        at = perceptions.rows(at)
+        t = perceptions.time
+        normals = perceptions.terrain_normal[at]
         due = ~self.drawn[rows] | (t - self.since[rows] >= self.dwell)
         for j in due.nonzero()[0].tolist():
-            r, p = rows.item(j), perceptions[j]
-            n = p.terrain_normal
-            d = tangent_unit(p.heading, n)
+            r = rows.item(j)
+            n = normals[j]
+            d = tangent_unit(perceptions.heading[at.item(j)], n)
             if d is None:
                 d = tangent_unit(X_AXIS, n)
             angle = quantised_angle(self.rngs[r], self.theta_max, self.theta_res)
@@ -139,7 +144,6 @@ class SwarmHeuristicWander:
         self.since[drawn] = t
         self.drawn[drawn] = True
         self._projected[drawn] = False
-        normals = np.array([p.terrain_normal for p in perceptions], dtype=float).reshape(-1, 3)
         same = (normals.view(np.uint64) == self._normal[rows].view(np.uint64)).all(axis=1)
         stale = ~(self._projected[rows] & same)  # the normal compared bit for bit
         if np.count_nonzero(stale):
@@ -192,4 +196,4 @@ class HeuristicWanderRow(SwarmRow, Behavior):
         self.swarm.reset(np.array([self.robot]))
 
     def respond(self, stimulus: Stimulus) -> BehaviorOutput:
-        return self.swarm.respond(np.array([self.robot]), [stimulus.perception])[0]
+        return self.swarm.respond(np.array([self.robot]), Perceptions.of([stimulus.perception]))[0]

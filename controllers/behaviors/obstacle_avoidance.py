@@ -38,7 +38,7 @@ from controllers.fields import (
     point_distances,
     row_starts,
 )
-from mjswarm.types import Perception
+from mjswarm.types import Perceptions
 
 
 def padded(point_sets: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -270,21 +270,22 @@ class ObstacleAvoidance(PerceptionBehavior):
     def batch_key(self) -> Hashable:
         return (type(self), self.repulsive, self.tangential, self.n_points, self.gap, self.rays)
 
-    def respond_all(self, perceptions: Sequence[Perception]) -> Answers:
+    def respond_all(self, perceptions: Perceptions, at: np.ndarray | None = None) -> Answers:
         """Every robot's response in one pass (columns): the repulsive fields of all robots'
         particles, then the tangential fit (steps 1-6) of every robot that feels the
         tangential field. ``info`` gives the ``nearest`` particle's distance (m), the number
         of ``particles`` and the length of the ``tangential`` force (absent: nothing seen)."""
-        seeing = [i for i, p in enumerate(perceptions) if len(p.obstacle_points)]
-        if not seeing:
-            return Answers.quiet(len(perceptions))
-        sets = [perceptions[i].obstacle_points for i in seeing]
-        counts = [len(s) for s in sets]
-        starts = row_starts(counts)
-        counts_a, starts_a = np.array(counts), np.array(starts)
-        own = np.array([perceptions[i].position for i in seeing], dtype=float)
+        at = perceptions.rows(at)
+        k = len(at)
+        counts_a, points = perceptions.obstacles(at)
+        seeing = counts_a.nonzero()[0]
+        if not len(seeing):
+            return Answers.quiet(k)
+        counts_a = counts_a[seeing]
+        starts = row_starts(counts_a.tolist())
+        starts_a = np.array(starts)
+        own = perceptions.position[at[seeing]]
         owner = np.arange(len(seeing)).repeat(counts_a)
-        points = np.concatenate(sets)
         diff = own[owner] - points  # away from each particle
         dist = point_distances(diff)
         points_xy = points[:, :2]
@@ -308,12 +309,10 @@ class ObstacleAvoidance(PerceptionBehavior):
             fit = np.zeros(chosen.shape + (2,))
             fit[chosen] = near[keep]
             tangent = padded_tangents(fit, chosen, own[turn, :2])
-            heading = np.array([perceptions[seeing[k]].heading for k in turn.tolist()], dtype=float)
+            heading = perceptions.heading[at[seeing[turn]]]
             f_tan = mag_tan[turn, None] * tangential_directions(tangent, heading)
             force[turn] += f_tan
             tangential[turn] = point_distances(f_tan)
         info = {"nearest": nearest, "particles": counts_a.astype(float), "tangential": tangential}
         answers = Answers(force, felt | turning, info)
-        if len(seeing) == len(perceptions):
-            return answers
-        return answers.placed(np.array(seeing), len(perceptions))
+        return answers if len(seeing) == k else answers.placed(seeing, k)

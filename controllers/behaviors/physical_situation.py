@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.swarm_rows import SwarmRow, grow_rings, ring_capacity, row_generators
-from mjswarm.types import Perception
+from mjswarm.types import Perception, Perceptions
 
 NOT_STUCK, LOCAL_MINIMUM, PHYSICAL_STUCK, GOAL_MINIMUM = 0, 1, 2, 3
 _HYPOT_MARGIN = 1e-12  # m: a distance this near the threshold is recomputed with math.hypot
@@ -116,24 +116,25 @@ class SwarmSituation:
 
     def update_from(
         self,
-        perceptions: Sequence[Perception],
+        perceptions: Perceptions,
+        at: np.ndarray,
         exempt: Sequence[bool],
         goals: Sequence[np.ndarray | None],
         rows: np.ndarray,
     ) -> None:
-        """:meth:`update` from the robots' ``perceptions`` (all at one time); ``goals[i]`` (3,)
-        m or None."""
-        k = len(perceptions)
+        """:meth:`update` of robots ``rows`` (k,) from their perceptions, robots ``at`` (k,)
+        of ``perceptions``; ``goals[i]`` (3,) m or None."""
+        k = len(at)
         goal = np.empty((k, 2))
         goal.fill(np.nan)
         for i, g in enumerate(goals):
             if g is not None:
                 goal[i] = g[:2]
         self.update(
-            perceptions[0].time if k else 0.0,
+            perceptions.time,
             rows,
-            np.array([p.position for p in perceptions], dtype=float).reshape(k, 3)[:, :2],
-            np.array([p.wheel_speeds for p in perceptions], dtype=float).reshape(k, 2),
+            perceptions.position[at, :2],
+            perceptions.wheel_speeds[at],
             np.asarray(exempt, dtype=bool).reshape(k),
             goal,
         )
@@ -300,5 +301,9 @@ class SituationRow(SwarmRow):
     ) -> Situation:
         """:meth:`SwarmSituation.update` of this robot alone (a pass of one); its verdict.
         ``goal`` (3,) m or None."""
-        self.swarm.update_from((perception,), (exempt,), (goal,), np.array([self.robot]))
+        one = np.array([self.robot])
+        self.swarm.update_from(Perceptions.of([perception]), _ONE, (exempt,), (goal,), one)
         return self.verdict()
+
+
+_ONE = np.zeros(1, dtype=np.intp)  # the robot of a batch of one

@@ -7,7 +7,7 @@ is repulsive, "from the detected robot to the one that detected", which is what 
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Sequence
+from collections.abc import Hashable
 
 import numpy as np
 
@@ -18,7 +18,7 @@ from controllers.fields import (
     row_starts,
     summed_forces,
 )
-from mjswarm.types import Perception
+from mjswarm.types import Perceptions
 
 
 class RobotSeparation(PerceptionBehavior):
@@ -34,17 +34,19 @@ class RobotSeparation(PerceptionBehavior):
     def batch_key(self) -> Hashable:
         return (type(self), self.params, self.rsdsr)
 
-    def respond_all(self, perceptions: Sequence[Perception]) -> Answers:
+    def respond_all(self, perceptions: Perceptions, at: np.ndarray | None = None) -> Answers:
         """Every robot's repulsion in one pass over all their detections (columns); ``info``
         gives the ``nearest`` distance (m) and the ``count`` of robots within RSDSR (absent,
         and no force, where there are none)."""
-        k = len(perceptions)
-        seeing = [i for i, p in enumerate(perceptions) if len(p.robots)]
-        if not seeing:
+        at = perceptions.rows(at)
+        k = len(at)
+        counts_a, seen = perceptions.detected(at)
+        seeing_a = counts_a.nonzero()[0]
+        if not len(seeing_a):
             return Answers.quiet(k)
-        counts = [len(perceptions[i].robots) for i in seeing]
-        own = np.array([perceptions[i].position for i in seeing], dtype=float)
-        seen = np.concatenate([perceptions[i].robots.positions for i in seeing])
+        seeing = seeing_a.tolist()
+        counts = counts_a[seeing_a].tolist()
+        own = perceptions.position[at[seeing_a]]
         diff = np.repeat(own, counts, axis=0) - seen  # away from each detected robot
         dist = point_distances(diff)
         near = dist <= self.rsdsr  # the detector usually reaches just RSDSR

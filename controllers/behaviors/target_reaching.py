@@ -8,7 +8,7 @@ import numpy as np
 
 from controllers.behaviors.base import Answers, Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, force_magnitude, point_distances
-from mjswarm.types import Perception, TargetDetection
+from mjswarm.types import Perceptions, TargetDetection
 
 
 def nearest_target(
@@ -53,21 +53,25 @@ class GoalBehavior(Behavior):
         return (type(self), self.params)
 
     def respond_goals(
-        self, perceptions: Sequence[Perception], goals: Sequence[np.ndarray | None]
+        self,
+        perceptions: Perceptions,
+        goals: Sequence[np.ndarray | None],
+        at: np.ndarray | None = None,
     ) -> Answers:
-        """The responses of k robots to their ``perceptions`` and ``goals`` ((3,) m, None:
-        no goal, no answer), in order."""
+        """The responses of k robots, ``at`` (k,) of ``perceptions`` (None: every robot), to
+        their ``goals`` (k: (3,) m, None: no goal, no answer), in order."""
         k = len(goals)
         have = [j for j, g in enumerate(goals) if g is not None]
         if not have:
             return Answers.quiet(k)
-        at = np.array([perceptions[j].position for j in have], dtype=float).reshape(-1, 3)
+        where = perceptions.rows(at)[have]
         to = np.array([goals[j] for j in have], dtype=float).reshape(-1, 3)
-        answers = attractions(at, to, self.params)
+        answers = attractions(perceptions.position[where], to, self.params)
         return answers if len(have) == k else answers.placed(np.array(have), k)
 
     def respond(self, stimulus: Stimulus) -> BehaviorOutput:
-        return self.respond_goals([stimulus.perception], [getattr(stimulus, self.goal_of)])[0]
+        goal = getattr(stimulus, self.goal_of)
+        return self.respond_goals(Perceptions.of([stimulus.perception]), [goal])[0]
 
 
 class TargetReaching(GoalBehavior):

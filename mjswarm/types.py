@@ -251,51 +251,48 @@ class Perceptions(Sequence):
 
     def _build(self) -> list[Perception]:
         """The per-robot objects: views of the columns' rows (read-only by convention)."""
+        ro = self.robot_offsets.tolist()
+        rid, rpos, rdist = self.robot_ids, self.robot_positions, self.robot_distances
+        detected = [
+            NO_ROBOTS
+            if s == e
+            else _made(
+                RobotDetections,
+                {"ids": rid[s:e], "positions": rpos[s:e], "distances": rdist[s:e]},
+            )
+            for s, e in zip(ro[:-1], ro[1:], strict=True)
+        ]
+        pts, po = self.obstacle_points, self.obstacle_offsets.tolist()
         ids, yaw, types = self.robot_id.tolist(), self.yaw.tolist(), self.primary_type.tolist()
         comm, contact = self.has_comm_unit.tolist(), self.chassis_contact.tolist()
         tipped, lock_ok = self.tipped.tolist(), self.target_lock_ok.tolist()
-        pos, heading, vel = self.position, self.heading, self.velocity
-        normal, wheels, targets, steep = (
+        rows = zip(
+            self.position,
+            self.heading,
+            self.velocity,
             self.terrain_normal,
             self.wheel_speeds,
-            self.targets,
-            self.steep_points,
+            strict=True,
         )
-        pts, po = self.obstacle_points, self.obstacle_offsets.tolist()
-        rid, rpos, rdist, ro = (
-            self.robot_ids,
-            self.robot_positions,
-            self.robot_distances,
-            self.robot_offsets.tolist(),
-        )
-        t = self.time
+        t, targets, steep = self.time, self.targets, self.steep_points
         out = []
-        for i in range(len(ids)):
-            s, e = ro[i], ro[i + 1]
-            robots = (
-                _made(
-                    RobotDetections,
-                    {"ids": rid[s:e], "positions": rpos[s:e], "distances": rdist[s:e]},
-                )
-                if e > s
-                else NO_ROBOTS
-            )
+        for i, (pos, heading, velocity, normal, wheels) in enumerate(rows):
             s, e = po[i], po[i + 1]
             fields = {
                 "robot_id": ids[i],
                 "time": t,
-                "position": pos[i],
+                "position": pos,
                 "yaw": yaw[i],
-                "heading": heading[i],
-                "velocity": vel[i],
-                "terrain_normal": normal[i],
+                "heading": heading,
+                "velocity": velocity,
+                "terrain_normal": normal,
                 "primary_type": types[i],
                 "has_comm_unit": comm[i],
                 "targets": targets[i],
-                "robots": robots,
-                "obstacle_points": pts[s:e] if e > s else _EMPTY3,
+                "robots": detected[i],
+                "obstacle_points": pts[s:e] if s != e else _EMPTY3,
                 "steep_points": steep[i],
-                "wheel_speeds": wheels[i],
+                "wheel_speeds": wheels,
                 "chassis_contact": contact[i],
                 "tipped": tipped[i],
                 "target_lock_ok": lock_ok[i],
@@ -307,7 +304,8 @@ class Perceptions(Sequence):
         return len(self.robot_id)
 
     def __getitem__(self, i):  # type: ignore[override]
-        return self._objects()[i]
+        built = self._built
+        return (self._objects() if built is None else built)[i]
 
     def __iter__(self) -> Iterator[Perception]:
         return iter(self._objects())

@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from mjswarm.dynamics import RobotState
     from mjswarm.sim import Simulation
     from mjswarm.types import ControlOutput, Perception
@@ -33,7 +35,7 @@ class TickRecord:
     tick: int
     time: float
     state: RobotState
-    perceptions: list[Perception]
+    perceptions: Sequence[Perception]  # the sensors' Perceptions batch
     outputs: list[ControlOutput]
 
 

@@ -44,7 +44,7 @@ from mjswarm.sensors import SENSOR_HEIGHT, Sensors, TaskSourceView
 from mjswarm.task_sources import TASK_HEIGHT, free_at, free_point, leaf_count, task_source_view
 from mjswarm.tasks import TaskManager
 from mjswarm.tipping import TipWatch
-from mjswarm.types import ControlOutput, Perception
+from mjswarm.types import ControlOutput, Perception, Perceptions
 from mjswarm.world.arena import MARKER_HIDDEN_Z, World, build_world
 from mjswarm.world.terrain import Terrain
 
@@ -188,10 +188,10 @@ class Simulation:
         templates (distance 0)."""
         return task_source_view(self.tasks.sources())
 
-    def detect(self, state: RobotState) -> list[Perception]:
+    def detect(self, state: RobotState) -> Perceptions:
         return self.sensors.sense(self.time, state, self.task_sources())
 
-    def decide(self, perceptions: list[Perception]) -> list[ControlOutput]:
+    def decide(self, perceptions: Sequence[Perception]) -> list[ControlOutput]:
         return self.team.step(perceptions, self.inboxes)
 
     def deliver(self, outputs: list[ControlOutput], state: RobotState) -> None:

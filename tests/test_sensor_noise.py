@@ -57,11 +57,17 @@ def _facing_the_box(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
     return origins, np.repeat(np.eye(3)[None], sim.n, axis=0)
 
 
+def _points(sensors, origins: np.ndarray, xmat: np.ndarray) -> list[np.ndarray]:
+    """Each robot's obstacle points (k_i, 3) m (its rows of the sensor's flat points)."""
+    offsets, points = sensors.obstacle_points(origins, xmat)
+    return [points[s:e] for s, e in zip(offsets[:-1], offsets[1:], strict=True)]
+
+
 def test_a_wall_two_metres_ahead_gives_points_two_metres_ahead(boxed):
     s = boxed.sensors
     s.health.noise_scale[:] = 0.0
     origins, xmat = _facing_the_box(boxed)
-    points = s.obstacle_points(origins, xmat)
+    points = _points(s, origins, xmat)
     ahead = points[0][np.argmin(np.abs(points[0][:, 1] - 80.0))]
     np.testing.assert_allclose(ahead, [79.0, 80.0, 0.5], atol=1e-9)
     assert np.allclose(points[0][:, 0], 79.0) and len(points[1]) == 0
@@ -73,7 +79,7 @@ def test_noisy_hits_use_the_robots_values_after_its_ray_ranges(boxed):
     s = boxed.sensors
     seed_state = s.noise.rngs[0].bit_generator.state
     origins, xmat = _facing_the_box(boxed)
-    points = s.obstacle_points(origins, xmat)[0]
+    points = _points(s, origins, xmat)[0]
     twin = np.random.default_rng()
     twin.bit_generator.state = seed_state
     k = len(s.ray_angles)
@@ -92,6 +98,6 @@ def test_a_blinded_sector_and_a_dead_sensor_see_nothing_and_draw_nothing(boxed):
     origins, xmat = _facing_the_box(boxed)
     s.health.dead_sector[0] = (-math.pi / 2, math.pi)  # the half ahead
     s.health.obstacle_ok[1] = False
-    points = s.obstacle_points(origins, xmat)
+    points = _points(s, origins, xmat)
     assert len(points[0]) == 0 and len(points[1]) == 0
     assert s.noise.drawn.tolist() == [len(s.ray_angles), 0]

@@ -104,9 +104,9 @@ def test_tiled_obstacle_scan_equals_full_model_scan_for_random_poses(field_sim, 
     for _ in range(25):
         origins, rot = _random_poses(rng, sim.n, size, tile, sim.world.terrain)
         a, b = tiled.obstacle_points(origins, rot), plain.obstacle_points(origins, rot)
-        for pa, pb in zip(a, b, strict=True):
+        for pa, pb in zip(a, b, strict=True):  # offsets (n + 1,), then the points (P, 3)
             assert pa.shape == pb.shape and np.array_equal(pa, pb)
-            hits += len(pb)
+        hits += len(b[1])
     assert hits > 2000  # the poses really see obstacles and walls
     assert np.array_equal(tiled.noise.drawn, plain.noise.drawn)
     assert tiled.rays.tiles.fallbacks == 0

@@ -324,20 +324,13 @@ class SwarmCoordination:
         self.heuristic_was_on[rows] = on
         return np.where(on, fresh.astype(np.int8), np.int8(-1))
 
-    def end(
-        self, heuristic: Sequence[BehaviorOutput | None], noise: np.ndarray | None = None
-    ) -> Coordination:
-        """Finish the tick :meth:`begin` started with heuristic wander's responses (one per
-        robot, None where it did not run); ``noise`` (k, 3) is added to the final forces."""
+    def end(self, heuristic: Answers, noise: np.ndarray | None = None) -> Coordination:
+        """Finish the tick :meth:`begin` started with heuristic wander's answers (k rows,
+        nothing where it did not run); ``noise`` (k, 3) is added to the final forces."""
         p = self._pending
         self._pending = None
         k = len(heuristic)
-        hw_force = np.zeros((k, 3))
-        hw_on = np.zeros(k, dtype=bool)
-        for j, out in enumerate(heuristic):
-            if out is not None:
-                hw_force[j] = out.force
-                hw_on[j] = out.triggered
+        hw_force, hw_on = heuristic.force, heuristic.triggered
         gated = np.empty((7, k, 3))
         if p.gated is None:
             gated[:H] = np.where(p.passes[:, :, None], p.raw.force, 0.0)

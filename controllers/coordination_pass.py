@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.behaviors.adaptive_wander import SwarmAdaptiveWander
-from controllers.behaviors.base import Answers, BehaviorOutput
+from controllers.behaviors.base import Answers
 from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
 from controllers.behaviors.physical_situation import SwarmSituation
 from controllers.coordination import (
@@ -238,7 +238,8 @@ def coordinate(
     raw = raw_responses([columns[name] for name in SENSED], suppress[:, : len(SENSED)].T)
     goals = [(p.target_goal, p.comm_goal) for p in planned]
     request = coordination.begin(rows.coordination_rows, lines, raw, own, goals)
-    heuristic: list[BehaviorOutput | None] = [None] * len(brains)
+    k = len(brains)
+    heuristic = Answers.quiet(k)
     on = (request >= 0).nonzero()[0]
     if len(on):
         run = rows.wander_rows[on]
@@ -246,8 +247,7 @@ def coordinate(
         if np.count_nonzero(afresh):
             rows.wander.reset(run[afresh])
         ran = rows.wander.respond(run, perceptions, at[on])
-        for j, out in zip(on.tolist(), ran, strict=True):
-            heuristic[j] = out
+        heuristic = ran if len(on) == k else ran.placed(on, k)
     result = coordination.end(heuristic, situation.noise[rows.situation_rows])
     records = Records(result)
     forces = records.behavior_forces

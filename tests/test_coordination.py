@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.behaviors.base import ZERO3, BehaviorOutput
+from controllers.behaviors.base import ZERO3, Answers, BehaviorOutput
 from controllers.behaviors.physical_situation import GOAL_MINIMUM, LOCAL_MINIMUM, NOT_STUCK
 from controllers.behaviors.state_evaluation import UNITS, Lines, bus_lines, unit_mask
 from controllers.coordination import (
@@ -94,10 +94,12 @@ def tick(
         perceptions or [perception()] * k,
         goals or [(None, None)] * k,
     )
-    answers = [
-        r.get(HEURISTIC, OFF) if q >= 0 else None
-        for r, q in zip(robots, request.tolist(), strict=True)
-    ]
+    answers = Answers.of(
+        [
+            r.get(HEURISTIC, OFF) if q >= 0 else OFF
+            for r, q in zip(robots, request.tolist(), strict=True)
+        ]
+    )
     return c.end(answers, None if noise is None else np.asarray(noise, dtype=float)), request
 
 

@@ -48,7 +48,7 @@ def test_each_robot_holds_its_direction_for_the_dwell_and_pulls_on_its_tangent_p
     for a, b in zip(first, held, strict=True):
         assert a.force.tobytes() == b.force.tobytes() and b.info["age"] == pytest.approx(3.9)
     renewed = respond_all(s, 4.0, turned, normals)
-    for out in renewed[::2]:  # on flat ground: within ±60° of the new heading, a 10° multiple
+    for out in list(renewed)[::2]:  # on flat ground: within ±60° of the new heading, a 10° multiple
         turn = math.degrees(math.atan2(out.force[1], out.force[0])) + 90.0
         assert abs(turn) <= 60.0 + 1e-9 and turn / 10.0 == pytest.approx(round(turn / 10.0))
     assert all(a.force.tobytes() == f.force.tobytes() for a, f in zip(first, held, strict=True))

@@ -83,7 +83,7 @@ def test_heuristic_wander_keeps_its_pull_until_the_direction_or_normal_changes()
     first = hw.respond(_stimulus(0.0, up))
     kept = first.force.tobytes()
     again = hw.respond(_stimulus(0.1, up.copy()))
-    assert again.force.tobytes() == kept and not first.force.flags.writeable
+    assert again.force.tobytes() == kept
     assert again.info == {"age": pytest.approx(0.1)}
     tilted = np.array([0.0, math.sin(0.2), math.cos(0.2)])
     out = hw.respond(_stimulus(0.2, tilted))

@@ -9,9 +9,9 @@ onto the tangent plane of the terrain under the robot.
 Arrays: :class:`SwarmHeuristicWander` holds n robots' held directions (n, 3), the times they
 were drawn (n,) s and the terrain normals their pulls were projected for (n, 3). A pull only
 changes when the held direction or the normal does (on flat ground once per dwell), so
-:meth:`SwarmHeuristicWander.respond` recomputes just those rows, all in one pass, into a
-fresh read-only (k, 3) array whose rows it keeps and hands out (a force handed out never
-changes); the draws come from each robot's own generator, one per new direction. A robot runs the
+:meth:`SwarmHeuristicWander.respond` recomputes just those rows of the pulls (n, 3), all in
+one pass, and answers with its rows' pulls as columns (:class:`Answers`); the draws come
+from each robot's own generator, one per new direction. A robot runs the
 behavior only on the ticks its coordination lets it (Evaluator 3), so the swarm passes the
 rows that run this tick; each brain's unit holds its :class:`HeuristicWanderRow`. One robot
 is a swarm of n = 1.
@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.behaviors.base import ZERO3, Behavior, BehaviorOutput, Stimulus
+from controllers.behaviors.base import Answers, Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, vector_length
 from controllers.swarm_rows import SwarmRow, row_generators
 from mjswarm.types import Perceptions
@@ -106,7 +106,7 @@ class SwarmHeuristicWander:
         self.since = np.full(n, -math.inf)  # s, when each was drawn
         self._normal = np.zeros((n, 3))  # the terrain normal each pull is projected for
         self._projected = np.zeros(n, dtype=bool)  # the pull is that of the held direction
-        self._pulls: list[np.ndarray] = [ZERO3] * n  # each robot's pull (3,), read-only
+        self._pull = np.zeros((n, 3))  # each robot's pull (where projected)
 
     def row(self, robot: int) -> HeuristicWanderRow:
         """Robot ``robot``'s view (the behavior its unit runs)."""
@@ -120,14 +120,14 @@ class SwarmHeuristicWander:
 
     def respond(
         self, rows: np.ndarray, perceptions: Perceptions, at: np.ndarray | None = None
-    ) -> list[BehaviorOutput]:
+    ) -> Answers:
         """The responses of robots ``rows`` (k,) to their perceptions, robots ``at`` (k,) of
         ``perceptions`` (None: every robot), in order: a new direction where none is held or
         the dwell is over, then the pull along it on the terrain's tangent plane
         (``info["age"]`` s since it was drawn)."""
         rows = np.asarray(rows, dtype=np.int64)
         if len(rows) == 0:
-            return []
+            return Answers.quiet(0)
         at = perceptions.rows(at)
         t = perceptions.time
         normals = perceptions.terrain_normal[at]
@@ -148,19 +148,11 @@ class SwarmHeuristicWander:
         stale = ~(self._projected[rows] & same)  # the normal compared bit for bit
         if np.count_nonzero(stale):
             s = rows[stale]
-            fresh = self._magnitude * tangent_units(self.direction[s], normals[stale])
-            fresh.flags.writeable = False  # its rows are handed out: never written again
-            for j, r in enumerate(s.tolist()):
-                self._pulls[r] = fresh[j]
+            self._pull[s] = self._magnitude * tangent_units(self.direction[s], normals[stale])
             self._normal[s] = normals[stale]
             self._projected[s] = True
-        triggered = self._magnitude > 0.0
-        ages = (t - self.since[rows]).tolist()
-        kept = self._pulls
-        return [
-            BehaviorOutput(kept[r], triggered, {"age": a})
-            for r, a in zip(rows.tolist(), ages, strict=True)
-        ]
+        triggered = np.full(len(rows), self._magnitude > 0.0)
+        return Answers(self._pull[rows], triggered, {"age": t - self.since[rows]})
 
 
 def heuristic_wander(

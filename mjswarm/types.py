@@ -99,6 +99,9 @@ class Perception:
     drive; ``mjswarm.tipping``). ``target_lock_ok`` is the target-lock unit's health: False
     while it cannot lock onto a task allocated to the robot by communication (a target-lock
     fault, thesis Table 19; tasks the robot detected itself it still locks onto).
+
+    The sensors hand over a tick's perceptions of the whole swarm as one :class:`Perceptions`
+    batch (columns), whose per-robot objects these are.
     """
 
     robot_id: int

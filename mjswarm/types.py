@@ -126,7 +126,7 @@ class Perception:
 def _made(cls: type, fields: dict):
     """The frozen dataclass ``cls(**fields)`` (``fields``: every field, by name) without its
     generated ``__init__``, which sets each field through ``object.__setattr__`` (~3 µs for a
-    Perception, twice the rest of building one): the per-robot objects of a batch."""
+    Perception, about half of what building one cost): the per-robot objects of a batch."""
     obj = object.__new__(cls)
     object.__setattr__(obj, "__dict__", fields)
     return obj
@@ -306,7 +306,8 @@ class Perceptions(Sequence):
     def __len__(self) -> int:
         return len(self.robot_id)
 
-    def __getitem__(self, i):  # type: ignore[override]
+    def __getitem__(self, i: int) -> Perception:  # type: ignore[override]
+        """Robot ``i``'s :class:`Perception`."""
         built = self._built
         return (self._objects() if built is None else built)[i]
 

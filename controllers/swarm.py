@@ -78,7 +78,7 @@ from controllers.lowlevel import wheel_commands
 from controllers.maps import SwarmMaps
 from controllers.planner.auction import TaskAllocator, observe_all
 from controllers.planner.fitness import SwarmFitness
-from mjswarm.types import ControlOutput, DiffDriveParams, Perception, WheelCommand
+from mjswarm.types import ControlOutput, DiffDriveParams, Perception, Perceptions, WheelCommand
 
 
 class Swarm:
@@ -153,14 +153,17 @@ class Swarm:
         inboxes: Sequence[Sequence],
     ) -> list[ControlOutput]:
         """One control tick of every robot: ``controllers[i]`` gets ``perceptions[i]`` and
-        ``inboxes[i]``; returns their outputs in order."""
+        ``inboxes[i]``; returns their outputs in order. ``perceptions`` is the swarm's batch
+        (:class:`~mjswarm.types.Perceptions`, whose columns the passes read) or per-robot
+        objects (made a batch)."""
         known = self._controllers
         if len(known) != len(controllers) or not all(map(operator.is_, known, controllers)):
             self._plan(controllers)
         n = len(controllers)
+        batch = Perceptions.of(perceptions)
         coverage = np.zeros(n)  # each brain's fitness coverage (0-1)
         for swarm_maps, members, rows in self._maps:
-            swarm_maps.update(members.take(perceptions), rows)
+            swarm_maps.update(batch, members.at, rows)
             coverage[members.index] = swarm_maps.fitness_coverage.fractions_occupied(rows)
         for fitness, members, rows, offsets in self._fitness:
             observe_all(fitness, rows, offsets, members.take(perceptions), coverage[members.index])
@@ -182,7 +185,8 @@ class Swarm:
         for situation, members, rows in self._situations:
             plans = members.take(planned)
             situation.update_from(
-                members.take(perceptions),
+                batch,
+                members.at,
                 [pl.exempt for pl in plans],
                 [pl.reaching for pl in plans],
                 rows,
@@ -191,14 +195,14 @@ class Swarm:
         for members, rows, groups in self._passes:
             take = members.take
             members.put(
-                coordinate(take(controllers), take(planned), take(perceptions), rows, groups),
+                coordinate(take(controllers), take(planned), batch, rows, groups, members.at),
                 ticks,
             )
         wheels: list = [None] * n
         for drive, members in self._drives:
             holds = [pl.hold for pl in members.take(planned)]
             forces = [t.force for t in members.take(ticks)]
-            members.put(_wheels(drive, holds, forces, members.take(perceptions)), wheels)
+            members.put(_wheels(drive, holds, forces, batch, members.at), wheels)
         outputs: list = [None] * n
         take = brains.take
         brains.put(
@@ -214,11 +218,13 @@ class Swarm:
 
 
 class Members:
-    """Some of n controllers: their indices ``index`` (in their group's order) and their
-    entries of a per-controller sequence, gathered and scattered back."""
+    """Some of n controllers: their indices ``index`` (in their group's order; ``at`` the
+    same as an index array, their rows of the tick's perceptions) and their entries of a
+    per-controller sequence, gathered and scattered back."""
 
     def __init__(self, index: list[int], n: int) -> None:
         self.index = index
+        self.at = np.array(index, dtype=np.intp)
         self._everyone = index == list(range(n))
 
     def take(self, seq: Sequence) -> Sequence:
@@ -252,15 +258,20 @@ def _wheels(
     drive: DiffDriveParams,
     holds: list[bool],
     forces: list[np.ndarray],
-    perceptions: list[Perception],
+    perceptions: Perceptions,
+    at: np.ndarray,
 ) -> list[WheelCommand]:
-    """The wheel commands of coordinated brains: their forces (3,) through the low-level
-    controller in one pass; a robot holding at its task stops."""
+    """The wheel commands of coordinated brains, robots ``at`` of ``perceptions``: their
+    forces (3,) through the low-level controller in one pass; a robot holding at its task
+    stops."""
     moving = [i for i, hold in enumerate(holds) if not hold]
     wheels = [HALT] * len(holds)
     if moving:
         commands = wheel_commands(
-            [forces[i] for i in moving], [perceptions[i] for i in moving], drive
+            np.array([forces[i] for i in moving], dtype=float).reshape(-1, 3),
+            perceptions,
+            at[moving],
+            drive,
         )
         for i, w in zip(moving, commands, strict=True):
             wheels[i] = w

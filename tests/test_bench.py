@@ -5,10 +5,12 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from mjswarm.bench import bench_obstacles, bench_scenario, scaling_exponents
+from mjswarm.bench_pairs import main as pairs_main
 from mjswarm.world.obstacles import covered_fraction, shape_primitives
 
 CASE_FIELDS = {
@@ -103,3 +105,23 @@ def test_sweep_benchmark_rejects_a_single_worker_with_exit_status_2():
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert "--sweep-workers" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_bench_pairs_times_two_trees_alternately_and_prints_each_ratio(capsys):
+    root = Path(__file__).resolve().parents[1]
+    assert (
+        pairs_main([str(root), str(root), "--robots", "2", "--seconds", "0.5", "--pairs", "2"]) == 0
+    )
+    lines = capsys.readouterr().out.splitlines()
+    rows = [line.split() for line in lines[1:] if "median" not in line]
+    assert len(rows) == 2 and all(r[0] == "2" for r in rows)
+    for _, a, b, ratio in rows:
+        assert float(a) > 0 and float(b) > 0
+        assert abs(float(ratio) - float(b) / float(a)) < 0.002
+    assert "median B / A" in lines[-1]
+
+
+def test_bench_pairs_refuses_a_folder_that_is_not_a_code_tree(tmp_path):
+    with pytest.raises(SystemExit) as exit_:
+        pairs_main([str(tmp_path), str(tmp_path)])
+    assert exit_.value.code == 2

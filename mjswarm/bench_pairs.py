@@ -1,0 +1,87 @@
+"""Two code trees' whole simulation loops timed back to back (``python -m mjswarm.bench_pairs``).
+
+On a shared or throttled machine one process's speed drifts (this project's 2-core machine
+switches between a fast and a slow state, up to 2× apart), so two ``mjswarm bench`` runs an
+hour apart do not compare. This times ``Simulation.run`` of the bench world
+(``mjswarm.bench.bench_scenario``) from two checkouts, alternating A, B, A, B, … in fresh
+processes (``PYTHONPATH`` set to each tree), and prints each pair and the ratios B / A.
+
+Each run is CPU time per robot per control tick (µs), the build excluded and the garbage
+collector run once after it. The timed code is only ``bench_scenario`` and ``Simulation``,
+so any two trees that have them compare, older ones included.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+# run in the child, against the tree on PYTHONPATH: µs of CPU per robot-tick of the whole loop
+_CHILD = """
+import gc, sys, time
+from mjswarm.bench import bench_scenario
+from mjswarm.sim import Simulation
+n, secs, dyn = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
+sim = Simulation(bench_scenario(n, secs, dyn))
+gc.collect()
+t = time.process_time()
+sim.run()
+dt = time.process_time() - t
+print(dt * 1e6 / (n * round(secs * sim.scenario.run.control_hz)))
+"""
+
+
+def loop_us(tree: Path, robots: int, seconds: float, dynamics: str) -> float:
+    """CPU µs per robot-tick of one run of the bench world's loop with the code in ``tree``."""
+    env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    out = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(robots), str(seconds), dynamics],
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def pairs(
+    a: Path, b: Path, robots: int, seconds: float, dynamics: str, count: int
+) -> list[tuple[float, float]]:
+    """``count`` (A, B) timings, A then B each time (µs per robot-tick)."""
+    return [
+        (loop_us(a, robots, seconds, dynamics), loop_us(b, robots, seconds, dynamics))
+        for _ in range(count)
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m mjswarm.bench_pairs", description=__doc__)
+    p.add_argument("a", type=Path, help="first code tree (e.g. a `git archive` of main)")
+    p.add_argument("b", type=Path, help="second code tree")
+    p.add_argument("--robots", type=int, nargs="+", default=[5, 200, 1000])
+    p.add_argument("--seconds", type=float, nargs="+", default=[60.0, 5.0, 3.0])
+    p.add_argument("--dynamics", default="kinematic", choices=["kinematic", "mujoco"])
+    p.add_argument("--pairs", type=int, default=5)
+    args = p.parse_args(argv)
+    if len(args.seconds) != len(args.robots):
+        p.error("give one --seconds per --robots")
+    for tree in (args.a, args.b):
+        if not (tree / "mjswarm" / "sim.py").is_file():
+            p.error(f"{tree}: not a code tree (no mjswarm/sim.py)")
+    print(f"{'robots':>6} {'A µs':>8} {'B µs':>8} {'B / A':>6}")
+    for robots, seconds in zip(args.robots, args.seconds, strict=True):
+        got = pairs(args.a, args.b, robots, seconds, args.dynamics, args.pairs)
+        for x, y in got:
+            print(f"{robots:>6} {x:8.1f} {y:8.1f} {y / x:6.3f}", flush=True)
+        ratios = [y / x for x, y in got]
+        best = min(y for _, y in got) / min(x for x, _ in got)
+        print(f"{robots:>6} median B / A {statistics.median(ratios):.3f}, min B / min A {best:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

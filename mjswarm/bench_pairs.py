@@ -9,16 +9,26 @@ processes (``PYTHONPATH`` set to each tree), and prints each pair and the ratios
 Each run is CPU time per robot per control tick (µs), the build excluded and the garbage
 collector run once after it. The timed code is only ``bench_scenario`` and ``Simulation``,
 so any two trees that have them compare, older ones included.
+
+``--instructions`` counts instead of timing, which no other load or machine state changes:
+each tree's run under Valgrind's callgrind (Debian ``valgrind``; ~50× slower) at two
+lengths, ``--seconds`` and twice that, and the difference of the instructions executed
+("Collected" Ir) per robot per tick of the longer run's extra ticks (the build, imports and
+first ticks cancel).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import re
+import shutil
 import statistics
 import subprocess
 import sys
 from pathlib import Path
+
+from mjswarm.bench import bench_scenario
 
 # run in the child, against the tree on PYTHONPATH: µs of CPU per robot-tick of the whole loop
 _CHILD = """
@@ -48,6 +58,43 @@ def loop_us(tree: Path, robots: int, seconds: float, dynamics: str) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
+_RUN = """
+import sys
+from mjswarm.bench import bench_scenario
+from mjswarm.sim import Simulation
+Simulation(bench_scenario(int(sys.argv[1]), float(sys.argv[2]), sys.argv[3])).run()
+"""
+_COLLECTED = re.compile(r"Collected\s*:\s*(\d+)")
+
+
+def collected(valgrind_stderr: str) -> int:
+    """The instructions callgrind counted ("Collected : N" of its summary)."""
+    found = _COLLECTED.findall(valgrind_stderr)
+    if not found:
+        raise RuntimeError("no 'Collected' line in callgrind's output")
+    return int(found[-1])
+
+
+def instructions(tree: Path, robots: int, seconds: float, dynamics: str) -> float:
+    """Instructions per robot-tick of the bench world's loop with the code in ``tree``: two
+    runs under callgrind, ``seconds`` and 2 × ``seconds`` long, and their difference over the
+    extra robot-ticks."""
+    env = dict(os.environ, PYTHONPATH=str(tree), PYTHONHASHSEED="0", OPENBLAS_NUM_THREADS="1")
+    counts = []
+    for length in (seconds, 2 * seconds):
+        out = subprocess.run(
+            ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"]
+            + [sys.executable, "-c", _RUN, str(robots), str(length), dynamics],
+            env=env,
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        counts.append(collected(out.stderr))
+    ticks = round(seconds * bench_scenario(robots, seconds, dynamics).run.control_hz)
+    return (counts[1] - counts[0]) / (robots * ticks)
+
+
 def pairs(
     a: Path, b: Path, robots: int, seconds: float, dynamics: str, count: int
 ) -> list[tuple[float, float]]:
@@ -66,12 +113,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, nargs="+", default=[60.0, 5.0, 3.0])
     p.add_argument("--dynamics", default="kinematic", choices=["kinematic", "mujoco"])
     p.add_argument("--pairs", type=int, default=5)
+    p.add_argument(
+        "--instructions",
+        action="store_true",
+        help="count instructions per robot-tick under callgrind instead of timing (one pair)",
+    )
     args = p.parse_args(argv)
     if len(args.seconds) != len(args.robots):
         p.error("give one --seconds per --robots")
     for tree in (args.a, args.b):
         if not (tree / "mjswarm" / "sim.py").is_file():
             p.error(f"{tree}: not a code tree (no mjswarm/sim.py)")
+    if args.instructions:
+        if shutil.which("valgrind") is None:
+            p.error("--instructions needs Valgrind (Debian: apt-get install valgrind)")
+        print(f"{'robots':>6} {'A instr':>10} {'B instr':>10} {'B / A':>6}")
+        for robots, seconds in zip(args.robots, args.seconds, strict=True):
+            x, y = (instructions(t, robots, seconds, args.dynamics) for t in (args.a, args.b))
+            print(f"{robots:>6} {x:10.0f} {y:10.0f} {y / x:6.3f}", flush=True)
+        return 0
     print(f"{'robots':>6} {'A µs':>8} {'B µs':>8} {'B / A':>6}")
     for robots, seconds in zip(args.robots, args.seconds, strict=True):
         got = pairs(args.a, args.b, robots, seconds, args.dynamics, args.pairs)

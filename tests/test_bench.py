@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from mjswarm.bench import bench_obstacles, bench_scenario, scaling_exponents
+from mjswarm.bench_pairs import collected
 from mjswarm.bench_pairs import main as pairs_main
 from mjswarm.world.obstacles import covered_fraction, shape_primitives
 
@@ -125,3 +126,10 @@ def test_bench_pairs_refuses_a_folder_that_is_not_a_code_tree(tmp_path):
     with pytest.raises(SystemExit) as exit_:
         pairs_main([str(tmp_path), str(tmp_path)])
     assert exit_.value.code == 2
+
+
+def test_bench_pairs_reads_the_instruction_count_off_callgrinds_summary():
+    stderr = "==12== Events    : Ir\n==12== Collected : 10482556940\n==12==\n==12== I refs: 10,482,556,940\n"
+    assert collected(stderr) == 10482556940
+    with pytest.raises(RuntimeError):
+        collected("==12== I refs: 10\n")

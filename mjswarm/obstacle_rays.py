@@ -89,10 +89,10 @@ class ObstacleRays:
         vec: np.ndarray,
         cutoff: np.ndarray,
         eff: np.ndarray,
-        robots: list[int],
+        on: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Nearest geom (−1: none) and distance (m, −1: none) along each ray (n, k) of the
-        ``robots`` listed, cast with per-robot ``cutoff`` (n,) m. A robot's tile model is used
+        robots marked ``on`` (n,) bool, cast with per-robot ``cutoff`` (n,) m. A robot's tile model is used
         when no noisy range ``eff`` (n, k) m of its rays exceeds the tile reach; a tile with
         nothing in reach needs no cast at all."""
         n, k = vec.shape[:2]
@@ -103,26 +103,14 @@ class ObstacleRays:
             models = [full] * n
         else:
             models = self.tiles.models_at(origins[:, :2], eff.max(axis=1) > self.tile_reach)
-        flat = vec.reshape(n, 3 * k)
-        cut = cutoff.tolist()
-        for i in robots:
-            md = models[i]
-            if md is None:
-                continue
-            mujoco.mj_multiRay(
-                md[0],
-                md[1],
-                origins[i],
-                flat[i],
-                OBSTACLE_MASK,
-                1,
-                -1,
-                geomid[i],
-                dist[i],
-                None,
-                k,
-                cut[i],
-            )
+        if not on.all():
+            models = [md if ok else None for md, ok in zip(models, on.tolist(), strict=True)]
+        rays = zip(
+            models, origins, vec.reshape(n, 3 * k), geomid, dist, cutoff.tolist(), strict=True
+        )
+        for md, o, v, g, d, c in rays:
+            if md is not None:
+                mujoco.mj_multiRay(*md, o, v, OBSTACLE_MASK, 1, -1, g, d, None, k, c)
         return geomid, dist
 
     def segment_clear(self, p0: np.ndarray, p1: np.ndarray, obstacles: bool = True) -> np.ndarray:
@@ -153,11 +141,15 @@ class ObstacleRays:
             long = np.hypot(v[:, 0], v[:, 1]) > self.segment_reach
             models = self.segment_tiles.models_at(start[:, :2], long)
         gid = np.zeros(1, dtype=np.int32)
-        unit, far, which = v / length[:, None], length.tolist(), todo.tolist()
-        for k, md in enumerate(models):
-            if md is None:
-                continue
-            hit = mujoco.mj_ray(md[0], md[1], start[k], unit[k], OBSTACLE_MASK, 1, -1, gid)
-            if 0 <= hit < far[k]:
-                clear[which[k]] = False
+        blocked = []
+        # Row views by iteration and lengths as floats: ~0.3 µs of Python a segment, about a
+        # quarter of its mj_ray (one mj_multiRay per start is no cheaper at the ~4 segments a
+        # robot's start has: ~5 µs a call, measured).
+        segments = zip(
+            todo.tolist(), models, start, v / length[:, None], length.tolist(), strict=True
+        )
+        for j, md, s, u, far in segments:
+            if md is not None and 0 <= mujoco.mj_ray(*md, s, u, OBSTACLE_MASK, 1, -1, gid) < far:
+                blocked.append(j)
+        clear[blocked] = False
         return clear

@@ -167,7 +167,7 @@ class Sensors:
         gauss[on] = self.noise.rows(on, k)
         eff = reach[:, None] * (1.0 + sigma[:, None] * gauss)  # §5.5 noisy range per direction
         geomid, dist = self.rays.cast(
-            origins, vec, reach * (1 + 4 * sigma) + 1e-6, eff, on.tolist()
+            origins, vec, reach * (1 + 4 * sigma) + 1e-6, eff, h.obstacle_ok
         )
         hit = (geomid >= 0) & (dist >= 0) & (dist < eff)
         dead = (h.dead_sector[:, 1] > 0).nonzero()[0]

@@ -241,33 +241,51 @@ class FootprintGrid:
             hi = self._cells(np.array([[xmax + _MARGIN, ymax + _MARGIN]]))
             marked[lo[1][0] : hi[1][0] + 1, lo[0][0] : hi[0][0] + 1] = True
         self.marked = marked
-        self._table = np.zeros((self.ny + 3, self.nx + 3), dtype=np.int64)
+        # int32 (at most ~1026² marked cells): half the memory of int64, so may_cross's four
+        # gathers a piece miss the cache less (~2.5× faster, measured at 400 × 400 cells)
+        self._table = np.zeros((self.ny + 3, self.nx + 3), dtype=np.int32)
         self._table[1:, 1:] = marked.cumsum(axis=0).cumsum(axis=1)
 
     def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(column, row) of the bordered grid's cell holding each point ``xy`` (m, 2) m; points
         outside the region fall in the border ring."""
-        col = np.floor((xy[:, 0] - self.x0) / self.cell)
-        row = np.floor((xy[:, 1] - self.y0) / self.cell)
-        col = np.clip(col, -1, self.nx).astype(int) + 1
-        row = np.clip(row, -1, self.ny).astype(int) + 1
-        return col, row
+        return (
+            self._cell_index(xy[:, 0], self.x0, self.nx),
+            self._cell_index(xy[:, 1], self.y0, self.ny),
+        )
 
     def may_cross(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
         """bool (m,): whether segment p0[k]→p1[k] ((m, 2) m each, horizontal) may cross a
-        footprint; False only where it certainly does not."""
+        footprint; False only where it certainly does not.
+
+        Column by column (1-D gathers and repeats: a row gather of an (m, 2) array costs
+        ~17 ns a row, ~10× more). Any number of pieces is safe; the count only trades cost."""
         m = len(p0)
         if m == 0:
             return np.zeros(0, bool)
-        d = p1 - p0
-        count = np.maximum(np.ceil(np.hypot(d[:, 0], d[:, 1]) / self.piece).astype(int), 1)
-        seg = np.repeat(np.arange(m), count)
-        k = (np.arange(seg.size) - (np.cumsum(count) - count)[seg])[:, None]
-        n = count[seg][:, None]
-        a = p0[seg] + (k / n) * d[seg]
-        b = p0[seg] + ((k + 1) / n) * d[seg]
-        c0, r0 = self._cells(np.minimum(a, b) - _MARGIN)
-        c1, r1 = self._cells(np.maximum(a, b) + _MARGIN)
-        t = self._table
-        inside = t[r1 + 1, c1 + 1] - t[r0, c1 + 1] - t[r1 + 1, c0] + t[r0, c0]
-        return np.bincount(seg, weights=inside > 0, minlength=m) > 0
+        x, y = p0[:, 0], p0[:, 1]
+        dx, dy = p1[:, 0] - x, p1[:, 1] - y
+        count = np.ceil(np.sqrt(dx * dx + dy * dy) / self.piece).astype(int)
+        np.maximum(count, 1, out=count)
+        first = np.cumsum(count) - count  # each segment's first piece
+        k = np.arange(int(count.sum())) - first.repeat(count)  # piece of its segment
+        n = count.repeat(count)
+        f0, f1 = k / n, (k + 1) / n
+        x, y, dx, dy = x.repeat(count), y.repeat(count), dx.repeat(count), dy.repeat(count)
+        ax, bx, ay, by = x + f0 * dx, x + f1 * dx, y + f0 * dy, y + f1 * dy
+        c0 = self._cell_index(np.minimum(ax, bx) - _MARGIN, self.x0, self.nx)
+        c1 = self._cell_index(np.maximum(ax, bx) + _MARGIN, self.x0, self.nx) + 1
+        r0 = self._cell_index(np.minimum(ay, by) - _MARGIN, self.y0, self.ny)
+        r1 = self._cell_index(np.maximum(ay, by) + _MARGIN, self.y0, self.ny) + 1
+        t, w = self._table.ravel(), self._table.shape[1]
+        r0 *= w
+        r1 *= w
+        inside = t[r1 + c1] - t[r0 + c1] - t[r1 + c0] + t[r0 + c0]
+        return np.logical_or.reduceat(inside > 0, first)
+
+    def _cell_index(self, v: np.ndarray, origin: float, cells: int) -> np.ndarray:
+        """Column (or row) of the bordered grid holding each coordinate ``v`` (m) along an
+        axis starting at ``origin`` m with ``cells`` cells (outside: the border ring)."""
+        i = np.floor((v - origin) / self.cell)
+        np.clip(i, -1, cells, out=i)
+        return i.astype(int) + 1

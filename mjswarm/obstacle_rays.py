@@ -4,7 +4,10 @@ sensors make on it: the obstacle sensor's ray fans (``cast``) and line-of-sight 
 (``segment_clear``; terrain sampled on the hfield, obstacles by ``mj_ray``).
 
 Rays are masked to the obstacle group: rays that may hit the hfield cost ~30× more
-(docs/thesis-notes.md). Lengths in m. A tile answers exactly as the whole model does.
+(docs/thesis-notes.md). Where every geom of the model is in the group (always, for the models
+``obstacle_ray_xml`` writes) the mask passes no geom MuJoCo would not test anyway, so no mask
+is passed: the same answers, ~0.5 µs less a call (the binding converts the mask array every
+call; a whole mj_ray is ~1.2 µs). Lengths in m. A tile answers exactly as the whole model does.
 """
 
 from __future__ import annotations
@@ -52,6 +55,14 @@ def compiled(xml: str, assets: dict) -> tuple[mujoco.MjModel, mujoco.MjData]:
     return model, data
 
 
+def ray_mask(model: mujoco.MjModel) -> np.ndarray | None:
+    """The geom-group mask to cast on ``model`` with: None (no mask) where OBSTACLE_MASK keeps
+    every geom of it (MuJoCo clamps a geom's group to 0-5 before looking it up), else
+    OBSTACLE_MASK. Tiles of the model (``RayTiles``) hold some of its geoms, groups unchanged."""
+    groups = np.clip(model.geom_group, 0, len(OBSTACLE_MASK) - 1)
+    return None if OBSTACLE_MASK[groups].all() else OBSTACLE_MASK
+
+
 class ObstacleRays:
     """The world's obstacle model (``model``, ``data``) and its tiles: ``tiles`` (``tile_size``
     m) hold every obstacle within ``tile_reach`` m of a robot standing in them, for the
@@ -71,6 +82,7 @@ class ObstacleRays:
         self.terrain = world.terrain
         xml, assets = obstacle_ray_xml(world)
         self.model, self.data = compiled(xml, assets)
+        self.mask = ray_mask(self.model)
         self.tile_reach = tile_reach
         self.segment_reach = segment_reach
         ray = (xml, assets, self.model, self.data, self.terrain.region)
@@ -108,9 +120,10 @@ class ObstacleRays:
         rays = zip(
             models, origins, vec.reshape(n, 3 * k), geomid, dist, cutoff.tolist(), strict=True
         )
+        mask = self.mask
         for md, o, v, g, d, c in rays:
             if md is not None:
-                mujoco.mj_multiRay(*md, o, v, OBSTACLE_MASK, 1, -1, g, d, None, k, c)
+                mujoco.mj_multiRay(*md, o, v, mask, 1, -1, g, d, None, k, c)
         return geomid, dist
 
     def segment_clear(self, p0: np.ndarray, p1: np.ndarray, obstacles: bool = True) -> np.ndarray:
@@ -148,8 +161,9 @@ class ObstacleRays:
         segments = zip(
             todo.tolist(), models, start, v / length[:, None], length.tolist(), strict=True
         )
+        mask = self.mask
         for j, md, s, u, far in segments:
-            if md is not None and 0 <= mujoco.mj_ray(*md, s, u, OBSTACLE_MASK, 1, -1, gid) < far:
+            if md is not None and 0 <= mujoco.mj_ray(*md, s, u, mask, 1, -1, gid) < far:
                 blocked.append(j)
         clear[blocked] = False
         return clear

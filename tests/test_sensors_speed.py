@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjswarm.obstacle_rays import OBSTACLE_MASK, obstacle_ray_xml
+from mjswarm.obstacle_rays import OBSTACLE_MASK, obstacle_ray_xml, ray_mask
 from mjswarm.ray_tiles import (
     SEGMENT_TILE_SIZE,
     TILE_SIZE,
@@ -208,6 +208,40 @@ def test_footprint_grid_never_culls_a_segment_that_an_obstacle_blocks(field_sim)
         maybe = grid.may_cross(p0[:, :2], p1[:, :2])
         assert not (blocked & ~maybe).any()
         assert maybe.mean() < 0.9  # it does cull
+
+
+def test_casting_unmasked_where_every_geom_is_an_obstacle_gives_the_masked_answers(field_sim):
+    """The obstacle model holds only obstacle-group geoms, so it is cast with no mask: every
+    ray and fan answers as with OBSTACLE_MASK. A model with a geom of another group keeps it."""
+    rays = field_sim.sensors.rays
+    assert ray_mask(rays.model) is None and rays.mask is None
+    other = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><geom type="box" size="1 1 1" group="0"/>'
+        '<geom type="box" size="1 1 1" pos="4 0 0" group="1"/></worldbody></mujoco>'
+    )
+    assert ray_mask(other) is OBSTACLE_MASK
+    rng = np.random.default_rng(6)
+    origins, _ = _random_poses(rng, 300, field_sim.scenario.world.size, 10.0, rays.terrain)
+    k = 16
+    masked = np.zeros(k, np.int32), np.zeros(k)
+    unmasked = np.zeros(k, np.int32), np.zeros(k)
+    hits = 0
+    for p in origins:
+        vec = rng.normal(size=(k, 3))
+        vec /= np.linalg.norm(vec, axis=1)[:, None]
+        for mask, (gid, dist) in ((OBSTACLE_MASK, masked), (None, unmasked)):
+            mujoco.mj_multiRay(
+                rays.model, rays.data, p, vec.ravel(), mask, 1, -1, gid, dist, None, k, 15.0
+            )
+        assert np.array_equal(masked[0], unmasked[0]) and np.array_equal(masked[1], unmasked[1])
+        gid = np.zeros(1, np.int32)
+        d = [
+            mujoco.mj_ray(rays.model, rays.data, p, vec[0], m, 1, -1, gid)
+            for m in (OBSTACLE_MASK, None)
+        ]
+        assert d[0] == d[1]
+        hits += int((masked[0] >= 0).sum())
+    assert hits > 300
 
 
 def test_row_norms_equal_numpy_norm_bit_for_bit():

@@ -6,10 +6,12 @@ two managers."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from controllers.planner.roles import worker
-from controllers.planner.roles.robot import EPS, AuctionRobot, dist
+from controllers.planner.roles.robot import EPS, AuctionRobot
 from controllers.planner.roles.state import Commitment, Lock, Phase, Role
 from mjswarm.messages import (
     ReportStatus,
@@ -41,7 +43,9 @@ def respond(r: AuctionRobot) -> None:
     net, position = r.fitness.net, tuple(r.p.position)
     distance_fitness = r.fitness.distance
     for (_received, _expires, trp), draw in zip(candidates, draws, strict=True):
-        fit = net - distance_fitness(dist(position, trp.task_position))
+        # math.dist as robot.dist computes it, without its per-call type check: ~1 µs less
+        # for each of the ~10 TRPs a responding robot has buffered (1,000 robots)
+        fit = net - distance_fitness(math.dist(position, trp.task_position))
         key = (fit, draw)
         if fit >= trp.requested_fitness and (best_key is None or key > best_key):
             best, best_key = trp, key

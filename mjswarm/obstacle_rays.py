@@ -123,7 +123,7 @@ class ObstacleRays:
         mask = self.mask
         for md, o, v, g, d, c in rays:
             if md is not None:
-                mujoco.mj_multiRay(*md, o, v, mask, 1, -1, g, d, None, k, c)
+                mujoco.mj_multiRay(md[0], md[1], o, v, mask, 1, -1, g, d, None, k, c)
         return geomid, dist
 
     def segment_clear(self, p0: np.ndarray, p1: np.ndarray, obstacles: bool = True) -> np.ndarray:
@@ -155,15 +155,16 @@ class ObstacleRays:
             models = self.segment_tiles.models_at(start[:, :2], long)
         gid = np.zeros(1, dtype=np.int32)
         blocked = []
-        # Row views by iteration and lengths as floats: ~0.3 µs of Python a segment, about a
-        # quarter of its mj_ray (one mj_multiRay per start is no cheaper at the ~4 segments a
-        # robot's start has: ~5 µs a call, measured).
+        # Rows by iteration, lengths as floats, blocked ones gathered: ~9 % less than indexing
+        # each row (3,043 segments, 1,000 robots). One mj_multiRay per start and tile (cut-off
+        # the longest) gives the same verdicts and hit distances (293,000 segments checked) but
+        # is no cheaper: ~3.8 segments a start, 0.111 s against 0.102 s for 30,972 segments.
         segments = zip(
             todo.tolist(), models, start, v / length[:, None], length.tolist(), strict=True
         )
         mask = self.mask
         for j, md, s, u, far in segments:
-            if md is not None and 0 <= mujoco.mj_ray(*md, s, u, mask, 1, -1, gid) < far:
+            if md is not None and 0 <= mujoco.mj_ray(md[0], md[1], s, u, mask, 1, -1, gid) < far:
                 blocked.append(j)
         clear[blocked] = False
         return clear

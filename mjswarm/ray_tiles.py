@@ -216,7 +216,7 @@ class FootprintGrid:
     it is on: a segment cut into pieces at most ``piece`` m long whose pieces' boxes hold no
     marked cell crosses no footprint and needs no ray cast. A summed-area table answers each
     box with four look-ups. Measured on the 9,173 robot-detector segments of 1,000 robots in
-    the bench field: 29 % still need a cast (11 % are blocked), for 1.5 ms per tick with
+    the bench field: 29 % still need a cast (11 % are blocked), for ~1.0 ms per tick with
     0.25 m cells and 4 m pieces (1 m pieces: 24 % for 5 ms)."""
 
     def __init__(

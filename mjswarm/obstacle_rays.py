@@ -4,7 +4,10 @@ sensors make on it: the obstacle sensor's ray fans (``cast``) and line-of-sight 
 (``segment_clear``; terrain sampled on the hfield, obstacles by ``mj_ray``).
 
 Rays are masked to the obstacle group: rays that may hit the hfield cost ~30× more
-(docs/thesis-notes.md). Lengths in m. A tile answers exactly as the whole model does.
+(docs/thesis-notes.md). Where every geom of the model is in the group (always, for the models
+``obstacle_ray_xml`` writes) the mask passes no geom MuJoCo would not test anyway, so no mask
+is passed: the same answers, ~0.5 µs less a call (the binding converts the mask array every
+call; a whole mj_ray is ~1.2 µs). Lengths in m. A tile answers exactly as the whole model does.
 """
 
 from __future__ import annotations
@@ -52,6 +55,14 @@ def compiled(xml: str, assets: dict) -> tuple[mujoco.MjModel, mujoco.MjData]:
     return model, data
 
 
+def ray_mask(model: mujoco.MjModel) -> np.ndarray | None:
+    """The geom-group mask to cast on ``model`` with: None (no mask) where OBSTACLE_MASK keeps
+    every geom of it (MuJoCo clamps a geom's group to 0-5 before looking it up), else
+    OBSTACLE_MASK. Tiles of the model (``RayTiles``) hold some of its geoms, groups unchanged."""
+    groups = np.clip(model.geom_group, 0, len(OBSTACLE_MASK) - 1)
+    return None if OBSTACLE_MASK[groups].all() else OBSTACLE_MASK
+
+
 class ObstacleRays:
     """The world's obstacle model (``model``, ``data``) and its tiles: ``tiles`` (``tile_size``
     m) hold every obstacle within ``tile_reach`` m of a robot standing in them, for the
@@ -71,6 +82,7 @@ class ObstacleRays:
         self.terrain = world.terrain
         xml, assets = obstacle_ray_xml(world)
         self.model, self.data = compiled(xml, assets)
+        self.mask = ray_mask(self.model)
         self.tile_reach = tile_reach
         self.segment_reach = segment_reach
         ray = (xml, assets, self.model, self.data, self.terrain.region)
@@ -89,10 +101,10 @@ class ObstacleRays:
         vec: np.ndarray,
         cutoff: np.ndarray,
         eff: np.ndarray,
-        robots: list[int],
+        on: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Nearest geom (−1: none) and distance (m, −1: none) along each ray (n, k) of the
-        ``robots`` listed, cast with per-robot ``cutoff`` (n,) m. A robot's tile model is used
+        robots marked ``on`` (n,) bool, cast with per-robot ``cutoff`` (n,) m. A robot's tile model is used
         when no noisy range ``eff`` (n, k) m of its rays exceeds the tile reach; a tile with
         nothing in reach needs no cast at all."""
         n, k = vec.shape[:2]
@@ -103,26 +115,15 @@ class ObstacleRays:
             models = [full] * n
         else:
             models = self.tiles.models_at(origins[:, :2], eff.max(axis=1) > self.tile_reach)
-        flat = vec.reshape(n, 3 * k)
-        cut = cutoff.tolist()
-        for i in robots:
-            md = models[i]
-            if md is None:
-                continue
-            mujoco.mj_multiRay(
-                md[0],
-                md[1],
-                origins[i],
-                flat[i],
-                OBSTACLE_MASK,
-                1,
-                -1,
-                geomid[i],
-                dist[i],
-                None,
-                k,
-                cut[i],
-            )
+        if not on.all():
+            models = [md if ok else None for md, ok in zip(models, on.tolist(), strict=True)]
+        rays = zip(
+            models, origins, vec.reshape(n, 3 * k), geomid, dist, cutoff.tolist(), strict=True
+        )
+        mask = self.mask
+        for md, o, v, g, d, c in rays:
+            if md is not None:
+                mujoco.mj_multiRay(md[0], md[1], o, v, mask, 1, -1, g, d, None, k, c)
         return geomid, dist
 
     def segment_clear(self, p0: np.ndarray, p1: np.ndarray, obstacles: bool = True) -> np.ndarray:
@@ -153,11 +154,17 @@ class ObstacleRays:
             long = np.hypot(v[:, 0], v[:, 1]) > self.segment_reach
             models = self.segment_tiles.models_at(start[:, :2], long)
         gid = np.zeros(1, dtype=np.int32)
-        unit, far, which = v / length[:, None], length.tolist(), todo.tolist()
-        for k, md in enumerate(models):
-            if md is None:
-                continue
-            hit = mujoco.mj_ray(md[0], md[1], start[k], unit[k], OBSTACLE_MASK, 1, -1, gid)
-            if 0 <= hit < far[k]:
-                clear[which[k]] = False
+        blocked = []
+        # Rows by iteration, lengths as floats, blocked ones gathered: ~9 % less than indexing
+        # each row (3,043 segments, 1,000 robots). One mj_multiRay per start and tile (cut-off
+        # the longest) gives the same verdicts and hit distances (293,000 segments checked) but
+        # is no cheaper: ~3.8 segments a start, 0.111 s against 0.102 s for 30,972 segments.
+        segments = zip(
+            todo.tolist(), models, start, v / length[:, None], length.tolist(), strict=True
+        )
+        mask = self.mask
+        for j, md, s, u, far in segments:
+            if md is not None and 0 <= mujoco.mj_ray(md[0], md[1], s, u, mask, 1, -1, gid) < far:
+                blocked.append(j)
+        clear[blocked] = False
         return clear

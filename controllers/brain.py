@@ -26,7 +26,7 @@ task allocation → movement) the simulator calls :meth:`Brain.step` with the ro
    (:class:`controllers.behaviors.physical_situation.SwarmSituation`), which
    :mod:`controllers.swarm` advances for all robots at once once every brain has planned
    (:meth:`Brain.step` alone advances its own row: a pass of one); then the state evaluation
-   (bus lines), the behaviors (:meth:`Brain.respond`) and the coordination of
+   (bus lines), the behaviors (each in one pass over the robots) and the coordination of
    ``controller.strategy`` to one force: the brain's rows of the swarm's
    :class:`~controllers.coordination.SwarmCoordination`, of its
    :class:`~controllers.behaviors.adaptive_wander.SwarmAdaptiveWander` and of its
@@ -48,11 +48,8 @@ import numpy as np
 
 from controllers.behaviors.adaptive_wander import AdaptiveWanderRow
 from controllers.behaviors.base import (
-    QUIET,
     Behavior,
-    BehaviorOutput,
     PerceptionBehavior,
-    Stimulus,
 )
 from controllers.behaviors.communication import Communication
 from controllers.behaviors.environment_monitor import EnvironmentMonitor
@@ -61,7 +58,7 @@ from controllers.behaviors.obstacle_avoidance import ObstacleAvoidance
 from controllers.behaviors.physical_situation import NOT_STUCK, SituationRow
 from controllers.behaviors.robot_separation import RobotSeparation
 from controllers.behaviors.target_reaching import TargetReaching
-from controllers.brain_pass import Planned, finish_all, plan_all
+from controllers.brain_pass import finish_all, plan_all
 from controllers.brain_states import (
     field_parameters,
     swarm_adaptive_wander,
@@ -70,10 +67,11 @@ from controllers.brain_states import (
     swarm_maps,
     swarm_situation,
 )
-from controllers.coordination import COLUMN, OWN, CoordinationRow
+from controllers.coordination import CoordinationRow
 from controllers.coordination_pass import coordinate, rows_of
 from controllers.lowlevel import command_from_force
 from controllers.maps import RobotMaps
+from mjswarm.perceptions import Perceptions
 from mjswarm.types import ControlOutput, DiffDriveParams, Perception, PlannerOutput, WheelCommand
 
 if TYPE_CHECKING:
@@ -158,7 +156,6 @@ class Brain:
             self.heuristic_wander,
         ]
         self.behaviors: dict[str, Behavior] = {b.name: b for b in behaviors}
-        self._own = [(self.behaviors[name], COLUMN[name]) for name in OWN]
         self.coordination = (
             coordination if coordination is not None else swarm_coordination(scenario, 1).row(0)
         )
@@ -199,20 +196,9 @@ class Brain:
         if self.planner is not None:
             self.planner.observe(perception, coverage)
         blocked = self.situation.stuck != NOT_STUCK
-        (planned,) = plan_all([self], [perception], [inbox], [coverage], [blocked])
+        one = Perceptions.of([perception])  # a batch of one
+        (planned,) = plan_all([self], one, [inbox], [coverage], [blocked])
         self.situation.update(perception, planned.exempt, planned.reaching)
-        (tick,) = coordinate([self], [planned], [perception], rows_of([self]))
+        (tick,) = coordinate([self], [planned], one, rows_of([self]))
         wheels = HALT if planned.hold else command_from_force(tick.force, perception, self.drive)
-        return finish_all([self], [planned], [tick], [perception], [wheels])[0]
-
-    def respond(
-        self, planned: Planned, perception: Perception, suppress: Sequence[bool]
-    ) -> list[BehaviorOutput]:
-        """The responses of the behaviors each brain answers on its own
-        (:data:`controllers.coordination.OWN`, in order; they keep no state) under this
-        tick's ``suppress`` lines (per behavior, in the order of
-        :data:`~controllers.behaviors.state_evaluation.UNITS`): a suppressed one gets no input
-        and answers nothing. The others are the swarm's passes'
-        (:mod:`controllers.coordination_pass`)."""
-        stimulus = Stimulus(perception, planned.target_goal, planned.comm_goal)
-        return [QUIET if suppress[j] else b.respond(stimulus) for b, j in self._own]
+        return finish_all([self], [planned], [tick], one, [wheels])[0]

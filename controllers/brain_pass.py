@@ -29,7 +29,14 @@ from controllers.behaviors.target_reaching import nearest_target
 from controllers.coordination_pass import Coordinated, Lazy, Records
 from controllers.fields import FieldParams, point_distances
 from controllers.planner.auction import TaskAllocator, step_all
-from mjswarm.types import ControlOutput, Perception, PlannerOutput, WheelCommand
+from mjswarm.perceptions import Perceptions
+from mjswarm.types import (
+    ControlOutput,
+    Perception,
+    PlannerOutput,
+    WheelCommand,
+    control_output,
+)
 
 __all__ = ["NO_PLAN", "Planned", "finish_all", "goal_status", "plan_all"]
 
@@ -52,34 +59,38 @@ class Planned(NamedTuple):
 
 def plan_all(
     brains: Sequence,
-    perceptions: Sequence[Perception],
+    perceptions: Perceptions | Sequence[Perception],
     inboxes: Sequence[Sequence],
     coverage: Sequence[float],
     blocked: Sequence[bool],
+    at: np.ndarray | None = None,
 ) -> list[Planned]:
     """Steps 2-3 of :mod:`controllers.brain` for k brains in one pass, once this tick's map
     update and their planners' observations of ``coverage`` (k fitness coverages, 0-1) are
     done: their planners' outputs (``blocked`` (k): each robot's physical situation found it
     stuck on the last tick), their goals and the goals' status, each robot's
-    :class:`Planned` in order."""
-    outputs = _planner_outputs(brains, perceptions, inboxes, blocked)
+    :class:`Planned` in order. Their perceptions are robots ``at`` (k,) of ``perceptions``
+    (a batch, or per-robot objects made one; None: every robot, in order)."""
+    batch = Perceptions.of(perceptions)
+    at = batch.rows(at)
+    outputs = _planner_outputs(brains, batch, at, inboxes, blocked)
     k = len(brains)
     holds = [bool(out.hold) for out in outputs]
     exempt = holds.copy()
     target: list[np.ndarray | None] = [None] * k
     comm: list[np.ndarray | None] = [None] * k
     reaching: list[np.ndarray | None] = [None] * k
-    goals = list(map(_goal, brains, perceptions, outputs))
-    at = [j for j, g in enumerate(goals) if g is not None]
-    if at:
-        kinds = [_GOAL_KINDS[outputs[j].goal_kind == "communication"] for j in at]
-        points = [goals[j] for j in at]
+    goals = list(map(_goal, brains, outputs, repeat(batch), at.tolist()))
+    aiming = [j for j, g in enumerate(goals) if g is not None]
+    if aiming:
+        kinds = [_GOAL_KINDS[outputs[j].goal_kind == "communication"] for j in aiming]
+        points = [goals[j] for j in aiming]
         arrived, pulls = goal_status(
-            np.array([perceptions[j].position for j in at], dtype=float),
+            batch.position[at[aiming]],
             np.array(points),
-            [brains[j].fields[kind] for j, kind in zip(at, kinds, strict=True)],
+            [brains[j].fields[kind] for j, kind in zip(aiming, kinds, strict=True)],
         )
-        for j, kind, goal, a, pull in zip(at, kinds, points, arrived, pulls, strict=True):
+        for j, kind, goal, a, pull in zip(aiming, kinds, points, arrived, pulls, strict=True):
             (comm if kind == "communication" else target)[j] = goal
             exempt[j] = holds[j] or a
             if pull:
@@ -93,38 +104,43 @@ NO_PLAN = PlannerOutput()  # the output of a brain without a planner
 
 def _planner_outputs(
     brains: Sequence,
-    perceptions: Sequence[Perception],
+    perceptions: Perceptions,
+    at: np.ndarray,
     inboxes: Sequence[Sequence],
     blocked: Sequence[bool],
 ) -> list[PlannerOutput]:
-    """Every brain's planner output of the tick: the task allocators' in one pass
+    """Every brain's planner output of the tick (their perceptions: robots ``at`` of
+    ``perceptions``): the task allocators' in one pass
     (:func:`~controllers.planner.auction.step_all`), any other planner's on its own, none
     (:data:`NO_PLAN`) without a planner."""
     planners = [b.planner for b in brains]
     outputs = [NO_PLAN] * len(brains)
     allocators = [j for j, p in enumerate(planners) if isinstance(p, TaskAllocator)]
     if len(allocators) == len(brains):
-        return step_all(planners, perceptions, inboxes, blocked)
+        return step_all(planners, perceptions, inboxes, blocked, at)
     if allocators:
         stepped = step_all(
             [planners[j] for j in allocators],
-            [perceptions[j] for j in allocators],
+            perceptions,
             [inboxes[j] for j in allocators],
             [blocked[j] for j in allocators],
+            at[allocators],
         )
         for j, out in zip(allocators, stepped, strict=True):
             outputs[j] = out
     for j, p in enumerate(planners):
         if p is not None and not isinstance(p, TaskAllocator):
-            outputs[j] = p.step(perceptions[j], inboxes[j], blocked=blocked[j])
+            outputs[j] = p.step(perceptions[at.item(j)], inboxes[j], blocked=blocked[j])
     return outputs
 
 
-def _goal(brain, perception: Perception, out: PlannerOutput) -> np.ndarray | None:
-    """The robot's goal (3,) m, or None: its planner's; without a planner the nearest
-    detected target it can serve (§3.2.3.1)."""
+def _goal(brain, out: PlannerOutput, perceptions: Perceptions, i: int) -> np.ndarray | None:
+    """The goal (3,) m of the robot of row ``i`` of ``perceptions``, or None: its planner's;
+    without a planner the nearest detected target it can serve (§3.2.3.1)."""
     if brain.planner is None:
-        t = nearest_target(perception.position, perception.targets, perception.primary_type)
+        t = nearest_target(
+            perceptions.position[i], perceptions.targets[i], perceptions.primary_type.item(i)
+        )
         return None if t is None else np.asarray(t.position, dtype=float)
     return None if out.goal is None else np.asarray(out.goal, dtype=float)
 
@@ -147,15 +163,19 @@ def finish_all(
     brains: Sequence,
     planned: Sequence[Planned],
     ticks: Sequence[Coordinated],
-    perceptions: Sequence[Perception],
+    perceptions: Perceptions | Sequence[Perception],
     wheels: Sequence[WheelCommand],
+    at: np.ndarray | None = None,
 ) -> list[ControlOutput]:
     """Step 5 of :mod:`controllers.brain` for k brains once the wheel commands for their
     forces are known: the mean-speed records of those free to move (their measured speeds,
-    m/s, in one pass) and every brain's :class:`ControlOutput`, in order."""
+    m/s, in one pass over the velocities of robots ``at`` (k,) of ``perceptions``, a batch
+    or per-robot objects made one; None: every robot, in order) and every brain's
+    :class:`ControlOutput`, in order."""
     moving = [j for j, pl in enumerate(planned) if not pl.hold]
     if moving:
-        speeds = point_distances(np.array([perceptions[j].velocity for j in moving], dtype=float))
+        batch = Perceptions.of(perceptions)
+        speeds = point_distances(batch.velocity[batch.rows(at)[moving]])
         for j, v in zip(moving, speeds.tolist(), strict=True):
             b = brains[j]
             b.speed_sum += v
@@ -170,9 +190,9 @@ def finish_all(
         map(_HOLD, planned),
         map(_COVERAGE, planned),
     )
-    return list(  # positionally, in ControlOutput's order of fields (cheaper than by name)
+    return list(
         map(
-            ControlOutput,
+            control_output,
             wheels,
             map(_OUTBOX, outs),
             map(_FORCE, ticks),

@@ -79,9 +79,8 @@ ACTIVITY = (*UNITS, *EVALUATORS)
 SENSED = UNITS[:-1]  # the behaviors run before heuristic wander, in the columns of Raw
 #: those the swarm answers in a pass of their own: functions of the perception only, and
 #: attractions to the plan's goals (adaptive wander: the swarm's rows, in one pass)
-PERCEIVED = (OBSTACLE, SEPARATION)
+PERCEIVED = (OBSTACLE, MONITOR, SEPARATION)
 GOALS = (TARGET, COMMUNICATION)
-OWN = (MONITOR,)  # those each brain answers
 O, M, S, T, C, A, H = (COLUMN[n] for n in UNITS)  # noqa: E741 (the column of each behavior)
 _BY_PRIORITY = [COLUMN[n] for n in PRIORITY[:-1]]
 

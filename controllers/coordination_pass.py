@@ -6,18 +6,17 @@ wander's rows in one pass and the final forces (:mod:`controllers.coordination`)
 :meth:`controllers.brain.Brain.step` for one brain (k = 1).
 
 Every behavior hands the coordination its k answers as columns
-(:class:`~controllers.behaviors.base.Answers`): obstacle avoidance and robot separation
-(:data:`~controllers.coordination.PERCEIVED`) from one ``respond_all`` pass per group of
-brains with equal parameters, target reaching and communication
-(:data:`~controllers.coordination.GOALS`) from one ``respond_goals`` pass per group,
-adaptive wander from its rows' pass, and environment monitor, which each brain answers on
-its own (:data:`~controllers.coordination.OWN`), wrapped; per-robot responses are built
-only where something reads one.
+(:class:`~controllers.behaviors.base.Answers`): obstacle avoidance, environment monitor and
+robot separation (:data:`~controllers.coordination.PERCEIVED`) from one ``respond_all`` pass
+per group of brains with equal parameters, target reaching and communication
+(:data:`~controllers.coordination.GOALS`) from one ``respond_goals`` pass per group, and
+adaptive wander from its rows' pass; a suppressed behavior's answers are blanked
+(:func:`~controllers.coordination.raw_responses`). Per-robot responses and perceptions are
+built only where something reads one.
 
-A brain here is anything with ``respond(planned, perception, suppress)`` (its responses of
-:data:`controllers.coordination.OWN`), ``perception_behaviors()``, ``mean_speed`` (m/s) and
-its rows ``coordination``, ``situation``, ``adaptive_wander`` and ``heuristic_wander``; a
-plan is anything with ``hold``, ``target_goal`` and ``comm_goal``.
+A brain here is anything with ``behaviors`` (by name), ``mean_speed`` (m/s) and its rows
+``coordination``, ``situation``, ``adaptive_wander`` and ``heuristic_wander``; a plan is
+anything with ``hold``, ``target_goal`` and ``comm_goal``.
 """
 
 from __future__ import annotations
@@ -33,7 +32,6 @@ from controllers.behaviors.heuristic_wander import SwarmHeuristicWander
 from controllers.behaviors.physical_situation import SwarmSituation
 from controllers.coordination import (
     GOALS,
-    OWN,
     PERCEIVED,
     SENSED,
     A,
@@ -41,7 +39,8 @@ from controllers.coordination import (
     SwarmCoordination,
     raw_responses,
 )
-from mjswarm.types import Perception, Perceptions
+from mjswarm.perceptions import Perceptions
+from mjswarm.types import Perception
 
 
 class Lazy(Mapping):
@@ -210,7 +209,7 @@ def coordinate(
     are ``rows`` and whose perception behaviors' groups are ``groups``
     (:func:`perception_groups`, worked out here when None): every brain's
     :class:`Coordinated`, in order. Their perceptions are robots ``at`` (None: every robot,
-    in order) of ``perceptions``, a batch (:class:`~mjswarm.types.Perceptions`) or per-robot
+    in order) of ``perceptions``, a batch (:class:`~mjswarm.perceptions.Perceptions`) or per-robot
     objects (made a batch). The physical situation must have been updated for this tick."""
     perceptions = Perceptions.of(perceptions)
     at = perceptions.rows(at)
@@ -227,16 +226,10 @@ def coordinate(
     for name in (*PERCEIVED, *GOALS):
         got = answers.get(name)
         columns[name] = Answers.quiet(len(brains)) if got is None else got
-    own = perceptions.picked(at)
-    responses = [
-        b.respond(pl, p, sup)
-        for b, pl, p, sup in zip(brains, planned, own, suppress.tolist(), strict=True)
-    ]
-    for name, col in zip(OWN, zip(*responses, strict=True), strict=True):
-        columns[name] = Answers.of(col)
-    # a suppressed behavior answers nothing (those of the passes answered without looking)
+    # a suppressed behavior answers nothing (the passes answered without looking)
     raw = raw_responses([columns[name] for name in SENSED], suppress[:, : len(SENSED)].T)
     goals = [(p.target_goal, p.comm_goal) for p in planned]
+    own = perceptions.picked(at)  # built where Evaluator 1's path check reads one
     request = coordination.begin(rows.coordination_rows, lines, raw, own, goals)
     k = len(brains)
     heuristic = Answers.quiet(k)

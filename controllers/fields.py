@@ -199,35 +199,3 @@ def summed_forces(
 def row_starts(counts: Sequence[int]) -> list[int]:
     """Index of each robot's first row when robot ``i`` owns ``counts[i]`` consecutive rows."""
     return [0, *itertools.accumulate(counts[:-1])]
-
-
-def field_response(
-    origin: np.ndarray, points: np.ndarray, p: FieldParams, attract: bool
-) -> tuple[np.ndarray, np.ndarray, bool]:
-    """:func:`field_force` plus whether any point's |F| is positive (the field is felt)."""
-    pts = np.asarray(points, dtype=float)
-    if pts.ndim != 2:
-        pts = pts.reshape(-1, 3)
-    if len(pts) == 0:
-        return np.zeros(3), np.zeros(0), False
-    diff = pts - origin if attract else origin - pts
-    dist = point_distances(diff)
-    forces, felt, _ = summed_forces(_ONE_ROBOT, diff, dist, p)
-    return forces[0], dist, bool(felt[0])
-
-
-_ONE_ROBOT = (0,)  # row_starts of one robot owning every row
-
-
-def field_force(
-    origin: np.ndarray, points: np.ndarray, p: FieldParams, attract: bool
-) -> tuple[np.ndarray, np.ndarray]:
-    """Sum of per-point eq. (1) forces on a robot at ``origin`` (3,) from ``points`` (k, 3) m.
-
-    Each point contributes its unit direction (towards the point if ``attract``, away from it
-    otherwise) times |F| at its distance (§3.2.3.2: "linear combination of each particle
-    force"). Returns the summed force (3,) and the distances (k,). Points at the robot's own
-    position contribute nothing.
-    """
-    force, dist, _ = field_response(origin, points, p, attract)
-    return force, dist

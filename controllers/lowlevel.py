@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjswarm.types import DiffDriveParams, Perception, Perceptions, WheelCommand
+from mjswarm.perceptions import Perceptions
+from mjswarm.types import DiffDriveParams, Perception, WheelCommand
 
 
 def wheels_from_twists(

@@ -28,7 +28,8 @@ import numpy as np
 
 from controllers.swarm_rows import grow_rings, ring_capacity, ring_runs
 from mjswarm.grid import GridSpec
-from mjswarm.types import Perception, Perceptions
+from mjswarm.perceptions import Perceptions
+from mjswarm.types import Perception
 
 
 def coverage_grid(size: float, psr: float, rho: float = 0.8) -> GridSpec:

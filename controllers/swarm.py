@@ -78,7 +78,8 @@ from controllers.lowlevel import wheel_commands
 from controllers.maps import SwarmMaps
 from controllers.planner.auction import TaskAllocator, observe_all
 from controllers.planner.fitness import SwarmFitness
-from mjswarm.types import ControlOutput, DiffDriveParams, Perception, Perceptions, WheelCommand
+from mjswarm.perceptions import Perceptions
+from mjswarm.types import ControlOutput, DiffDriveParams, Perception, WheelCommand
 
 
 class Swarm:
@@ -154,7 +155,7 @@ class Swarm:
     ) -> list[ControlOutput]:
         """One control tick of every robot: ``controllers[i]`` gets ``perceptions[i]`` and
         ``inboxes[i]``; returns their outputs in order. ``perceptions`` is the swarm's batch
-        (:class:`~mjswarm.types.Perceptions`, whose columns the passes read) or per-robot
+        (:class:`~mjswarm.perceptions.Perceptions`, whose columns the passes read) or per-robot
         objects (made a batch)."""
         known = self._controllers
         if len(known) != len(controllers) or not all(map(operator.is_, known, controllers)):
@@ -166,10 +167,10 @@ class Swarm:
             swarm_maps.update(batch, members.at, rows)
             coverage[members.index] = swarm_maps.fitness_coverage.fractions_occupied(rows)
         for fitness, members, rows, offsets in self._fitness:
-            observe_all(fitness, rows, offsets, members.take(perceptions), coverage[members.index])
+            observe_all(fitness, rows, offsets, batch, coverage[members.index], members.at)
         covered = coverage.tolist()
         for i in self._observers:
-            controllers[i].planner.observe(perceptions[i], covered[i])
+            controllers[i].planner.observe(batch[i], covered[i])
         blocked = np.zeros(n, dtype=bool)  # stuck on the last tick
         for situation, members, rows in self._situations:
             blocked[members.index] = situation.kind[rows] != NOT_STUCK
@@ -178,7 +179,7 @@ class Swarm:
         planned: list = [None] * n
         brains.put(
             plan_all(
-                take(controllers), take(perceptions), take(inboxes), take(covered), take(blocked)
+                take(controllers), batch, take(inboxes), take(covered), take(blocked), brains.at
             ),
             planned,
         )
@@ -207,13 +208,13 @@ class Swarm:
         take = brains.take
         brains.put(
             finish_all(
-                take(controllers), take(planned), take(ticks), take(perceptions), take(wheels)
+                take(controllers), take(planned), take(ticks), batch, take(wheels), brains.at
             ),
             outputs,
         )
-        for i, (c, p, inbox) in enumerate(zip(controllers, perceptions, inboxes, strict=True)):
-            if outputs[i] is None:
-                outputs[i] = c.step(p, inbox)
+        for i, out in enumerate(outputs):
+            if out is None:  # not a brain: stepped as it is
+                outputs[i] = controllers[i].step(batch[i], inboxes[i])
         return outputs
 
 

@@ -27,11 +27,12 @@ from scipy.spatial import cKDTree
 
 from mjswarm.dynamics import RobotState
 from mjswarm.obstacle_rays import ObstacleRays
+from mjswarm.perceptions import Perceptions
 from mjswarm.ray_tiles import SEGMENT_TILE_SIZE, TILE_SIZE
 from mjswarm.scenario import SensorsConfig
 from mjswarm.sensor_geometry import last_axis_norms, pairs_within, row_norms
 from mjswarm.sensor_noise import NormalStreams
-from mjswarm.types import NO_ROBOTS, Perceptions, TargetDetection, TaskKind
+from mjswarm.types import NO_ROBOTS, TargetDetection, TaskKind
 from mjswarm.world.arena import World
 
 SENSOR_HEIGHT = 0.15  # m above the axle midpoint: where rays start

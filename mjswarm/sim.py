@@ -34,6 +34,7 @@ from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
 from mjswarm.faults import AllocationWatch, FaultInjector
 from mjswarm.kinematic import KinematicBackend
 from mjswarm.outputs import write_json_atomic, write_npz
+from mjswarm.perceptions import Perceptions
 from mjswarm.robot import drive_params
 from mjswarm.robot_limits import robot_slope_limits, with_robot_limits
 from mjswarm.run_records import Recorder, RunResult, TickRecord
@@ -44,7 +45,7 @@ from mjswarm.sensors import SENSOR_HEIGHT, Sensors, TaskSourceView
 from mjswarm.task_sources import TASK_HEIGHT, free_at, free_point, leaf_count, task_source_view
 from mjswarm.tasks import TaskManager
 from mjswarm.tipping import TipWatch
-from mjswarm.types import ControlOutput, Perception, Perceptions
+from mjswarm.types import ControlOutput, Perception
 from mjswarm.world.arena import MARKER_HIDDEN_Z, World, build_world
 from mjswarm.world.terrain import Terrain
 

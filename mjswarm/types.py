@@ -7,7 +7,7 @@ field magnitudes, thesis eq. 1), rad/s for wheel speeds.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -100,7 +100,8 @@ class Perception:
     while it cannot lock onto a task allocated to the robot by communication (a target-lock
     fault, thesis Table 19; tasks the robot detected itself it still locks onto).
 
-    The sensors hand over a tick's perceptions of the whole swarm as one :class:`Perceptions`
+    The sensors hand over a tick's perceptions of the whole swarm as one
+    :class:`~mjswarm.perceptions.Perceptions`
     batch (columns), whose per-robot objects these are.
     """
 
@@ -130,196 +131,6 @@ def _made(cls: type, fields: dict):
     obj = object.__new__(cls)
     object.__setattr__(obj, "__dict__", fields)
     return obj
-
-
-def _spans(offsets: np.ndarray, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rows ``offsets[i]:offsets[i + 1]`` of every robot ``i`` of ``at`` (k,): their counts
-    (k,) and the rows themselves, robot after robot."""
-    start = offsets[at]
-    counts = offsets[at + 1] - start
-    shift = start - (counts.cumsum() - counts)  # each robot's rows minus where they land
-    return counts, np.arange(int(np.add.reduce(counts))) + shift.repeat(counts)
-
-
-@dataclass(eq=False, repr=False, slots=True, kw_only=True)
-class Perceptions(Sequence):
-    """One tick's perceptions of n robots as columns, the swarm passes' input; also a
-    sequence of per-robot :class:`Perception` objects (``batch[i]``, all built on the first
-    read of any), which per-robot consumers (planners, environment monitor) read.
-
-    Columns, fields of :class:`Perception` with one row per robot: ``robot_id`` (n,),
-    ``position`` (n, 3) m, ``yaw`` (n,) rad, ``heading`` (n, 3), ``velocity`` (n, 3) m/s,
-    ``terrain_normal`` (n, 3), ``wheel_speeds`` (n, 2) rad/s, ``primary_type`` (n,),
-    ``has_comm_unit``, ``chassis_contact``, ``tipped``, ``target_lock_ok`` (n,) bool;
-    ``time`` s, the tick's (all robots sense at one time). Ragged ones, robot after robot:
-    robot ``i``'s obstacle points are rows ``obstacle_offsets[i]:obstacle_offsets[i + 1]``
-    of ``obstacle_points`` (P, 3) m, its robot detections those of ``robot_offsets`` in
-    ``robot_ids`` (m,), ``robot_positions`` (m, 3) m and ``robot_distances`` (m,) m
-    (offsets (n + 1,) int); ``targets`` and ``steep_points`` (m_i, 3) m per robot (lists).
-    A pass reads the rows of its robots (``at``: index arrays into the batch).
-    """
-
-    time: float
-    robot_id: np.ndarray
-    position: np.ndarray
-    yaw: np.ndarray
-    heading: np.ndarray
-    velocity: np.ndarray
-    terrain_normal: np.ndarray
-    wheel_speeds: np.ndarray
-    primary_type: np.ndarray
-    has_comm_unit: np.ndarray
-    chassis_contact: np.ndarray
-    tipped: np.ndarray
-    target_lock_ok: np.ndarray
-    targets: Sequence[tuple[TargetDetection, ...]]
-    steep_points: Sequence[np.ndarray]
-    obstacle_offsets: np.ndarray
-    obstacle_points: np.ndarray
-    robot_offsets: np.ndarray
-    robot_ids: np.ndarray
-    robot_positions: np.ndarray
-    robot_distances: np.ndarray
-    _built: list[Perception] | None = field(default=None, init=False)
-
-    @classmethod
-    def of(cls, perceptions: Sequence[Perception]) -> Perceptions:
-        """The batch of per-robot ``perceptions`` (at ``perceptions[0].time``), which stay its
-        per-robot objects; a batch is returned as it is."""
-        if isinstance(perceptions, Perceptions):
-            return perceptions
-        ps = list(perceptions)
-        n = len(ps)
-        obstacles = [np.asarray(p.obstacle_points, dtype=float).reshape(-1, 3) for p in ps]
-        seen = [p.robots for p in ps]
-
-        def rows(name: str, width: int) -> np.ndarray:
-            return np.array([getattr(p, name) for p in ps], dtype=float).reshape(n, width)
-
-        def flags(name: str) -> np.ndarray:
-            return np.array([getattr(p, name) for p in ps], dtype=bool).reshape(n)
-
-        batch = cls(
-            time=ps[0].time if ps else 0.0,
-            robot_id=np.array([p.robot_id for p in ps], dtype=int).reshape(n),
-            position=rows("position", 3),
-            yaw=np.array([p.yaw for p in ps], dtype=float).reshape(n),
-            heading=rows("heading", 3),
-            velocity=rows("velocity", 3),
-            terrain_normal=rows("terrain_normal", 3),
-            wheel_speeds=rows("wheel_speeds", 2),
-            primary_type=np.array([p.primary_type for p in ps], dtype=int).reshape(n),
-            has_comm_unit=flags("has_comm_unit"),
-            chassis_contact=flags("chassis_contact"),
-            tipped=flags("tipped"),
-            target_lock_ok=flags("target_lock_ok"),
-            targets=[p.targets for p in ps],
-            steep_points=[p.steep_points for p in ps],
-            obstacle_offsets=_offsets(obstacles),
-            obstacle_points=np.concatenate([_EMPTY3, *obstacles]),
-            robot_offsets=_offsets([r.ids for r in seen]),
-            robot_ids=np.concatenate([np.zeros(0, dtype=int), *(r.ids for r in seen)]),
-            robot_positions=np.concatenate([_EMPTY3, *(r.positions for r in seen)]),
-            robot_distances=np.concatenate([np.zeros(0), *(r.distances for r in seen)]),
-        )
-        batch._built = ps
-        return batch
-
-    def rows(self, at: np.ndarray | None) -> np.ndarray:
-        """``at`` as an index array; None: every robot, in order."""
-        return np.arange(len(self.robot_id)) if at is None else at
-
-    def obstacles(self, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Robots ``at``'s (k,) obstacle points: their counts (k,) and the points (P, 3) m,
-        robot after robot."""
-        counts, rows = _spans(self.obstacle_offsets, at)
-        return counts, self.obstacle_points[rows]
-
-    def detected(self, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Robots ``at``'s (k,) robot detections: their counts (k,) and the positions (m, 3)
-        m of the robots detected, robot after robot."""
-        counts, rows = _spans(self.robot_offsets, at)
-        return counts, self.robot_positions[rows]
-
-    def picked(self, at: np.ndarray) -> list[Perception]:
-        """The per-robot objects of robots ``at`` (k,), in order."""
-        objects = self._objects()
-        return [objects[i] for i in at.tolist()]
-
-    def _objects(self) -> list[Perception]:
-        built = self._built
-        if built is None:
-            built = self._built = self._build()
-        return built
-
-    def _build(self) -> list[Perception]:
-        """The per-robot objects: views of the columns' rows (read-only by convention)."""
-        ro = self.robot_offsets.tolist()
-        rid, rpos, rdist = self.robot_ids, self.robot_positions, self.robot_distances
-        detected = [
-            NO_ROBOTS
-            if s == e
-            else _made(
-                RobotDetections,
-                {"ids": rid[s:e], "positions": rpos[s:e], "distances": rdist[s:e]},
-            )
-            for s, e in zip(ro[:-1], ro[1:], strict=True)
-        ]
-        pts, po = self.obstacle_points, self.obstacle_offsets.tolist()
-        ids, yaw, types = self.robot_id.tolist(), self.yaw.tolist(), self.primary_type.tolist()
-        comm, contact = self.has_comm_unit.tolist(), self.chassis_contact.tolist()
-        tipped, lock_ok = self.tipped.tolist(), self.target_lock_ok.tolist()
-        rows = zip(
-            self.position,
-            self.heading,
-            self.velocity,
-            self.terrain_normal,
-            self.wheel_speeds,
-            strict=True,
-        )
-        t, targets, steep = self.time, self.targets, self.steep_points
-        out = []
-        for i, (pos, heading, velocity, normal, wheels) in enumerate(rows):
-            s, e = po[i], po[i + 1]
-            fields = {
-                "robot_id": ids[i],
-                "time": t,
-                "position": pos,
-                "yaw": yaw[i],
-                "heading": heading,
-                "velocity": velocity,
-                "terrain_normal": normal,
-                "primary_type": types[i],
-                "has_comm_unit": comm[i],
-                "targets": targets[i],
-                "robots": detected[i],
-                "obstacle_points": pts[s:e] if s != e else _EMPTY3,
-                "steep_points": steep[i],
-                "wheel_speeds": wheels,
-                "chassis_contact": contact[i],
-                "tipped": tipped[i],
-                "target_lock_ok": lock_ok[i],
-            }
-            out.append(_made(Perception, fields))
-        return out
-
-    def __len__(self) -> int:
-        return len(self.robot_id)
-
-    def __getitem__(self, i: int) -> Perception:  # type: ignore[override]
-        """Robot ``i``'s :class:`Perception`."""
-        built = self._built
-        return (self._objects() if built is None else built)[i]
-
-    def __iter__(self) -> Iterator[Perception]:
-        return iter(self._objects())
-
-
-def _offsets(parts: Sequence[np.ndarray]) -> np.ndarray:
-    """Offsets (n + 1,) of ``parts`` laid end to end."""
-    out = np.zeros(len(parts) + 1, dtype=np.intp)
-    np.cumsum([len(x) for x in parts], out=out[1:])
-    return out
 
 
 @dataclass(frozen=True)
@@ -374,6 +185,34 @@ class ControlOutput:
     engaged_task: int | None = None
     role: str = "free"
     fitness: dict[str, float] = field(default_factory=dict)
+
+
+def control_output(
+    wheels: WheelCommand,
+    outbox: tuple,
+    force: np.ndarray,
+    behavior_forces: Mapping[str, np.ndarray],
+    activity: Mapping[str, float],
+    engaged_task: int | None,
+    role: str,
+    fitness: dict[str, float],
+) -> ControlOutput:
+    """The :class:`ControlOutput` of these fields (every one, in its order; units as there),
+    built as :func:`_made` builds, without the generated ``__init__`` (~1 µs of a swarm
+    tick's output, per robot)."""
+    return _made(
+        ControlOutput,
+        {
+            "wheels": wheels,
+            "outbox": outbox,
+            "force": force,
+            "behavior_forces": behavior_forces,
+            "activity": activity,
+            "engaged_task": engaged_task,
+            "role": role,
+            "fitness": fitness,
+        },
+    )
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from controllers.planner.auction import (
     Role,
     TaskAllocator,
     draw_clock_offsets,
+    observe_all,
     step_all,
 )
 from controllers.planner.roles.state import Market
@@ -34,9 +35,10 @@ from mjswarm.messages import (
     TaskResponsePacket,
     make_message,
 )
+from mjswarm.perceptions import Perceptions
 from mjswarm.scenario import AllocationConfig, CommsConfig, TasksConfig, TaskSpec
 from mjswarm.tasks import TaskManager
-from mjswarm.types import Perception, TargetDetection
+from mjswarm.types import Perception, RobotDetections, TargetDetection
 
 DT = 0.1
 PSR = 10.0
@@ -489,7 +491,7 @@ def test_robots_with_nothing_to_do_are_not_stepped_and_that_changes_nothing(monk
     monkeypatch.setattr(TaskAllocator, "_tick", lambda r, *a: ticks.append(1) or tick(r, *a))
     skipping = history()
     stepped_some = len(ticks)
-    monkeypatch.setattr(auction, "_busy", lambda allocators, inboxes: [True] * len(allocators))
+    monkeypatch.setattr(auction, "_busy", lambda allocators, *_: [True] * len(allocators))
     assert history() == skipping  # every robot stepped every tick: the same run
     assert stepped_some < 0.8 * (len(ticks) - stepped_some)
 
@@ -595,3 +597,34 @@ def test_roles_hold_a_lock_only_when_they_go_somewhere_and_phases_only_move_forw
             last[i] = (s.lock, s.phase)
     assert {Role.CANDIDATE, Role.MANAGER, Role.WORKER} <= roles_seen
     assert len(w.roots_done()) >= 2
+
+
+def test_a_bump_is_an_obstacle_crash_only_with_no_detected_robot_within_1_2_m():
+    seen = {}
+
+    class Fitness:  # what the swarm's fitness is told
+        def update(self, rows, t, sensed, contact, coverage):
+            seen.update(rows=rows, t=t, sensed=sensed, contact=contact, coverage=coverage)
+
+    def robot(i: int, bump: bool, others: tuple[float, ...], points: int = 0) -> Perception:
+        p = standing(2.0)
+        robots = RobotDetections.of(*((9, np.zeros(3), d) for d in others))
+        return dataclasses.replace(
+            p, robot_id=i, chassis_contact=bump, robots=robots, obstacle_points=np.ones((points, 3))
+        )
+
+    given = Perceptions.of(
+        [
+            robot(0, True, ()),  # nothing near: an obstacle
+            robot(1, True, (3.0, 1.0)),  # a robot 1 m away: what it hit
+            robot(2, True, (3.0, 1.2)),  # none nearer than 1.2 m
+            robot(3, False, (0.5,), points=4),  # no bump; its obstacle sensor sees points
+        ]
+    )
+    batch = dataclasses.replace(given)  # the same columns, no per-robot object built yet
+    at = np.array([3, 2, 1, 0])
+    observe_all(Fitness(), np.arange(4), np.array([0.0, 0.5, -0.5, 1.0]), batch, np.ones(4), at)
+    assert seen["contact"].tolist() == [False, True, False, True]
+    assert seen["sensed"].tolist() == [True, False, False, False]
+    assert seen["t"].tolist() == [2.0, 2.5, 1.5, 3.0]  # each robot's own clock
+    assert batch._objects is None  # read from the columns: no per-robot object built

@@ -34,6 +34,7 @@ from controllers.behaviors.state_evaluation import (
 )
 from controllers.behaviors.target_reaching import TargetReaching, nearest_target
 from controllers.fields import force_magnitude, table1
+from mjswarm.perceptions import Perceptions
 from mjswarm.scenario import BannedRegion
 from mjswarm.types import Perception, RobotDetections, TargetDetection, TaskKind
 
@@ -133,6 +134,30 @@ def test_robot_inside_a_banned_region_is_pushed_out_through_the_nearest_edge():
         Stimulus(perception(t=1.0))
     )
     np.testing.assert_allclose(out.force, [-40.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("banned", [(), (BannedRegion(rect=(-1.0, -1.0, 1.0, 1.0)),)])
+def test_environment_monitor_answers_each_robot_of_a_swarm_as_alone(banned):
+    em = EnvironmentMonitor(T1["environment_monitor"], banned)
+    rng = np.random.default_rng(7)
+    robots = [
+        perception(
+            pos=tuple(rng.uniform(-5.0, 5.0, 2)),
+            t=3.0,
+            steep_points=rng.uniform(-6.0, 6.0, (int(rng.integers(0, 4)) * (i % 2), 3)),
+        )
+        for i in range(12)
+    ]
+    robots[0] = perception(pos=(0.2, 0.0), t=3.0)  # inside the region when banned
+    batch = Perceptions.of(robots)
+    at = np.array([5, 0, 11, 2, 7, 1])
+    answers = em.respond_all(batch, at)
+    for j, i in enumerate(at.tolist()):
+        alone = em.respond(Stimulus(robots[i]))
+        got = answers[j]
+        assert np.array_equal(got.force, alone.force) and got.triggered == alone.triggered
+        assert got.info == alone.info
+        assert bool(got.info) == bool(banned or len(robots[i].steep_points))  # else nothing
 
 
 # --- obstacle avoidance (§3.2.3.2) ----------------------------------------------------------

@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import pytest
 
-from controllers.behaviors.base import QUIET, Answers
+from controllers.behaviors.base import Answers
 from controllers.brain import Brain
 from controllers.brain_pass import goal_status, plan_all
 from controllers.coordination import raw_responses
@@ -22,10 +22,10 @@ from controllers.coordination_pass import perceived, perception_groups
 from controllers.coverage import CoverageMeter
 from controllers.lowlevel import DiffDriveParams
 from controllers.maps import coverage_grid
+from mjswarm.perceptions import Perceptions
 from mjswarm.scenario import default_scenario
 from mjswarm.types import (
     Perception,
-    Perceptions,
     PlannerOutput,
     RobotDetections,
     TargetDetection,
@@ -339,14 +339,10 @@ def test_a_suppressed_behavior_gets_no_input_and_answers_nothing():
     brain = _brain(planner)
     p = _perception()
     (planned,) = plan_all([brain], [p], [()], [0.0], [False])
-    # the brain answers environment monitor itself; the pass answers its target goal
-    (own,) = brain.respond(planned, p, [False] * 7)
-    assert not own.triggered  # open ground
-    (quiet,) = brain.respond(planned, p, [False, True, False, False, False, False, False])
-    assert quiet is QUIET
     one = Perceptions.of([p])  # a batch of one
-    target = perceived(perception_groups([brain]), one, one.rows(None), [planned])
-    target = target["target_reaching"]
+    answers = perceived(perception_groups([brain]), one, one.rows(None), [planned])
+    assert not answers["environment_monitor"][0].triggered  # open ground
+    target = answers["target_reaching"]
     assert target[0].triggered and target[0].info["distance"] == pytest.approx(5.0)
     quiet = np.zeros((6, 1), dtype=bool)
     quiet[3] = True  # the pass blanks a suppressed behavior's row

@@ -10,14 +10,28 @@ import pytest
 
 from controllers.fields import (
     FieldParams,
-    field_force,
-    field_response,
     force_magnitude,
+    point_distances,
+    summed_forces,
     table1,
     with_overrides,
 )
 
 TABLE1 = table1(psr=10.0, odsr=10.0, rsdsr=5.0, cr=50.0)
+
+
+def field_on(
+    origin: np.ndarray, points: np.ndarray, p: FieldParams, attract: bool
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """One robot at ``origin`` (3,) in the field of ``points`` (k > 0, 3) m, towards them if
+    ``attract`` (:func:`summed_forces` of one robot): its force (3,), the distances (k,) m
+    and whether it feels the field."""
+    diff = points - origin if attract else origin - points
+    dist = point_distances(diff)
+    force, felt, _ = summed_forces((0,), diff, dist, p)
+    return force[0], dist, bool(felt[0])
+
+
 FINITE = [name for name, p in TABLE1.items() if math.isfinite(p.x3)]
 
 
@@ -112,11 +126,11 @@ def test_particle_forces_add_up_and_symmetric_particles_cancel_sideways():
     p = FieldParams(100.0, 5.0, 0.0, 1.0, 3.5, 4.0)
     origin = np.zeros(3)
     pts = np.array([[2.0, 1.0, 0.0], [2.0, -1.0, 0.0]])
-    force, dist = field_force(origin, pts, p, attract=False)
+    force, dist, _ = field_on(origin, pts, p, attract=False)
     np.testing.assert_allclose(dist, math.sqrt(5.0))
     one = force_magnitude(math.sqrt(5.0), p)
     np.testing.assert_allclose(force, [-2 * one * 2 / math.sqrt(5.0), 0.0, 0.0], atol=1e-12)
-    pull, _ = field_force(origin, pts[:1], p, attract=True)
+    pull, _, _ = field_on(origin, pts[:1], p, attract=True)
     assert pull[0] > 0 and pull[1] > 0
 
 
@@ -166,15 +180,14 @@ def test_force_law_at_the_region_bounds_follows_the_half_open_regions():
     )
 
 
-def test_field_response_says_whether_any_point_is_felt():
+def test_a_field_says_whether_any_point_is_felt():
     p = TABLE1["obstacle_repulsive"]  # zero beyond x3 = 9 m (ODSR 10)
     far = np.array([[20.0, 0.0, 0.0], [0.0, -15.0, 0.0]])
-    force, dist, felt = field_response(np.zeros(3), far, p, attract=False)
+    force, dist, felt = field_on(np.zeros(3), far, p, attract=False)
     assert not felt and not np.any(force)
     np.testing.assert_allclose(dist, [20.0, 15.0])
-    force, _, felt = field_response(np.zeros(3), np.vstack([far, [[0.0, 3.0, 0.0]]]), p, False)
+    force, _, felt = field_on(np.zeros(3), np.vstack([far, [[0.0, 3.0, 0.0]]]), p, False)
     assert felt and force[1] == pytest.approx(-p.at(3.0))
-    assert field_response(np.zeros(3), np.zeros((0, 3)), p, False)[2] is False
 
 
 def test_point_at_the_robot_position_adds_no_force_and_long_point_sets_sum_alike():
@@ -183,7 +196,7 @@ def test_point_at_the_robot_position_adds_no_force_and_long_point_sets_sum_alike
     pts = rng.uniform(-4.0, 4.0, size=(40, 3))
     pts[0] = 0.0  # at the robot
     for k in (3, 40):  # point by point and the numpy path
-        force, dist = field_force(np.zeros(3), pts[:k], p, attract=False)
+        force, dist, _ = field_on(np.zeros(3), pts[:k], p, attract=False)
         rows = [-q / d * p.at(d) for q, d in zip(pts[1:k], dist[1:], strict=True)]
         np.testing.assert_allclose(force, np.sum(rows, axis=0), rtol=1e-12, atol=1e-12)
         assert dist[0] == 0.0

@@ -15,6 +15,7 @@ ABOVE_EXPERIMENTS = {"mjswarm.cli", "mjswarm.sweep_bench", "mjswarm.bench"}
 # what of the core a controller may see: plain data, its configuration, the registry
 CONTROLLER_VIEW = {
     "mjswarm.types",
+    "mjswarm.perceptions",
     "mjswarm.messages",
     "mjswarm.scenario",
     "mjswarm.scenario_world",

@@ -26,8 +26,9 @@ from controllers.maps import (
     coverage_grid,
     obstacle_grid,
 )
+from mjswarm.perceptions import Perceptions
 from mjswarm.scenario import BehaviorsConfig, MapsConfig
-from mjswarm.types import Perception, Perceptions
+from mjswarm.types import Perception
 
 
 def test_map_cells_are_two_rho_times_the_sensor_range():

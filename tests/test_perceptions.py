@@ -1,4 +1,4 @@
-"""The swarm's perception of a tick as columns (``mjswarm.types.Perceptions``): its per-robot
+"""The swarm's perception of a tick as columns (``mjswarm.perceptions.Perceptions``): its per-robot
 objects say what the columns say, field by field, and a pass's rows of the ragged readings
 (obstacle points, robot detections) are those robots' readings, robot after robot."""
 
@@ -9,8 +9,9 @@ import dataclasses
 import numpy as np
 
 from mjswarm.bench import bench_scenario
+from mjswarm.perceptions import Perceptions
 from mjswarm.sim import Simulation
-from mjswarm.types import Perception, Perceptions, RobotDetections, TargetDetection, TaskKind
+from mjswarm.types import Perception, RobotDetections, TargetDetection, TaskKind
 
 
 def robot(rng: np.random.Generator, i: int) -> Perception:
@@ -96,3 +97,26 @@ def test_the_sensors_batch_builds_each_robots_readings_from_its_columns():
         for x, y in zip(a(all_rows), b(all_rows), strict=True):
             assert np.array_equal(x, y)
     assert np.count_nonzero(np.diff(batch.robot_offsets)) > 0  # robots saw each other
+
+
+def test_a_batch_builds_a_robots_object_only_when_it_is_read():
+    rng = np.random.default_rng(5)
+    given = [robot(rng, i) for i in range(12)]
+    batch = dataclasses.replace(Perceptions.of(given))  # its columns only
+    assert same(batch[-2], given[10]) and batch[10] is batch[-2]  # built once, then kept
+    picked = batch.picked(np.array([4, 10, 7]))
+    assert len(picked) == 3 and picked[1] is batch[10]
+    assert [p is not None for p in batch._objects].count(True) == 1  # robot 10 only
+    assert same(picked[2], given[7]) and [p is None for p in batch._objects].count(False) == 2
+    assert all(same(a, b) for a, b in zip(given, batch, strict=True))  # every robot, in order
+
+
+def test_a_batch_says_which_robots_see_another_robot_within_a_distance():
+    rng = np.random.default_rng(6)
+    given = [robot(rng, i) for i in range(25)]
+    batch = Perceptions.of(given)
+    at = np.array([3, 0, 24, 3, 11])
+    for d in (0.0, 0.3, 0.7, 2.0):
+        want = [bool((given[i].robots.distances < d).any()) for i in at]
+        assert batch.sees_robot_within(at, d).tolist() == want
+    assert len(batch.sees_robot_within(at[:0], 1.0)) == 0

@@ -18,9 +18,10 @@ from controllers.behaviors.wander_point import angle_check, crash_density, free_
 from controllers.fields import FieldParams
 from controllers.maps import RobotMaps, SwarmMaps
 from mjswarm.bench import bench_scenario
+from mjswarm.perceptions import Perceptions
 from mjswarm.scenario import BehaviorsConfig, MapsConfig
 from mjswarm.sim import Simulation
-from mjswarm.types import Perception, Perceptions
+from mjswarm.types import Perception
 
 SIZE, PSR, ODSR = 100.0, 10.0, 5.0  # coverage cells 16 m (7 × 7), obstacle cells 8 m
 TO_COV = 100.0  # s

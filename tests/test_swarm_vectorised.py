@@ -18,8 +18,9 @@ from controllers.behaviors.target_reaching import TargetReaching
 from controllers.fields import table1
 from controllers.lowlevel import DiffDriveParams, command_from_force, commands_from_forces
 from mjswarm.bench import bench_scenario
+from mjswarm.perceptions import Perceptions
 from mjswarm.sim import Simulation
-from mjswarm.types import Perception, Perceptions, RobotDetections
+from mjswarm.types import Perception, RobotDetections
 
 T1 = table1(psr=10.0, odsr=10.0, rsdsr=10.0, cr=50.0)
 

@@ -13,8 +13,9 @@ import pytest
 from controllers.behaviors.heuristic_wander import SwarmHeuristicWander, tangent_unit
 from controllers.fields import FieldParams
 from mjswarm.bench import bench_scenario
+from mjswarm.perceptions import Perceptions
 from mjswarm.sim import Simulation
-from mjswarm.types import Perception, Perceptions
+from mjswarm.types import Perception
 
 DT = 0.1  # s
 THETA_MAX, THETA_RES, DWELL = math.radians(60), math.radians(10), 4.0

@@ -32,7 +32,7 @@ from controllers.behaviors.wander_point import next_wander_point
 from controllers.fields import FieldParams
 from controllers.maps import RobotMaps
 from controllers.swarm_rows import SwarmRow, row_generators
-from mjswarm.types import Perceptions
+from mjswarm.perceptions import Perceptions
 
 if TYPE_CHECKING:
     from mjswarm.scenario_behaviors import BehaviorsConfig

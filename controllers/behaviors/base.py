@@ -19,7 +19,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-from mjswarm.types import Perception, Perceptions
+from mjswarm.perceptions import Perceptions
+from mjswarm.types import Perception
 
 ZERO3 = np.zeros(3)
 ZERO3.flags.writeable = False

@@ -10,12 +10,19 @@ reversed so the force repels, as the text says.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 
 import numpy as np
 
-from controllers.behaviors.base import QUIET, Behavior, BehaviorOutput, Stimulus
-from controllers.fields import FieldParams, field_response, force_magnitude
+from controllers.behaviors.base import Answers, PerceptionBehavior
+from controllers.fields import (
+    FieldParams,
+    force_magnitude,
+    point_distances,
+    row_starts,
+    summed_forces,
+)
+from mjswarm.perceptions import Perceptions
 
 _NO_RECTS = np.zeros((0, 4))
 _NO_RECTS.flags.writeable = False
@@ -27,33 +34,33 @@ def banned_rects(regions: Sequence, time: float) -> np.ndarray:
     return np.array(rects, dtype=float).reshape(-1, 4)
 
 
-def banned_region_force(
-    position: np.ndarray, rects: np.ndarray, params: FieldParams
-) -> tuple[np.ndarray, np.ndarray]:
-    """Repulsion (3,) from rectangles ``rects`` (k, 4) and each rectangle's distance (k,) m."""
-    if len(rects) == 0:
-        return np.zeros(3), np.zeros(0)
-    xy = position[:2]
+def banned_region_forces(
+    positions: np.ndarray, rects: np.ndarray, params: FieldParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each of k robots' repulsion (k, 3) from rectangles ``rects`` (R, 4) (R > 0) from their
+    ``positions`` (k, 3) m, with each rectangle's distance (k, R) m and |F| there (k, R): a
+    robot inside one is pushed out through its nearest edge at full strength (distance 0)."""
+    xy = positions[:, None, :2]  # (k, 1, 2)
     lo, hi = rects[:, :2], rects[:, 2:]
-    near = np.clip(xy, lo, hi)
-    diff = xy - near  # away from the region when outside
-    dist = np.linalg.norm(diff, axis=1)
+    diff = xy - np.clip(xy, lo, hi)  # away from each region when outside (k, R, 2)
+    dist = np.linalg.norm(diff, axis=2)
     inside = dist < 1e-9
     if np.any(inside):
-        # distances to the four edges; push out through the nearest one
-        edges = np.concatenate(
-            [xy - lo[inside], hi[inside] - xy], axis=1
-        )  # left, bottom, right, top
-        k = np.argmin(edges, axis=1)
-        out = np.array([[-1.0, 0.0], [0.0, -1.0], [1.0, 0.0], [0.0, 1.0]])[k]
-        diff[inside] = out
+        robot, rect = inside.nonzero()
+        here = xy[robot, 0]
+        edges = np.concatenate([here - lo[rect], hi[rect] - here], axis=1)  # l, b, r, t
+        diff[robot, rect] = _OUTWARDS[np.argmin(edges, axis=1)]
     mag = force_magnitude(dist, params)
-    unit = diff / np.maximum(np.linalg.norm(diff, axis=1, keepdims=True), 1e-12)
-    f2 = (mag[:, None] * unit).sum(axis=0)
-    return np.array([f2[0], f2[1], 0.0]), dist
+    unit = diff / np.maximum(np.linalg.norm(diff, axis=2, keepdims=True), 1e-12)
+    forces = np.zeros((len(positions), 3))
+    forces[:, :2] = (mag[:, :, None] * unit).sum(axis=1)
+    return forces, dist, mag
 
 
-class EnvironmentMonitor(Behavior):
+_OUTWARDS = np.array([[-1.0, 0.0], [0.0, -1.0], [1.0, 0.0], [0.0, 1.0]])  # through each edge
+
+
+class EnvironmentMonitor(PerceptionBehavior):
     """Repulsive environment monitor field from slope-over-limit points and banned regions."""
 
     name = "environment_monitor"
@@ -62,20 +69,49 @@ class EnvironmentMonitor(Behavior):
         self.params = params
         self.banned = tuple(banned)
 
-    def respond(self, stimulus: Stimulus) -> BehaviorOutput:
-        p = stimulus.perception
-        steep = p.steep_points
-        rects = banned_rects(self.banned, p.time) if self.banned else _NO_RECTS
-        if len(steep) == 0 and len(rects) == 0:
-            return QUIET
-        f_slope, d_slope, triggered = field_response(p.position, steep, self.params, attract=False)
-        f_ban, d_ban = banned_region_force(p.position, rects, self.params)
-        dist = np.concatenate([d_slope, d_ban])
-        if not triggered and len(d_ban):
-            triggered = bool((force_magnitude(d_ban, self.params) > 0).any())
+    @property
+    def batch_key(self) -> Hashable:
+        return (type(self), self.params, self.banned)
+
+    def respond_all(self, perceptions: Perceptions, at: np.ndarray | None = None) -> Answers:
+        """Every robot's repulsion in one pass over all their steep points and the regions
+        banned now; ``info`` gives the ``nearest`` point's distance (m) and the counts of
+        ``slope_points`` and ``banned_regions`` (absent, and no force, where there are
+        none)."""
+        at = perceptions.rows(at)
+        k = len(at)
+        rects = banned_rects(self.banned, perceptions.time) if self.banned else _NO_RECTS
+        steep = perceptions.steep_points
+        counts = np.array([len(steep[i]) for i in at.tolist()], dtype=np.intp).reshape(k)
+        answering = np.arange(k) if len(rects) else counts.nonzero()[0]
+        if not len(answering):
+            return Answers.quiet(k)
+        m = len(answering)
+        forces = np.zeros((m, 3))
+        felt = np.zeros(m, dtype=bool)
+        nearest = np.full(m, np.inf)
+        seeing = counts[answering].nonzero()[0]
+        if len(seeing):
+            rows = at[answering[seeing]].tolist()
+            n_points = counts[answering[seeing]]
+            points = np.concatenate([steep[i] for i in rows]).reshape(-1, 3)
+            diff = np.repeat(perceptions.position[rows], n_points, axis=0) - points
+            dist = point_distances(diff)
+            starts = row_starts(n_points.tolist())
+            forces[seeing], felt[seeing], nearest[seeing] = summed_forces(
+                starts, diff, dist, self.params
+            )
+        ban = np.zeros((m, 3))
+        if len(rects):
+            ban, dist, mag = banned_region_forces(
+                perceptions.position[at[answering]], rects, self.params
+            )
+            nearest = np.minimum(nearest, dist.min(axis=1))
+            felt |= (mag > 0).any(axis=1)
         info = {
-            "nearest": float(dist.min()),
-            "slope_points": float(len(steep)),
-            "banned_regions": float(len(rects)),
+            "nearest": nearest,
+            "slope_points": counts[answering].astype(float),
+            "banned_regions": np.full(m, float(len(rects))),
         }
-        return BehaviorOutput(f_slope + f_ban, triggered, info)
+        answers = Answers(forces + ban, felt, info)  # the slope's and the regions' forces
+        return answers if m == k else answers.placed(answering, k)

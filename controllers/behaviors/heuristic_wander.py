@@ -27,7 +27,7 @@ import numpy as np
 from controllers.behaviors.base import Answers, Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, vector_length
 from controllers.swarm_rows import SwarmRow, row_generators
-from mjswarm.types import Perceptions
+from mjswarm.perceptions import Perceptions
 
 X_AXIS = np.array([1.0, 0.0, 0.0])
 

@@ -38,7 +38,7 @@ from controllers.fields import (
     point_distances,
     row_starts,
 )
-from mjswarm.types import Perceptions
+from mjswarm.perceptions import Perceptions
 
 
 def padded(point_sets: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

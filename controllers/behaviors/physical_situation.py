@@ -35,7 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.swarm_rows import SwarmRow, grow_rings, ring_capacity, row_generators
-from mjswarm.types import Perception, Perceptions
+from mjswarm.perceptions import Perceptions
+from mjswarm.types import Perception
 
 NOT_STUCK, LOCAL_MINIMUM, PHYSICAL_STUCK, GOAL_MINIMUM = 0, 1, 2, 3
 _HYPOT_MARGIN = 1e-12  # m: a distance this near the threshold is recomputed with math.hypot

@@ -18,7 +18,7 @@ from controllers.fields import (
     row_starts,
     summed_forces,
 )
-from mjswarm.types import Perceptions
+from mjswarm.perceptions import Perceptions
 
 
 class RobotSeparation(PerceptionBehavior):

@@ -8,7 +8,8 @@ import numpy as np
 
 from controllers.behaviors.base import Answers, Behavior, BehaviorOutput, Stimulus
 from controllers.fields import FieldParams, force_magnitude, point_distances
-from mjswarm.types import Perceptions, TargetDetection
+from mjswarm.perceptions import Perceptions
+from mjswarm.types import TargetDetection
 
 
 def nearest_target(

@@ -54,7 +54,8 @@ from mjswarm.messages import (
     TaskRequestPacket,
     TaskResponsePacket,
 )
-from mjswarm.types import Perception, PlannerOutput
+from mjswarm.perceptions import Perceptions
+from mjswarm.types import Perception, PlannerOutput, TargetDetection
 
 __all__ = [
     "TaskAllocator",
@@ -69,52 +70,64 @@ __all__ = [
 _ROBOT_TOUCH = 1.2  # m: a bump with a detected robot this close is a robot contact
 
 
-def _obstacle_contact(p: Perception) -> bool:
-    """An obstacle-avoidance failure (§4.2.2.7.3): the bump sensor fired and no robot the robot
-    detector sees is close enough to be what it hit (bumping a robot is not an obstacle crash)."""
-    return p.chassis_contact and not bool((p.robots.distances < _ROBOT_TOUCH).any())
-
-
 def observe_all(
     fitness: SwarmFitness,
     rows: np.ndarray,
     clock_offsets: np.ndarray,
-    perceptions: Sequence[Perception],
+    perceptions: Perceptions | Sequence[Perception],
     coverage: np.ndarray,
+    at: np.ndarray | None = None,
 ) -> None:
-    """One tick of the fitness of the robots ``rows`` (k,) of ``fitness``, in one pass: their
-    ``perceptions`` (k) on their own clocks (perception time + ``clock_offsets`` (k,) s),
-    whether each obstacle sensor saw points, whether each chassis hit an obstacle, and their
-    ``coverage`` (k,) fractions (0-1) of the fitness coverage window."""
-    k = len(perceptions)
-    t = np.fromiter((p.time for p in perceptions), float, k) + clock_offsets
-    sensed = np.fromiter((len(p.obstacle_points) > 0 for p in perceptions), bool, k)
-    contact = np.fromiter(map(_obstacle_contact, perceptions), bool, k)
+    """One tick of the fitness of the robots ``rows`` (k,) of ``fitness``, in one pass over
+    the columns of their perceptions, robots ``at`` (k,) of ``perceptions`` (a batch, or
+    per-robot objects made one; None: every robot, in order): the tick's time on their own
+    clocks (+ ``clock_offsets`` (k,) s), whether each obstacle sensor saw points, whether
+    each chassis hit an obstacle (§4.2.2.7.3: the bump sensor fired and no robot the robot
+    detector sees is within 1.2 m, which would be what it hit: bumping a robot is no
+    obstacle crash), and their ``coverage`` (k,) fractions (0-1) of the fitness coverage
+    window."""
+    batch = Perceptions.of(perceptions)
+    at = batch.rows(at)
+    t = batch.time + clock_offsets
+    offsets = batch.obstacle_offsets
+    sensed = offsets[at + 1] > offsets[at]
+    contact = batch.chassis_contact[at]
+    bumped = contact.nonzero()[0]
+    if len(bumped):
+        contact[bumped] = ~batch.sees_robot_within(at[bumped], _ROBOT_TOUCH)
     fitness.update(rows, t, sensed, contact, coverage)
 
 
 _ROLE = attrgetter("auction.role")
 _BUFFER = attrgetter("auction.market.buffer")
-_SENSED = attrgetter("p.targets")
 
 
 def step_all(
     allocators: Sequence[TaskAllocator],
-    perceptions: Sequence[Perception],
+    perceptions: Perceptions | Sequence[Perception],
     inboxes: Sequence[Sequence[Message]],
     blocked: Sequence[bool],
+    at: np.ndarray | None = None,
 ) -> list[PlannerOutput]:
     """One tick of k allocators, once their fitness is observed: their outputs, in order.
-    ``blocked`` (k): each robot's physical situation found it stuck or making no progress
-    towards its goal (§3.2.2.9) on the last tick.
+    Their perceptions are robots ``at`` (k,) of ``perceptions`` (a batch, or per-robot
+    objects made one; None: every robot, in order). ``blocked`` (k): each robot's physical
+    situation found it stuck or making no progress towards its goal (§3.2.2.9) on the last
+    tick.
 
-    Every robot reads its clock and takes its perception; only the robots with something to
-    do (:func:`_busy`) are then stepped (:meth:`TaskAllocator._tick`). The others, free or
-    candidates with nothing to do but wait, are left as they are and give their idle output
+    Every robot reads its clock and takes its row of the batch (its perception object is
+    built only where something reads it); only the robots with something to do
+    (:func:`_busy`, from the targets each senses) are then stepped
+    (:meth:`TaskAllocator._tick`). The others, free or candidates with nothing to do but
+    wait, are left as they are and give their idle output
     (:func:`~controllers.planner.roles.output.idle_output`)."""
-    for r, p in zip(allocators, perceptions, strict=True):
-        r.now, r.p = p.time + r.clock_offset, p
-    busy = _busy(allocators, inboxes)
+    batch = Perceptions.of(perceptions)
+    robots = batch.rows(at).tolist()
+    t = batch.time
+    for r, i in zip(allocators, robots, strict=True):
+        r.now, r.perceived = t + r.clock_offset, (batch, i)
+    targets = batch.targets
+    busy = _busy(allocators, inboxes, [targets[i] for i in robots])
     outputs = [None if b else idle_output(r) for r, b in zip(allocators, busy, strict=True)]
     for j in compress(range(len(busy)), busy):
         r = allocators[j]
@@ -123,33 +136,37 @@ def step_all(
     return outputs
 
 
-def _busy(allocators: Sequence[TaskAllocator], inboxes: Sequence[Sequence[Message]]) -> list[bool]:
-    """Which of k allocators, their clock and perception set for this tick, have anything to
-    do (k): a first pass over the swarm keeps those with a message, a sensed target, a
-    buffered request or a role other than free; of those, the free ones and candidates
-    without a message only when due (:func:`_due`)."""
+def _busy(
+    allocators: Sequence[TaskAllocator],
+    inboxes: Sequence[Sequence[Message]],
+    sensed: Sequence[tuple[TargetDetection, ...]],
+) -> list[bool]:
+    """Which of k allocators, their clock set for this tick, have anything to do (k): a
+    first pass over the swarm keeps those with a message, a sensed target (``sensed``: the
+    targets each senses this tick), a buffered request or a role other than free; of those,
+    the free ones and candidates without a message only when due (:func:`_due`)."""
     roles = list(map(_ROLE, allocators))
-    buffers, sensed = map(_BUFFER, allocators), map(_SENSED, allocators)
+    buffers = map(_BUFFER, allocators)
     busy = list(map(any, zip(roles, inboxes, sensed, buffers, strict=True)))
     for j in compress(range(len(busy)), busy):
         if not inboxes[j] and roles[j] in _WAITING:
-            busy[j] = _due(allocators[j])
+            busy[j] = _due(allocators[j], bool(sensed[j]))
     return busy
 
 
 _WAITING = frozenset({Role.FREE, Role.CANDIDATE})  # roles whose tick may be only a wait
 
 
-def _due(r: TaskAllocator) -> bool:
+def _due(r: TaskAllocator, sensing: bool) -> bool:
     """Whether a free robot or candidate with no message has anything to do this tick (at
     its clock ``now``): a candidate whose wait for the acknowledge ran out, a free robot
-    that senses a target or whose first buffered request is due for an answer. Otherwise
+    that senses a target (``sensing``) or whose first buffered request is due for an answer. Otherwise
     its tick would change nothing that a later tick does not see the same: it would forget
     stale bookkeeping and drop expired requests (which grow only on ticks it is stepped,
     and change no decision)."""
     if r.auction.role == Role.CANDIDATE:
         return candidate.waited_out(r, r.now)
-    return bool(r.p.targets) or candidate.answer_due(r, r.now)
+    return sensing or candidate.answer_due(r, r.now)
 
 
 def _on_release(r: AuctionRobot, rel: ReleaseCommandPacket) -> None:

@@ -17,6 +17,7 @@ from controllers.planner.fitness import FitnessRow, SwarmFitness
 from controllers.planner.fitness_functions import PRESETS
 from controllers.planner.roles.state import AuctionState, released
 from mjswarm.messages import Message, Packet, make_message
+from mjswarm.perceptions import Perceptions
 from mjswarm.scenario import AllocationConfig
 from mjswarm.types import Perception, PlannerOutput, TargetDetection
 
@@ -66,8 +67,10 @@ class AuctionRobot:
     executed, responses sent and releases received.
 
     Per tick (set by the allocator, :func:`~controllers.planner.auction.step_all`): ``now``
-    (own clock, s) and ``p`` the perception; on the ticks it is stepped (it has something to
-    do), ``targets`` the sensed (sub)tasks by id and ``out`` the messages sent so far.
+    (own clock, s) and ``perceived``, the swarm's perceptions and the robot's row there, whose
+    object is :attr:`p` (built on its first read); on the ticks it is stepped (it has
+    something to do), ``targets`` the sensed (sub)tasks by id and ``out`` the messages sent so
+    far.
     """
 
     def __init__(
@@ -92,11 +95,18 @@ class AuctionRobot:
         self.auction = AuctionState()
         self.counter = 0
         self.now = 0.0
-        self.p: Perception | None = None
+        self.perceived: tuple[Perceptions, int] | None = None
         self.targets: dict[int, TargetDetection] = {}
         self.out: list[Message] = []
         # the last "free" output that sent nothing, and the fitness terms dict it logs
         self.idle: tuple[dict[str, float], PlannerOutput] | None = None
+
+    @property
+    def p(self) -> Perception | None:
+        """This tick's perception (None before the first tick): the robot's row of the
+        swarm's batch, its object built on the first read of the tick."""
+        seen = self.perceived
+        return None if seen is None else seen[0][seen[1]]
 
     @property
     def can_allocate(self) -> bool:

@@ -31,14 +31,14 @@ over the swarm:
   times and pulls as (n, 3) / (n,) arrays). For the brains that share all of these and their
   situation, :func:`controllers.coordination_pass.coordinate` raises every robot's bus lines
   at once, resets and answers the adaptive-wander rows in one pass (a row that searches draws
-  from its robot's own generator), answers obstacle avoidance, robot separation, target
-  reaching and communication in one pass each, has each brain answer its environment
-  monitor under the lines (:meth:`Brain.respond`), runs the evaluators and gates as arrays up to heuristic wander
+  from its robot's own generator), answers obstacle avoidance, environment monitor, robot
+  separation, target reaching and communication in one pass each, runs the evaluators and
+  gates as arrays up to heuristic wander
   (the last behavior of every strategy, run only where a robot's coordination lets it),
   answers those wander rows in one pass and adds every robot's forces;
 - the behaviors whose response is a function of the tick's perception alone
-  (:class:`~controllers.behaviors.base.PerceptionBehavior`: obstacle avoidance, robot
-  separation) answer for all robots of a pass together (``respond_all``, one call per group
+  (:class:`~controllers.behaviors.base.PerceptionBehavior`: obstacle avoidance, environment
+  monitor, robot separation) answer for all robots of a pass together (``respond_all``, one call per group
   of equal parameters, worked out once), and hand the coordination their answers as columns
   (:class:`~controllers.behaviors.base.Answers`), as adaptive wander does;
 - the low-level controller: the wheel commands of every coordinated force come from

@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import rerun as rr
 
+from mjswarm.perceptions import Perceptions
 from mjswarm.record.force_colors import behavior_rgb
 from mjswarm.record.rerun_columns import Columns
 from mjswarm.record.rerun_events import add_auction, add_task_events, describe_message
@@ -256,8 +257,7 @@ class RerunRecorder:
             )
 
     def _add_sensing(self, tick: TickRecord) -> None:
-        pts = [np.asarray(p.obstacle_points, dtype=float).reshape(-1, 3) for p in tick.perceptions]
-        hits = np.concatenate(pts) if pts else np.zeros((0, 3))
+        hits = Perceptions.of(tick.perceptions).obstacle_points  # every robot's, in order
         self._cols.add("world/obstacle_hits", rr.Points3D, self._tick, ragged=True, positions=hits)
 
     def _add_forces(self, sim: Simulation, outputs: list) -> None:

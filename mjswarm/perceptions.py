@@ -67,6 +67,7 @@ class Perceptions(Sequence):
     robot_positions: np.ndarray
     robot_distances: np.ndarray
     _objects: list[Perception | None] | None = field(default=None, init=False)
+    _scalars: tuple[list, ...] | None = field(default=None, init=False)
 
     @classmethod
     def of(cls, perceptions: Sequence[Perception]) -> Perceptions:
@@ -157,8 +158,26 @@ class Perceptions(Sequence):
         return map(self.__getitem__, range(len(self.robot_id)))
 
     def _row(self, i: int) -> Perception:
-        """Robot ``i``'s object: views of its rows of the columns (read-only by convention)."""
-        s, e = self.robot_offsets.item(i), self.robot_offsets.item(i + 1)
+        """Robot ``i``'s object: views of its rows of the columns (read-only by convention),
+        its scalars from the lists of the scalar columns (made on the batch's first row)."""
+        scalars = self._scalars
+        if scalars is None:
+            scalars = self._scalars = tuple(
+                c.tolist()
+                for c in (
+                    self.robot_offsets,
+                    self.obstacle_offsets,
+                    self.robot_id,
+                    self.yaw,
+                    self.primary_type,
+                    self.has_comm_unit,
+                    self.chassis_contact,
+                    self.tipped,
+                    self.target_lock_ok,
+                )
+            )
+        ro, po, ids, yaw, types, comm, contact, tipped, lock_ok = scalars
+        s, e = ro[i], ro[i + 1]
         robots = (
             NO_ROBOTS
             if s == e
@@ -171,25 +190,25 @@ class Perceptions(Sequence):
                 },
             )
         )
-        s, e = self.obstacle_offsets.item(i), self.obstacle_offsets.item(i + 1)
+        s, e = po[i], po[i + 1]
         fields = {
-            "robot_id": self.robot_id.item(i),
+            "robot_id": ids[i],
             "time": self.time,
             "position": self.position[i],
-            "yaw": self.yaw.item(i),
+            "yaw": yaw[i],
             "heading": self.heading[i],
             "velocity": self.velocity[i],
             "terrain_normal": self.terrain_normal[i],
-            "primary_type": self.primary_type.item(i),
-            "has_comm_unit": self.has_comm_unit.item(i),
+            "primary_type": types[i],
+            "has_comm_unit": comm[i],
             "targets": self.targets[i],
             "robots": robots,
             "obstacle_points": self.obstacle_points[s:e] if s != e else _EMPTY3,
             "steep_points": self.steep_points[i],
             "wheel_speeds": self.wheel_speeds[i],
-            "chassis_contact": self.chassis_contact.item(i),
-            "tipped": self.tipped.item(i),
-            "target_lock_ok": self.target_lock_ok.item(i),
+            "chassis_contact": contact[i],
+            "tipped": tipped[i],
+            "target_lock_ok": lock_ok[i],
         }
         return _made(Perception, fields)
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.behaviors.base import Answers, Stimulus
+from controllers.behaviors.base import Answers
 from controllers.behaviors.obstacle_avoidance import (
     ObstacleAvoidance,
     boundary_points,
@@ -96,13 +96,6 @@ def test_a_robots_answer_does_not_depend_on_the_others_in_the_pass(name):
             assert got.triggered == everyone[i].triggered and got.info == everyone[i].info
     tangential = sum(out.info.get("tangential", 0.0) > 0.0 for out in everyone)
     assert tangential > 10 or not name.startswith("obstacle")  # the tangential fit ran
-
-
-def test_a_precomputed_answer_is_what_the_behavior_responds():
-    behavior = BEHAVIORS["robot_separation"]
-    p = perception(np.random.default_rng(14), 0)
-    answer = behavior.respond_all(Perceptions.of([p]))[0]
-    assert behavior.respond(Stimulus(p, precomputed={behavior.name: answer})) is answer
 
 
 @pytest.mark.parametrize("name", sorted(BEHAVIORS))

@@ -4,7 +4,7 @@ A behavior maps a :class:`Stimulus` (what its input port carries this tick) to a
 :class:`BehaviorOutput` (its motor schema's force, unitless eq. (1) magnitude times a direction,
 plus whether its perceptual schema fired). The unit's three control lines (§3.2.2) act around
 it for the whole swarm at once: *suppress* blanks the input port and *reset* returns the
-behavior to its initial state before it runs (:meth:`controllers.brain.Brain.respond`),
+behavior to its initial state before it runs (:func:`controllers.coordination_pass.coordinate`),
 *inhibit* blocks the output port (:mod:`controllers.coordination`, which looks at every
 behavior's output before deciding what to inhibit); the lines themselves come from the state
 evaluation (:mod:`controllers.behaviors.state_evaluation`).
@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 from collections.abc import Hashable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
 import numpy as np
 
@@ -33,16 +32,13 @@ class Stimulus:
     ``perception`` is the robot's sensing; ``target_goal`` (3,) m the target to reach (nearest
     detected target or the planner's target goal, §3.2.3.1); ``communication_goal`` (3,) m the
     communication task location (§3.2.3.6); ``mean_speed`` m/s the robot's average speed
-    E{v_r} (adaptive wander's t_est, §3.2.3.5.2.3). ``precomputed`` holds, by behavior name,
-    the answers of the :class:`PerceptionBehavior` behaviors already computed for this tick's perception
-    together with every other robot's (:mod:`controllers.swarm`).
+    E{v_r} (adaptive wander's t_est, §3.2.3.5.2.3).
     """
 
     perception: Perception
     target_goal: np.ndarray | None = None
     communication_goal: np.ndarray | None = None
     mean_speed: float = 1.0
-    precomputed: Mapping[str, BehaviorOutput] = field(default_factory=lambda: NOTHING_PRECOMPUTED)
 
     @property
     def time(self) -> float:
@@ -62,7 +58,6 @@ class BehaviorOutput:
 
 
 QUIET = BehaviorOutput()
-NOTHING_PRECOMPUTED: Mapping[str, BehaviorOutput] = MappingProxyType({})
 
 
 class Answers(Sequence):
@@ -215,7 +210,8 @@ class PerceptionBehavior(Behavior):
     :meth:`respond_all` answers every robot's perception in one vectorised pass; one robot is
     a pass of one. A robot's answer does not depend on the other robots in the pass (its sums
     run over its own rows only). :meth:`respond` returns the answer already computed for the
-    robot with the others (``Stimulus.precomputed``), or computes it as a pass of one. Two
+    robot alone: its perception as a pass of one. The swarm's passes call
+    :meth:`respond_all` directly (:mod:`controllers.coordination_pass`). Two
     behaviors with equal :attr:`batch_key` give the same answers, so one may answer for both.
     """
 
@@ -230,7 +226,4 @@ class PerceptionBehavior(Behavior):
         raise NotImplementedError
 
     def respond(self, stimulus: Stimulus) -> BehaviorOutput:
-        out = stimulus.precomputed.get(self.name)
-        if out is not None:
-            return out
         return self.respond_all(Perceptions.of([stimulus.perception]))[0]

@@ -104,9 +104,9 @@ class ObstacleRays:
         on: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Nearest geom (−1: none) and distance (m, −1: none) along each ray (n, k) of the
-        robots marked ``on`` (n,) bool, cast with per-robot ``cutoff`` (n,) m. A robot's tile model is used
-        when no noisy range ``eff`` (n, k) m of its rays exceeds the tile reach; a tile with
-        nothing in reach needs no cast at all."""
+        robots marked ``on`` (n,) bool, cast with per-robot ``cutoff`` (n,) m. A robot's tile
+        model is used when no noisy range ``eff`` (n, k) m of its rays exceeds the tile reach;
+        a tile with nothing in reach needs no cast at all."""
         n, k = vec.shape[:2]
         geomid = np.full((n, k), -1, dtype=np.int32)
         dist = np.full((n, k), -1.0)

@@ -129,7 +129,10 @@ def test_bench_pairs_refuses_a_folder_that_is_not_a_code_tree(tmp_path):
 
 
 def test_bench_pairs_reads_the_instruction_count_off_callgrinds_summary():
-    stderr = "==12== Events    : Ir\n==12== Collected : 10482556940\n==12==\n==12== I refs: 10,482,556,940\n"
+    stderr = (
+        "==12== Events    : Ir\n==12== Collected : 10482556940\n"
+        "==12==\n==12== I refs: 10,482,556,940\n"
+    )
     assert collected(stderr) == 10482556940
     with pytest.raises(RuntimeError):
         collected("==12== I refs: 10\n")

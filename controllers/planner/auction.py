@@ -160,8 +160,8 @@ _WAITING = frozenset({Role.FREE, Role.CANDIDATE})  # roles whose tick may be onl
 def _due(r: TaskAllocator, sensing: bool) -> bool:
     """Whether a free robot or candidate with no message has anything to do this tick (at
     its clock ``now``): a candidate whose wait for the acknowledge ran out, a free robot
-    that senses a target (``sensing``) or whose first buffered request is due for an answer. Otherwise
-    its tick would change nothing that a later tick does not see the same: it would forget
+    that senses a target (``sensing``) or whose first buffered request is due for an
+    answer. Otherwise its tick would change nothing that a later tick does not see the same: it would forget
     stale bookkeeping and drop expired requests (which grow only on ticks it is stepped,
     and change no decision)."""
     if r.auction.role == Role.CANDIDATE:

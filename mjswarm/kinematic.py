@@ -5,13 +5,16 @@ Robots are simply assumed to be box shaped with perfect kinematics." Each contro
 moves exactly as its wheels command, along an arc on the terrain's tangent plane, and is put
 back on the surface: axle midpoint one wheel radius from the hfield triangle under it, chassis
 z axis on the triangle's normal, chassis x axis on the heading (whose plan-view azimuth is the
-robot's yaw). Bodies are placed through the free joints' ``qpos`` and ``mj_kinematics``, so the
-sensors cast their rays against the same MJCF world as with the MuJoCo backend.
+robot's yaw). Each robot is a jointless mocap body (``mjswarm.robot``: MuJoCo builds a swarm of
+them in near linear time, jointed robots in quadratic time), placed through ``mocap_pos`` /
+``mocap_quat`` and ``mj_kinematics``; the sensors cast their rays against the same obstacles
+and terrain as with the MuJoCo backend.
 
 Kinematic equivalents of the dynamics-only features (docs/thesis-notes.md):
 
-- **collisions**: overlap is collision, tested with MuJoCo's own ``mj_collision`` on the
-  chassis boxes. A robot's *clearance* is the distance from its chassis to the nearest
+- **collisions**: overlap is collision, measured with MuJoCo's own collision functions on the
+  chassis boxes (``mjswarm.chassis_contacts``: the distances ``mj_collision`` gives jointed
+  robots, bit for bit). A robot's *clearance* is the distance from its chassis to the nearest
   obstacle, wall or other chassis. A move that translates the robot is refused when it would
   bring the chassis closer than ``SKIN`` (and closer than it already was); a turn in place is
   refused only when it would overlap. A refused robot turns in place if it can, else stays;
@@ -23,20 +26,29 @@ Kinematic equivalents of the dynamics-only features (docs/thesis-notes.md):
 - **energy**: the motor work needed to follow the kinematic path with the robot model's own
   losses: wheel-hinge damping ``b·ω²`` per wheel, plus the size of every change of kinetic
   (translation, yaw, wheel spin) and potential energy (motors both drive and brake, as
-  ``MujocoBackend`` counts ``|τ·ω|``). Masses and inertias come from the compiled model.
+  ``MujocoBackend`` counts ``|τ·ω|``). Masses and inertias come from the compiled jointed robot
+  (``robot_constants``).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from functools import lru_cache
 
 import mujoco
 import numpy as np
 
+from mjswarm.chassis_contacts import ChassisContacts
 from mjswarm.dynamics import MujocoBackend, RobotState, Unstable
-from mjswarm.robot import CHASSIS_HALF_EXTENTS, TRACK_WIDTH, WHEEL_RADIUS, standing_frames
+from mjswarm.robot import (
+    CHASSIS_HALF_EXTENTS,
+    TRACK_WIDTH,
+    WHEEL_RADIUS,
+    robot_template,
+    standing_frames,
+)
 from mjswarm.world.arena import World
-from mjswarm.world.groups import BIT_CHASSIS, BIT_OBSTACLE, GROUP_OBSTACLE
 
 GRAVITY = 9.81  # m/s², for the potential-energy term
 # m: how much further the chassis corners reach than its front face when it turns in place
@@ -45,6 +57,41 @@ _TOL = 1e-9  # m
 # m: longest move per collision test, under the 1.1 m a chassis (0.6 m) must jump to pass a
 # 0.5 m wall; a tick at 2.5 m/s and 10 Hz is one 0.25 m move
 MAX_STEP = 0.5
+
+
+@dataclass(frozen=True)
+class RobotConstants:
+    """What the energy equivalent and the wheel clamp need of the jointed robot model:
+    ``mass`` kg (the whole robot), ``yaw_inertia`` kg·m² (about its z axis through the axle
+    midpoint), per wheel ``wheel_inertia`` kg·m² (about the axle, armature included) and
+    ``wheel_damping`` N·m·s/rad, and ``wheel_max`` rad/s (the wheel actuators' range)."""
+
+    mass: float
+    yaw_inertia: float
+    wheel_inertia: float
+    wheel_damping: float
+    wheel_max: float
+
+
+@lru_cache(maxsize=4)
+def robot_constants(max_speed: float) -> RobotConstants:
+    """The constants of one jointed robot (the MuJoCo backend's, ``max_speed`` m/s) standing
+    level at the origin: the diagonal of its joint-space inertia ``dof_M0``."""
+    tpl = robot_template(max_speed)
+    body = tpl.body.format(name="robot0", pos="0 0 0", quat="1 0 0 0", rgba="1 1 1 1")
+    m = mujoco.MjModel.from_xml_string(
+        f"<mujoco><default>{tpl.defaults}</default><worldbody>{body}</worldbody>"
+        f"<actuator>{tpl.actuators.format(name='robot0')}</actuator></mujoco>"
+    )
+    root = m.jnt_dofadr[m.body_jntadr[m.body("robot0/").id]]
+    wheel = m.jnt_dofadr[m.joint("robot0/wheel_left").id]
+    return RobotConstants(
+        float(m.dof_M0[root]),
+        float(m.dof_M0[root + 5]),
+        float(m.dof_M0[wheel]),
+        float(m.dof_damping[wheel]),
+        float(m.actuator_ctrlrange[m.actuator("robot0/wheel_left").id, 1]),
+    )
 
 
 def twist_from_wheels(
@@ -59,14 +106,15 @@ def twist_from_wheels(
 
 
 class KinematicBackend:
-    """Moves every robot kinematically (thesis §5.1) in a compiled world; same interface as
-    ``MujocoBackend`` (``model``, ``data``, ``n``, ``act``, ``set_wheels``, ``advance``,
-    ``state``, ``scale_motor``, ``energy`` J, ``collisions``), plus ``speed_scale`` (n, 2) and
+    """Moves every robot kinematically (thesis §5.1) in a world built for it (jointless mocap
+    robots: ``run.dynamics = "kinematic"``); same interface as ``MujocoBackend`` (``model``,
+    ``data``, ``n``, ``set_wheels``, ``advance``, ``state``, ``scale_motor``, ``energy`` J,
+    ``collisions``), plus ``speed_scale`` (n, 2), ``mocap`` (n,) the robots' mocap ids and
     ``place``.
 
-    The backend never steps physics: its model keeps contacts only between chassis and
-    obstacles, walls or other chassis, with a margin of ``SKIN`` on each chassis (the pairs
-    and distances the overlap test needs).
+    The backend never steps physics: ``contacts`` measures chassis against obstacles, walls or
+    other chassis, with a margin of ``SKIN`` on each chassis (the distances the overlap test
+    needs).
     """
 
     COLLISION_GAP = MujocoBackend.COLLISION_GAP  # s, same debounce as the MuJoCo backend
@@ -78,33 +126,24 @@ class KinematicBackend:
         m = self.model
         n = len(world.robots)
         self.n = n
-        names = [r.name for r in world.robots]
-        self.body = np.array([m.body(f"{s}/chassis").id for s in names], dtype=int)
-        root_jnt = np.array([m.body_jntadr[m.body(f"{s}/").id] for s in names], dtype=int)
-        self.qpos_adr = m.jnt_qposadr[root_jnt]
-        self.qvel_adr = m.jnt_dofadr[root_jnt]
-        self.act = np.array(
-            [[m.actuator(f"{s}/wheel_{side}").id for side in ("left", "right")] for s in names],
-            dtype=int,
-        ).reshape(n, 2)
-        wj = np.array(
-            [[m.joint(f"{s}/wheel_{side}").id for side in ("left", "right")] for s in names],
-            dtype=int,
-        ).reshape(n, 2)
-        self.wheel_dof = m.jnt_dofadr[wj]
-        self._wheel_qpos = m.jnt_qposadr[wj]
-        self._qidx = self.qpos_adr[:, None] + np.arange(7)
-        self._vidx = self.qvel_adr[:, None] + np.arange(6)
-        self.chassis_geom = np.array([m.geom(f"{s}/chassis").id for s in names], dtype=int)
-        self._geom_robot = np.full(m.ngeom, -1)
-        self._geom_robot[self.chassis_geom] = np.arange(n)
-        self._overlap_contacts_only()
-        # model constants for the energy equivalent (dof_M0: inertia per dof at qpos0)
-        self._mass = m.dof_M0[self.qvel_adr]
-        self._yaw_inertia = m.dof_M0[self.qvel_adr + 5]
-        self._wheel_inertia = m.dof_M0[self.wheel_dof].reshape(n, 2)
-        self._wheel_damping = m.dof_damping[self.wheel_dof].reshape(n, 2)
-        self._ctrl_range = m.actuator_ctrlrange[self.act].reshape(n, 2, 2)
+        self.body = np.array([m.body(f"{r.name}/chassis").id for r in world.robots], dtype=int)
+        self.mocap = m.body_mocapid[self.body]
+        if (self.mocap < 0).any():
+            raise ValueError(
+                "the kinematic backend needs a world built for it (run.dynamics = 'kinematic')"
+            )
+        self.chassis_geom = np.array(
+            [m.geom(f"{r.name}/chassis").id for r in world.robots], dtype=int
+        )
+        m.geom_margin[self.chassis_geom] = SKIN
+        mujoco.mj_kinematics(m, self.data)  # the static obstacles' poses, for the broad phase
+        self.contacts = ChassisContacts(m, self.data, self.chassis_geom)
+        c = robot_constants(world.scenario.swarm.max_speed)
+        self._mass = np.full(n, c.mass)
+        self._yaw_inertia = np.full(n, c.yaw_inertia)
+        self._wheel_inertia = np.full((n, 2), c.wheel_inertia)
+        self._wheel_damping = np.full((n, 2), c.wheel_damping)
+        self._wheel_max = c.wheel_max
         self.speed_scale = np.ones((n, 2))
         self.energy = np.zeros(n)
         self.collisions = np.zeros(n, dtype=int)
@@ -117,17 +156,6 @@ class KinematicBackend:
             np.array([[r.x, r.y] for r in world.robots], dtype=float).reshape(n, 2),
             np.array([r.yaw for r in world.robots], dtype=float),
         )
-
-    def _overlap_contacts_only(self) -> None:
-        """Collision bits only on chassis and obstacle geoms (terrain and wheels are followed
-        kinematically, never collided); a ``SKIN`` margin on chassis."""
-        m = self.model
-        keep = np.zeros(m.ngeom, dtype=bool)
-        keep[self.chassis_geom] = True
-        keep[m.geom_group == GROUP_OBSTACLE] = True
-        m.geom_contype[~keep] = 0
-        m.geom_conaffinity[~keep] = 0
-        m.geom_margin[self.chassis_geom] = SKIN
 
     # -- placement on the terrain -----------------------------------------------------------
     def _standing(
@@ -151,23 +179,22 @@ class KinematicBackend:
         self._xy = np.array(xy, dtype=float).reshape(self.n, 2)
         self._yaw = np.array(yaw, dtype=float).reshape(self.n)
         q, self._heading, self._lateral = self._standing(self._xy, self._yaw)
-        self.data.qpos[self._qidx] = q
-        self.data.qvel[self._vidx] = 0.0
+        self._set_pose(slice(None), q)
         self._velocity = np.zeros((self.n, 3))
         self._kinetic = np.zeros(self.n)
         mujoco.mj_kinematics(self.model, self.data)
-        self._clear = self._clearance(np.ones(self.n, dtype=bool))[0]
+        self._clear = self.contacts.clearance(np.ones(self.n, dtype=bool))[0]
 
     # -- control ---------------------------------------------------------------------------
     def set_wheels(self, wheels: np.ndarray) -> None:
         """Commanded wheel speeds (n, 2) in rad/s, left then right, clamped to the actuators'
-        control range as MuJoCo clamps ``ctrl``; raises Unstable on a non-finite command."""
+        control range (the robot model's actuators', as MuJoCo clamps ``ctrl``); raises
+        Unstable on a non-finite command."""
         w = np.asarray(wheels, dtype=float).reshape(self.n, 2)
         if not np.isfinite(w).all():
             bad = int(np.flatnonzero(~np.isfinite(w).all(axis=1))[0])
             raise Unstable(f"non-finite wheel command for robot {bad} at t={self.data.time:.3f} s")
-        self._wheels = np.clip(w, self._ctrl_range[:, :, 0], self._ctrl_range[:, :, 1])
-        self.data.ctrl[self.act] = self._wheels
+        self._wheels = np.clip(w, -self._wheel_max, self._wheel_max)
 
     def scale_motor(self, robot: int, wheels: np.ndarray, factor: float) -> None:
         """Motor degradation (Table 17) as kinematics: the selected wheels (2,) bool of robot
@@ -184,15 +211,13 @@ class KinematicBackend:
         wheels = self._wheels * self.speed_scale
         v, omega = twist_from_wheels(wheels)
         parts = max(1, math.ceil(float(np.max(np.abs(v), initial=0.0)) * dt / MAX_STEP))
-        pos0 = d.qpos[self._qidx[:, :3]]
+        pos0 = d.mocap_pos[self.mocap]
         touched = np.zeros(self.n, dtype=bool)
         for _ in range(parts):
             touched |= self._move(wheels, v, omega, dt / parts)
-        pos = d.qpos[self._qidx[:, :3]]
+        pos = d.mocap_pos[self.mocap]
         self._velocity = (pos - pos0) / dt
         self._applied = wheels
-        d.qvel[self._vidx[:, :3]] = self._velocity
-        d.qvel[self.wheel_dof] = wheels
         d.time += dt
         self._tick_contact = touched
         gap = max(self.COLLISION_GAP, dt + _TOL)  # contact in consecutive ticks continues
@@ -203,7 +228,7 @@ class KinematicBackend:
         """One move of ``dt`` s at (v, ω) (n,) with overlap refusal; returns chassis contact (n,)."""
         m, d = self.model, self.data
         xy0, yaw0, h0, l0 = self._xy, self._yaw, self._heading, self._lateral
-        q0 = d.qpos[self._qidx]
+        q0 = self.poses()
         turn = omega * dt
         small = np.abs(turn) < 1e-9
         safe = np.where(small, 1.0, omega)
@@ -217,8 +242,7 @@ class KinematicBackend:
         # level 0: the full move, 1: turn in place, 2: stay
         level = np.where(translating | rotating, 0, 2)
         heading, lateral = h1.copy(), l1.copy()
-        d.qpos[self._qidx] = q1
-        d.qpos[self._wheel_qpos] += wheels * dt
+        self._set_pose(slice(None), q1)
         touched = np.zeros(self.n, dtype=bool)
         active = level < 2  # robots whose pose changed since the last test
         known = np.where(active, np.inf, self._clear)
@@ -226,7 +250,7 @@ class KinematicBackend:
             mujoco.mj_kinematics(m, d)
         while active.any():
             mujoco.mj_kinematics(m, d)
-            clear, pairs = self._clearance(active)
+            clear, pairs = self.contacts.clearance(active)
             known[active] = np.inf
             known = np.minimum(known, clear)
             limit = np.where(level == 2, -np.inf, np.minimum(self._clear, 0.0))
@@ -242,9 +266,9 @@ class KinematicBackend:
             spin = np.flatnonzero(refused & (level == 1))
             if spin.size:
                 q, heading[spin], lateral[spin] = self._standing(xy0[spin], yaw1[spin])
-                d.qpos[self._qidx[spin]] = q
+                self._set_pose(spin, q)
             stay = np.flatnonzero(refused & (level == 2))
-            d.qpos[self._qidx[stay]] = q0[stay]
+            self._set_pose(stay, q0[stay])
             heading[stay], lateral[stay] = h0[stay], l0[stay]
             active = refused
         self._clear = known
@@ -253,37 +277,22 @@ class KinematicBackend:
         self._yaw = np.where(level < 2, yaw1, yaw0)
         self._heading, self._lateral = heading, lateral
         achieved_omega = np.where(level < 2, omega, 0.0)
-        dz = d.qpos[self._qidx[:, 2]] - q0[:, 2]
+        dz = d.mocap_pos[self.mocap, 2] - q0[:, 2]
         self._account_energy(wheels, np.where(moved, v, 0.0), achieved_omega, dz, dt)
-        d.qvel[self.qvel_adr + 5] = achieved_omega
         return touched
 
-    def _clearance(self, active: np.ndarray) -> tuple[np.ndarray, tuple]:
-        """Clearance (n,) m of every robot (inf beyond the margin; negative: overlap) from the
-        contacts ``mj_collision`` finds at the current poses, counting only contacts of
-        ``active`` robots (n,) bool, and the robot-robot contacts ``(a, b, distance)``.
+    def poses(self) -> np.ndarray:
+        """Every robot's mocap pose (n, 7): position m, then orientation quaternion w x y z."""
+        d = self.data
+        return np.concatenate([d.mocap_pos[self.mocap], d.mocap_quat[self.mocap]], axis=1)
 
-        Inactive chassis only receive contacts (contype 0, conaffinity = chassis bit), so
-        the cost follows the number of active robots."""
-        m, d = self.model, self.data
-        m.geom_contype[self.chassis_geom] = np.where(active, BIT_CHASSIS, 0)
-        m.geom_conaffinity[self.chassis_geom] = np.where(
-            active, BIT_CHASSIS | BIT_OBSTACLE, BIT_CHASSIS
-        )
-        mujoco.mj_collision(m, d)
-        clear = np.full(self.n, np.inf)
-        k = d.ncon
-        if not k:
-            return clear, ()
-        robot = self._geom_robot[d.contact.geom[:k]]  # (k, 2), -1: not a chassis
-        dist = d.contact.dist[:k]
-        for side in (0, 1):
-            sel = robot[:, side] >= 0
-            np.minimum.at(clear, robot[sel, side], dist[sel])
-        both = (robot >= 0).all(axis=1)
-        if not both.any():
-            return clear, ()
-        return clear, (robot[both, 0], robot[both, 1], dist[both])
+    def _set_pose(self, robots: np.ndarray | slice, q: np.ndarray) -> None:
+        """Put ``robots`` at the poses ``q`` (k, 7) as ``poses`` gives them."""
+        ids = self.mocap[robots]
+        self.data.mocap_pos[ids] = q[:, :3]
+        # + 0.0: no negative zeros, so that xquat is bit for bit what a jointed robot's chassis
+        # gets (its frame is composed with the identity, which turns -0.0 into 0.0)
+        self.data.mocap_quat[ids] = q[:, 3:] + 0.0
 
     def _account_energy(
         self, wheels: np.ndarray, v: np.ndarray, omega: np.ndarray, dz: np.ndarray, dt: float

@@ -2,7 +2,10 @@
 
 Each robot is a copy of ``models/robots/diffdrive.xml`` with its own name scope ``robot{i}/``
 and a free joint. Its role is its primary sensor type; it may or may not carry a
-communication unit.
+communication unit. For the kinematic backend (``run.dynamics = "kinematic"``), which never steps
+physics, a robot is one mocap body ``robot{i}/chassis`` with the same geoms and no joints
+(``mocap=True``): MuJoCo's parser and compiler are quadratic in a swarm of jointed robots
+(26 min for 5,000), and near linear in mocap bodies (BENCHMARKS.md, "Large swarms").
 
 The swarm is attached in bulk (``attach_robots``): ``dm_control.mjcf`` scopes the model once
 (``robot_template``) and every robot is that text with its own name, pose and colour. Attaching
@@ -98,9 +101,10 @@ class RobotTemplate:
     actuators: str
 
 
-@lru_cache(maxsize=4)
-def robot_template(max_speed: float) -> RobotTemplate:
-    """The template of a robot whose wheel-speed range is set for ``max_speed`` (m/s)."""
+@lru_cache(maxsize=8)
+def robot_template(max_speed: float, mocap: bool = False) -> RobotTemplate:
+    """The template of a robot whose wheel-speed range is set for ``max_speed`` (m/s); with
+    ``mocap``, the jointless kinematic robot (``_as_mocap``)."""
     arena = mjcf.RootElement(model="robots")
     frame = arena.attach(robot_mjcf(RobotSpec(0, 0.0, 0.0, 0.0, 0, False), max_speed))
     frame.pos, frame.quat = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)
@@ -118,9 +122,11 @@ def robot_template(max_speed: float) -> RobotTemplate:
             cls = el.get("class")
             if cls is not None and cls.startswith(f"{_SCOPE}/"):
                 el.set("class", ROBOT_CLASS + cls[len(_SCOPE) + 1 :])
+    body.find(f".//geom[@name='{_SCOPE}/chassis']").set("rgba", "{rgba}")
+    if mocap:
+        body, actuators = _as_mocap(body), []
     body.set("pos", "{pos}")
     body.set("quat", "{quat}")
-    body.find(f".//geom[@name='{_SCOPE}/chassis']").set("rgba", "{rgba}")
 
     def scoped(elements: list[ET.Element]) -> str:
         text = "".join(ET.tostring(e, encoding="unicode") for e in elements)
@@ -129,6 +135,27 @@ def robot_template(max_speed: float) -> RobotTemplate:
     return RobotTemplate(
         ET.tostring(defaults, encoding="unicode"), scoped([body]), scoped(actuators)
     )
+
+
+def _as_mocap(root: ET.Element) -> ET.Element:
+    """The robot body tree ``root`` (free joint, chassis body, wheel bodies on hinges) as one
+    mocap body named as the chassis body, holding every geom and site where it was: the chassis
+    body has the root's frame, and each wheel geom goes to its body's position (the wheel geoms
+    sit at their bodies' origins)."""
+    chassis = root.find("body")
+    flat = ET.Element("body", {"name": chassis.get("name"), "mocap": "true"})
+    for el in chassis:
+        if el.tag != "body":
+            flat.append(el)
+            continue
+        for geom in el.iter("geom"):
+            if geom.get("pos") is not None:
+                raise ValueError("a wheel geom off its body's origin cannot be flattened")
+            geom.set("pos", el.get("pos", "0 0 0"))
+            flat.append(geom)
+    if chassis.get("pos") is not None or chassis.get("quat") is not None:
+        raise ValueError("the chassis body must have its root's frame to be flattened")
+    return flat
 
 
 def _numbers(values: np.ndarray) -> str:
@@ -143,6 +170,7 @@ def attach_robots(
     normal: np.ndarray,
     max_speed: float,
     at: int,
+    mocap: bool = False,
 ) -> None:
     """Attach ``robots`` to the MJCF document ``doc`` (an ``ET`` tree of a ``<mujoco>`` model),
     each standing on the terrain at its (x, y) — ground heights ``ground`` (n,) m, unit surface
@@ -150,10 +178,11 @@ def attach_robots(
     ``<worldbody>`` at child index ``at``, their actuators at the end of ``<actuator>``, the
     default classes once into ``<default>``. The chassis z axis is the normal and the axle one
     wheel radius off the surface (plus 5 mm), so a robot on a slope starts at rest instead of
-    falling onto it."""
+    falling onto it. With ``mocap`` each robot is the kinematic backend's jointless mocap body
+    (``robot_template``) and has no actuators."""
     if not robots:
         return
-    tpl = robot_template(max_speed)
+    tpl = robot_template(max_speed, mocap)
     normal = np.asarray(normal, dtype=float).reshape(len(robots), 3)
     ground = np.asarray(ground, dtype=float).reshape(len(robots))
     quat, _, _ = standing_frames(normal, np.array([r.yaw for r in robots], dtype=float))

@@ -358,14 +358,27 @@ def small_target_lock_run(seed: int = 0):
 
 @pytest.fixture(scope="module")
 def target_lock_run():
-    return small_target_lock_run(seed=1)  # seed 1: robot 0 is allocated as a worker at 222 s
+    """The first of a few seeds in which robot 0 is allocated a task inside the fault window
+    (and so fails to lock it). Which robot wins which auction over 800 s of contact dynamics
+    changes with the last bits of the libraries' arithmetic (a numpy or MuJoCo build), so the
+    test does not hang on one seed; a run is still bit-identical for its seed."""
+    for seed in (0, 2, 1):
+        run = small_target_lock_run(seed)
+        if len(_lock_failures(*run[:2])):
+            return run
+    pytest.fail("robot 0 was never allocated a task in the fault window of any seed tried")
+
+
+def _lock_failures(sim: Simulation, trace: Trace) -> np.ndarray:
+    """Tick indices of robot 0's communication failures inside the fault window."""
+    start, stop = window(sim)
+    new = np.flatnonzero(np.diff(trace.cf[:, 0]) > 0) + 1
+    return new[(trace.t[new] >= start) & (trace.t[new] < stop)]
 
 
 def _first_lock_failure(sim: Simulation, trace: Trace) -> int:
     """Tick index of robot 0's first communication failure inside the fault window."""
-    start, stop = window(sim)
-    new = np.flatnonzero(np.diff(trace.cf[:, 0]) > 0) + 1
-    new = new[(trace.t[new] >= start) & (trace.t[new] < stop)]
+    new = _lock_failures(sim, trace)
     assert len(new) >= 1  # it was allocated a task and could not lock it
     return int(new[0])
 

@@ -288,15 +288,17 @@ def _assert_same_readings(a, b, tol):
 
 
 def test_kinematic_sensor_readings_equal_mujoco_backend_at_identical_poses():
-    """After kinematic moves on a hill, the MuJoCo backend's data put at the same qpos senses
-    exactly the same: the kinematic data is what the rays see (bodies, static geoms)."""
+    """After kinematic moves on a hill, the MuJoCo backend's data with every robot's root put at
+    the kinematic robot's mocap pose senses exactly the same: the kinematic data is what the
+    rays see (bodies, static geoms)."""
     ground = _hill()
     kin = _sim(_SENSED, lambda i, s, d, r: ConstantWheels(4.0, 5.0), terrain=ground)
     kin.run(1.5)
     dyn = Simulation(
         default_scenario(_SENSED), controller_factory=_constant(0.0, 0.0), terrain=ground
     )
-    dyn.data.qpos[:] = kin.data.qpos
+    pose = kin.backend.poses()
+    dyn.data.qpos[dyn.backend.qpos_adr[:, None] + np.arange(7)] = pose
     mujoco.mj_forward(dyn.model, dyn.data)
     sk, sd = kin.backend.state(), dyn.backend.state()
     assert np.array_equal(sk.position, sd.position)

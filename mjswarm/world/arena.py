@@ -335,7 +335,10 @@ def build_world(
     add_markers(root, marker_count)
     doc = ET.fromstring(root.to_xml_string())
     x, y = starts[:, 0], starts[:, 1]
-    attach_robots(doc, robots, terrain.height(x, y), terrain.normal(x, y), sw.max_speed, scenery)
+    mocap = scenario.run.dynamics == "kinematic"  # jointless robots (mjswarm.robot)
+    attach_robots(
+        doc, robots, terrain.height(x, y), terrain.normal(x, y), sw.max_speed, scenery, mocap
+    )
     bodies = 1 + sum(1 for _ in doc.iter("body"))  # the world body and every body in it
     size = doc.find("size")
     if size is None:

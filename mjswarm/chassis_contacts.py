@@ -14,8 +14,10 @@ contacts between two bodies without degrees of freedom, so ``mj_collision`` cann
   with the native CCD flag off, which then calls ``mjc_BoxBox`` exactly as ``mj_collision``
   does; any other pair (a box against a cylinder goes through ``mjc_Convex``, which
   ``mj_geomDistance`` replaces by a distance query) is ``mj_collision`` on a two-geom *probe*
-  model whose geoms take the pair's sizes and poses. Both give the distances ``mj_collision``
-  gives on a model with jointed robots bit for bit (tests/test_chassis_contacts.py).
+  model whose geoms take the pair's sizes and poses. Both find the pairs ``mj_collision``
+  finds on a model with jointed robots (with the chassis margin in ``body_margin`` too) and
+  their distances, to the last bit but for deep box-box overlaps (within 1e-12 m:
+  tests/test_chassis_contacts.py).
 
 Distances in m; negative is overlap.
 """

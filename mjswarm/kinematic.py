@@ -14,7 +14,7 @@ Kinematic equivalents of the dynamics-only features (docs/thesis-notes.md):
 
 - **collisions**: overlap is collision, measured with MuJoCo's own collision functions on the
   chassis boxes (``mjswarm.chassis_contacts``: the distances ``mj_collision`` gives jointed
-  robots, bit for bit). A robot's *clearance* is the distance from its chassis to the nearest
+  robots). A robot's *clearance* is the distance from its chassis to the nearest
   obstacle, wall or other chassis. A move that translates the robot is refused when it would
   bring the chassis closer than ``SKIN`` (and closer than it already was); a turn in place is
   refused only when it would overlap. A refused robot turns in place if it can, else stays;

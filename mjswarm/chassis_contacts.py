@@ -52,6 +52,11 @@ class ChassisContacts:
             (m.geom_conaffinity & BIT_CHASSIS) != 0
         )
         self.obstacles = np.flatnonzero((m.geom_group == GROUP_OBSTACLE) & collides)
+        types = set(m.geom_type[self.obstacles].tolist()) | set(m.geom_type[self.chassis].tolist())
+        other = types - {int(t) for t in _PROBE_TYPES}
+        if other:
+            names = ", ".join(sorted(mujoco.mjtGeom(t).name for t in other))
+            raise ValueError(f"chassis contacts are measured on boxes and cylinders, not {names}")
         self._ccd_flags = m.opt.disableflags
         m.opt.disableflags = self._ccd_flags | int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
         self._rb = float(m.geom_rbound[self.chassis].max(initial=0.0))
@@ -60,6 +65,7 @@ class ChassisContacts:
         self._probe = _Probe(m, self._ccd_flags) if self._needs_probe() else None
 
     def _needs_probe(self) -> bool:
+        """Whether any pair is not box-box (those go through the probe model)."""
         m = self.model
         types = set(m.geom_type[self.obstacles].tolist()) | set(m.geom_type[self.chassis].tolist())
         return types != {_BOX} and len(self.chassis) > 0

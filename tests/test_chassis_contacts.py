@@ -99,7 +99,7 @@ def test_clearance_equals_mj_collision_on_jointed_robots(backends, seed):
         yaw = rng.uniform(-np.pi, np.pi, N)
         active = rng.random(N) < 0.7
         kin.place(xy, yaw)  # mocap poses, then mj_kinematics
-        q = np.concatenate([kin.data.mocap_pos[kin.mocap], kin.data.mocap_quat[kin.mocap]], 1)
+        q = kin.poses()
         clear, pairs = kin.contacts.clearance(active)
         want_clear, want_pairs = ref.clearance(q, active)
         # the same contacts; distances to 1e-12 m (a deep box-box overlap can differ by an ULP)
@@ -131,3 +131,18 @@ def test_clearance_is_negative_in_an_obstacle_and_infinite_away(backends):
         clear, pairs = kin.contacts.clearance(np.ones(N, bool))
         assert clear[0] < 0.0
         assert np.isinf(clear[1:]).all() and not pairs
+
+
+def test_an_obstacle_shape_it_cannot_measure_is_refused_by_name():
+    m = mujoco.MjModel.from_xml_string(
+        f"""<mujoco><worldbody>
+        <geom type="sphere" size="1" pos="5 0 1" group="{GROUP_OBSTACLE}"
+              contype="{BIT_OBSTACLE}" conaffinity="0"/>
+        <body name="r/chassis" mocap="true" pos="0 0 0.2">
+          <geom name="r/chassis" type="box" size="0.3 0.2 0.1"/>
+        </body></worldbody></mujoco>"""
+    )
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    with pytest.raises(ValueError, match="boxes and cylinders, not mjGEOM_SPHERE"):
+        ChassisContacts(m, d, np.array([m.geom("r/chassis").id]))

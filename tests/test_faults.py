@@ -360,8 +360,9 @@ def small_target_lock_run(seed: int = 0):
 def target_lock_run():
     """The first of a few seeds in which robot 0 is allocated a task inside the fault window
     (and so fails to lock it). Which robot wins which auction over 800 s of contact dynamics
-    changes with the last bits of the libraries' arithmetic (a numpy or MuJoCo build), so the
-    test does not hang on one seed; a run is still bit-identical for its seed."""
+    changes with the last bits of the arithmetic, which differ between machines
+    (docs/thesis-notes.md, "Runs are bit-identical on one machine"), so the test does not hang
+    on one seed."""
     for seed in (0, 2, 1):
         run = small_target_lock_run(seed)
         if len(_lock_failures(*run[:2])):

@@ -72,7 +72,9 @@ def boundary_rows(
     nearest one (a stable sort, so ties keep their order), ``keep`` (robots, m) bool those
     chained to it through links of at most ``gap`` m, the first ``n`` of them, and ``near``
     (robots, m, 2) m their positions. The chains grow one link per pass for all robots
-    together: (robots, 1, m) products with the padded (robots, m, m) 0/1 link matrices.
+    together: (robots, 1, m) products with the padded (robots, m, m) 0/1 link matrices, each
+    pass over only the robots whose chains grew in the last (the longest chain of a large
+    swarm would otherwise make every robot pay for its passes).
     """
     r_all = np.arange(len(pts))
     x0 = pts[r_all, nearest]
@@ -87,15 +89,19 @@ def boundary_rows(
     link = (np.sqrt(dx * dx + dy * dy) <= gap) & ok[:, :, None] & ok[:, None, :]
     # 0/1 link matrices: a product's entries count links (≤ m, exact in float32)
     links = link.astype(np.float32)
-    member = np.zeros((len(pts), 1, m), dtype=bool)
-    member[:, 0, 0] = True  # order[:, 0]: the nearest particle itself
-    frontier = member
-    while True:  # one link further for every robot
-        frontier = ((frontier @ links) > 0.0) & ~member
-        if not np.count_nonzero(frontier):
+    member = np.zeros((len(pts), m), dtype=bool)
+    member[:, 0] = True  # order[:, 0]: the nearest particle itself
+    frontier = member[:, None, :]
+    live = r_all  # the robots whose chains still grow: a pass costs what they need
+    while True:  # one link further for every growing robot
+        grown = ((frontier @ links) > 0.0)[:, 0] & ~member[live]
+        growing = grown.any(axis=1)
+        if not growing.any():
             break
-        member |= frontier
-    member = member[:, 0]
+        if not growing.all():
+            live, grown, links = live[growing], grown[growing], links[growing]
+        member[live] |= grown
+        frontier = grown[:, None, :]
     return order, member & (member.cumsum(axis=1) <= n), near
 
 
@@ -196,8 +202,11 @@ def obstacle_groups(
     group = (~joined).cumsum() - 1
     wraps = (group[last] != group[first]) & linked[last]
     if np.count_nonzero(wraps):
-        for fi, li in zip(first[wraps].tolist(), last[wraps].tolist(), strict=True):
-            group[group == group[li]] = group[fi]
+        # a wrapping fan's last obstacle takes its first one's index (a fan's last obstacle
+        # is no other fan's first, so one relabelling pass suffices)
+        relabel = np.arange(int(group[-1]) + 1)
+        relabel[group[last[wraps]]] = group[first[wraps]]
+        group = relabel[group]
     return group
 
 

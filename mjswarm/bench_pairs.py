@@ -86,10 +86,15 @@ def instructions(tree: Path, robots: int, seconds: float, dynamics: str) -> floa
             ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"]
             + [sys.executable, "-c", _RUN, str(robots), str(length), dynamics],
             env=env,
-            check=True,
             capture_output=True,
             text=True,
         )
+        if out.returncode:
+            tail = "\n".join(out.stderr.splitlines()[-15:])
+            raise RuntimeError(
+                f"{tree}: {robots} robots, {length} s under callgrind exited {out.returncode}:\n"
+                + tail
+            )
         counts.append(collected(out.stderr))
     ticks = round(seconds * bench_scenario(robots, seconds, dynamics).run.control_hz)
     return (counts[1] - counts[0]) / (robots * ticks)

@@ -137,6 +137,9 @@ def robot_template(max_speed: float, mocap: bool = False) -> RobotTemplate:
     )
 
 
+_ORIENTATIONS = ("quat", "euler", "axisangle", "xyaxes", "zaxis")  # MJCF frame orientations
+
+
 def _as_mocap(root: ET.Element) -> ET.Element:
     """The robot body tree ``root`` (free joint, chassis body, wheel bodies on hinges) as one
     mocap body named as the chassis body, holding every geom and site where it was: the chassis
@@ -148,6 +151,8 @@ def _as_mocap(root: ET.Element) -> ET.Element:
         if el.tag != "body":
             flat.append(el)
             continue
+        if any(el.get(a) is not None for a in _ORIENTATIONS):
+            raise ValueError("a wheel body turned from the chassis frame cannot be flattened")
         for geom in el.iter("geom"):
             if geom.get("pos") is not None:
                 raise ValueError("a wheel geom off its body's origin cannot be flattened")

@@ -88,6 +88,28 @@ def test_kinematic_world_has_jointless_mocap_robots(backends):
     assert isinstance(kin.contacts, ChassisContacts)
 
 
+def test_a_mocap_robot_has_the_jointed_robots_geoms_where_it_has_them():
+    mocap, jointed = _worlds()
+    models = [w.compile() for w in (mocap, jointed)]
+    datas = [mujoco.MjData(m) for m in models]
+    for m, d in zip(models, datas, strict=True):
+        mujoco.mj_kinematics(m, d)
+    (km, kd), (jm, jd) = zip(models, datas, strict=True)
+    parts = ("chassis", "mast", "wheel_left", "wheel_right", "caster_rear", "caster_front")
+    for r in mocap.robots:
+        for part in parts:
+            a, b = km.geom(f"{r.name}/{part}"), jm.geom(f"{r.name}/{part}")
+            np.testing.assert_array_equal(a.size, b.size)
+            assert (a.type[0], a.group[0], a.contype[0], a.conaffinity[0]) == (
+                b.type[0],
+                b.group[0],
+                b.contype[0],
+                b.conaffinity[0],
+            )
+            np.testing.assert_allclose(kd.geom_xpos[a.id], jd.geom_xpos[b.id], atol=1e-12)
+            np.testing.assert_allclose(kd.geom_xmat[a.id], jd.geom_xmat[b.id], atol=1e-12)
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_clearance_equals_mj_collision_on_jointed_robots(backends, seed):
     kin, ref, _ = backends

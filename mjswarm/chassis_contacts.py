@@ -62,13 +62,9 @@ class ChassisContacts:
         self._rb = float(m.geom_rbound[self.chassis].max(initial=0.0))
         self._margin = float(m.geom_margin[self.chassis].max(initial=0.0))
         self._bin_obstacles()
-        self._probe = _Probe(m, self._ccd_flags) if self._needs_probe() else None
-
-    def _needs_probe(self) -> bool:
-        """Whether any pair is not box-box (those go through the probe model)."""
-        m = self.model
-        types = set(m.geom_type[self.obstacles].tolist()) | set(m.geom_type[self.chassis].tolist())
-        return types != {_BOX} and len(self.chassis) > 0
+        # pairs other than box-box go through the probe model
+        needs_probe = types != {_BOX} and len(self.chassis) > 0
+        self._probe = _Probe(m, self._ccd_flags) if needs_probe else None
 
     # -- broad phase ------------------------------------------------------------------------
     def _bin_obstacles(self) -> None:

@@ -75,7 +75,7 @@ TARGET_ROWS: tuple[Row, ...] = (
     CurveRow(
         "fig67.falls_with_to_cov",
         "§6.3 Fig 67",
-        "8 regular targets: reaching time, largest TO_cov vs smallest",
+        "8 regular targets: time to reach all, largest TO_cov vs smallest",
         Sample(TR, "reaching_time_s", {"part": "regular8"}),
         "to_cov_s",
         "falls",
@@ -84,7 +84,7 @@ TARGET_ROWS: tuple[Row, ...] = (
     CurveRow(
         "fig68.rises_with_targets",
         "§6.3 Fig 68",
-        "1 robot: reaching time, most targets vs fewest",
+        "1 robot: time to reach all, most targets vs fewest",
         Sample(TR, "reaching_time_s", {"part": "random_targets"}),
         "targets",
         "rises",
@@ -93,7 +93,7 @@ TARGET_ROWS: tuple[Row, ...] = (
     CurveRow(
         "fig69.falls_with_robots",
         "§6.3 Fig 69",
-        "25 targets: reaching time, most robots vs fewest",
+        "25 targets: time to reach all, most robots vs fewest",
         Sample(TR, "reaching_time_s", {"part": "robots25"}),
         "robots",
         "falls",
@@ -102,7 +102,7 @@ TARGET_ROWS: tuple[Row, ...] = (
     CurveRow(
         "fig70.one_robot_least_energy",
         "§6.3 Fig 70",
-        "25 targets: robot count with the least energy per robot",
+        "25 targets: robot count with the least team energy",
         Sample(TR, "energy_j", {"part": "robots25"}),
         "robots",
         "argmin",
@@ -113,7 +113,7 @@ TARGET_ROWS: tuple[Row, ...] = (
     ValueRow(
         "fig71.ten_robots_time",
         "§6.3 Fig 71",
-        "10 robots, 25 targets: average reaching time",
+        "10 robots, 25 targets: time to reach all",
         Sample(TR, "reaching_time_s", {"part": "robots25", "robots": 10}),
         150.0,
         relative(150.0, 0.25),
@@ -122,7 +122,7 @@ TARGET_ROWS: tuple[Row, ...] = (
     CurveRow(
         "fig72.min_at_to_cov_270_400",
         "§6.3 Fig 72",
-        "5 regional targets: TO_cov with the shortest reaching time",
+        "5 regional targets: TO_cov with the shortest time to reach all",
         Sample(TR, "reaching_time_s", {"part": "regional5"}),
         "to_cov_s",
         "argmin",

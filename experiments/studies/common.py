@@ -48,6 +48,16 @@ def robots_mean(key: str):
     return fn
 
 
+def robots_total(key: str):
+    """Metric: the sum of ``robots[i][key]`` over robots."""
+
+    def fn(summary: dict[str, Any], sim: Any = None) -> float:
+        return float(np.sum([r[key] for r in summary["robots"]]))
+
+    fn.__name__ = f"robots_total_{key}"
+    return fn
+
+
 def summary_value(*path: str):
     """Metric: ``summary[path[0]][path[1]]...`` as a float (None → NaN)."""
 

@@ -2,8 +2,11 @@
 
 Each target is an uncorrelated one-robot task (Λ = 1 s: the thesis's targets only need to be
 reached); all are deployed at t = 0 and not replaced, at least PSR = 10 m apart (§6.3).
-Average target reaching time is the mean, over the targets reached, of the time from t = 0 to
-the target's completion. Parts:
+A run's target reaching time is the time from t = 0 until every target was reached (NaN when
+the run ended first), and the "average target reaching time" of Figs 67-72 its mean over runs;
+the mean over targets of each one's completion time is kept as ``mean_reaching_time_s``. The
+energy of Figs 70-71 is the team's, summed over its robots (docs/thesis-notes.md says why
+both). Parts:
 
 - ``regular8`` (Figs 66-67): 1 robot, 8 targets on a fixed ring (Fig 66's layout is not in the
   text; ours: the 3 × 3 lattice at 20/50/80 m without its centre), against TO_cov.
@@ -14,7 +17,8 @@ the target's completion. Parts:
   against TO_cov; the text says the minimum is at TO_cov 300-400 s.
 
 Summary keys: ``tasks.mean_time_to_complete`` (s, mean over completed tasks of completion −
-spawn time), ``tasks.completed_tasks``, ``tasks.active``, ``robots[].energy_j``.
+spawn time), ``tasks.completed_tasks``, ``tasks.active``, the completion log,
+``robots[].energy_j``.
 """
 
 from __future__ import annotations
@@ -25,8 +29,10 @@ from experiments.registry import Axis, Experiment, Metric, Part, ReportKey, Scal
 from experiments.studies.common import (
     BEHAVIOR,
     NO_OBSTACLES,
+    all_tasks_done_time,
     no_task_left,
     robots_mean,
+    robots_total,
     summary_value,
 )
 
@@ -151,12 +157,14 @@ REPORT = tuple(
     ]
     + [
         ReportKey(
-            f"robots25.energy_per_robot.{n}",
+            f"robots25.energy.{n}",
             "energy_j",
             where={"part": "robots25", "robots": n},
             unit="J",
             thesis=670.0 if n == 10 else None,
-            note="Fig 71: 10 robots ≈ 670 (thesis energy units, not J)" if n == 10 else "Fig 70",
+            note="Fig 71: 10 robots ≈ 670 (thesis energy units, not J)"
+            if n == 10
+            else "Fig 70: least for 1 robot",
         )
         for n in (1, 2, 4, 6, 8, 10, 12, 15, 20)
     ]
@@ -181,12 +189,19 @@ TARGET_REACHING = Experiment(
     metrics=(
         Metric(
             "reaching_time_s",
+            all_tasks_done_time,
+            "s",
+            "target reaching time: until every target was reached (NaN: some left)",
+        ),
+        Metric(
+            "mean_reaching_time_s",
             summary_value("tasks", "mean_time_to_complete"),
             "s",
-            "average target reaching time",
+            "mean over the targets reached of each one's completion time",
         ),
         Metric("reached_fraction", fraction_reached, "", "targets reached / deployed"),
-        Metric("energy_j", robots_mean("energy_j"), "J", "mean wheel energy per robot"),
+        Metric("energy_j", robots_total("energy_j"), "J", "the team's wheel energy"),
+        Metric("energy_per_robot_j", robots_mean("energy_j"), "J", "mean wheel energy per robot"),
     ),
     report=REPORT,
     scales={

@@ -38,24 +38,24 @@ def robots_sum(key: str):
     return fn
 
 
-def robots_mean(key: str):
-    """Metric: the mean of ``robots[i][key]`` over robots."""
+def _over_robots(key: str, reduce: Any, name: str):
+    """Metric: ``reduce`` (a numpy reduction) of ``robots[i][key]`` over robots."""
 
     def fn(summary: dict[str, Any], sim: Any = None) -> float:
-        return float(np.mean([r[key] for r in summary["robots"]]))
+        return float(reduce([r[key] for r in summary["robots"]]))
 
-    fn.__name__ = f"robots_mean_{key}"
+    fn.__name__ = f"robots_{name}_{key}"
     return fn
+
+
+def robots_mean(key: str):
+    """Metric: the mean of ``robots[i][key]`` over robots."""
+    return _over_robots(key, np.mean, "mean")
 
 
 def robots_total(key: str):
     """Metric: the sum of ``robots[i][key]`` over robots."""
-
-    def fn(summary: dict[str, Any], sim: Any = None) -> float:
-        return float(np.sum([r[key] for r in summary["robots"]]))
-
-    fn.__name__ = f"robots_total_{key}"
-    return fn
+    return _over_robots(key, np.sum, "total")
 
 
 def summary_value(*path: str):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from experiments.sweep_cli import (
@@ -50,9 +51,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_pool_options(p)
     p.add_argument(
         "--runs",
-        type=int,
-        metavar="N",
-        help="seeds per grid point of every study (default: the scale's)",
+        action="append",
+        metavar="[BACKEND=]N",
+        help="seeds per grid point of every study (default: the scale's); BACKEND=N sets one "
+        "backend's, repeatable (e.g. --runs 10 --runs mujoco=2)",
     )
     p.add_argument(
         "--dynamics",
@@ -72,13 +74,36 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
+def parse_runs(values: Sequence[str]) -> dict[str, int]:
+    """``--runs`` values (``N`` for every backend, ``BACKEND=N`` for one; later ones win) →
+    backend → seeds per grid point. ValueError says which value is wrong and why."""
+    runs: dict[str, int] = {}
+    for value in values:
+        name, sep, count = value.rpartition("=")
+        names = (name,) if sep else BACKENDS
+        if sep and name not in BACKENDS:
+            raise ValueError(f"{value!r}: backend {name!r} is not one of {', '.join(BACKENDS)}")
+        try:
+            n = int(count)
+        except ValueError:
+            raise ValueError(
+                f"{value!r}: expected a whole number of seeds, got {count!r}"
+            ) from None
+        if n < 1:
+            raise ValueError(f"{value!r}: expected at least 1 seed, got {n}")
+        runs.update(dict.fromkeys(names, n))
+    return runs
+
+
 def command(args: argparse.Namespace) -> int:
     """``mjswarm validate``: the exit status."""
     if args.workers < 1:
         print(f"error: --workers: expected at least 1, got {args.workers}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    if args.runs is not None and args.runs < 1:
-        print(f"error: --runs: expected at least 1, got {args.runs}", file=sys.stderr)
+    try:
+        runs = parse_runs(args.runs or ())
+    except ValueError as e:
+        print(f"error: --runs: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     out = Path(args.out) if args.out else Path("runs") / f"validation-{args.scale}"
     from experiments.validation_run import run_validation  # lazy: scipy, only when validating
@@ -89,7 +114,7 @@ def command(args: argparse.Namespace) -> int:
             scale=args.scale,
             dynamics=DYNAMICS_CHOICES[args.dynamics],
             studies=args.studies or STUDIES,
-            runs=args.runs,
+            runs=runs,
             workers=args.workers,
             backend=args.backend,
             ray_address=args.ray_address,

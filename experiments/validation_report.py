@@ -2,7 +2,7 @@
 thesis's value, its tolerance, ours per backend (mean, 95 % CI, sample size), the verdict, and
 MuJoCo's difference from kinematic (see ``experiments.validation``).
 
-validation.json: ``meta`` (scale, backends, ``complete``, per study its scale, seeds, run
+validation.json: ``meta`` (scale, backends, ``complete``, per study its scale, seeds per backend, run
 status counts and ``run_wall_s``: the runs' own wall time summed, per backend; verdict counts
 per backend) and ``rows``, one object per table row: ``id``, ``section``,
 ``quantity``, ``kind`` (value, ratio, order, curve), ``unit``, ``thesis``, ``tolerance``,
@@ -176,7 +176,8 @@ def markdown(results: Sequence[RowResult], meta: Mapping[str, Any]) -> str:
                 f"{c.get('ok', 0)} ok, {c.get('unstable', 0)} unstable, {c.get('error', 0)} error"
                 + (f"; runs {wall:.0f} s" if wall is not None else "")
             )
-        lines.append(f"| {name} | {s['scale']} | {s['runs']} | " + " | ".join(cells) + " |")
+        seeds = " / ".join(str(s["runs"][b]) for b in backends if b in s["runs"])
+        lines.append(f"| {name} | {s['scale']} | {seeds} | " + " | ".join(cells) + " |")
     head = ["id", "section", "quantity", "thesis", "tolerance"]
     if kin:
         head += ["kinematic", "verdict"]

@@ -7,13 +7,14 @@ Each study runs through the experiment runner on one backend at a time, kinemati
 validation backend), into ``DIR/<study>/<backend>/`` (results.csv, report.md): a validation
 that is interrupted or killed resumes where it stopped when the same command is run again.
 ``--scale`` picks, per study, the study's own scale and seeds (``STUDY_SCALES``); ``--runs``
-sets the seeds of every study instead.
+sets the seeds of every study instead, for every backend or for one (``runs``: backend →
+seeds; e.g. 10 kinematic seeds beside 2 MuJoCo ones, as MuJoCo runs cost several times more).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -45,7 +46,7 @@ def run_validation(
     scale: str = "small",
     dynamics: Sequence[str] = BACKENDS,
     studies: Sequence[str] = STUDIES,
-    runs: int | None = None,
+    runs: Mapping[str, int] | None = None,
     workers: int = 1,
     backend: str = "local",
     ray_address: str | None = None,
@@ -66,7 +67,7 @@ def run_validation(
     todo = [(dyn, study) for dyn in dynamics for study in plan]
     for k, (dyn, study) in enumerate(todo):
         study_scale, study_runs = plan[study]
-        n = study_runs if runs is None else runs
+        n = (runs or {}).get(dyn, study_runs)
         folder = out / study / dyn
         outcome = run_sweep(
             get_experiment(study),
@@ -85,8 +86,9 @@ def run_validation(
         data[dyn][study] = outcome.rows
         errors |= any(r["status"] == "error" for r in outcome.rows)
         entry = meta_studies.setdefault(
-            study, {"scale": study_scale, "runs": n, "folders": {}, "status": {}, "run_wall_s": {}}
+            study, {"scale": study_scale, "runs": {}, "folders": {}, "status": {}, "run_wall_s": {}}
         )
+        entry["runs"][dyn] = n
         entry["folders"][dyn] = str(folder.relative_to(out))
         entry["status"][dyn] = status_counts(outcome.rows)
         entry["run_wall_s"][dyn] = round(sum(r["wall_s"] for r in outcome.rows), 1)

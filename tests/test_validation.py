@@ -178,9 +178,9 @@ def test_validate_tiny_writes_the_table_with_verdicts_from_real_runs(tmp_path, c
     assert validate.command(args) == 0
     assert (out / "faults" / "kinematic" / "results.csv").exists()
     doc = json.loads((out / "validation.json").read_text())
-    assert (
-        doc["meta"]["dynamics"] == ["kinematic"] and doc["meta"]["studies"]["faults"]["runs"] == 1
-    )
+    assert doc["meta"]["dynamics"] == ["kinematic"] and doc["meta"]["studies"]["faults"][
+        "runs"
+    ] == {"kinematic": 1}
     rows = {r["id"]: r for r in doc["rows"]}
     assert set(rows) == {r.id for r in ROWS if r.id.split(".")[0] in (
         "target_lock", "obstacle_avoidance", "motor_degradation")}  # fmt: skip
@@ -219,3 +219,18 @@ def test_the_table_flags_a_mujoco_row_that_differs_and_leaves_out_rows_not_run()
     rate = next(r for r in doc["rows"] if r["id"] == "6.5.1.1.task_rate_free")
     assert rate["mujoco"]["differs"] is True and rate["kinematic"]["n"] == 3
     assert doc["meta"]["verdicts"]["kinematic"]["PASS"] >= 1
+
+
+def test_runs_per_backend_override_the_scale_and_bad_values_exit_2(tmp_path, capsys):
+    assert validate.parse_runs(["10", "mujoco=2"]) == {"kinematic": 10, "mujoco": 2}
+    assert validate.parse_runs(["mujoco=2", "10"]) == {"kinematic": 10, "mujoco": 10}
+    assert validate.parse_runs([]) == {}
+    for bad, says in (("ray=3", "'ray' is not one of"), ("kinematic=x", "whole number"),
+                      ("0", "at least 1")):  # fmt: skip
+        args = build_parser().parse_args(
+            ["validate", "--scale", "tiny", "--runs", bad, "--out", str(tmp_path / "v")]
+        )
+        assert validate.command(args) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: --runs:") and says in err and "Traceback" not in err
+    assert not (tmp_path / "v").exists()

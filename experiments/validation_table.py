@@ -347,7 +347,7 @@ STUDIES = (FA, FT, "coverage-time", "heuristic-coverage", TR, CR)
 
 # validation scale → study → (the study's scale, seeds per grid point). Full: the thesis's
 # protocols with at least 10 seeds (30 for coverage, as Tables 7-9); the communication study
-# sweeps its small grid (4, 6, 8 robots × 5, 15 tasks × 0, 50, 150 m), as its full grid of
+# sweeps its small grid (4, 6, 8 robots × 5, 15 tasks × 0, 50, 75, 150 m), as its full grid of
 # 126 points is days on 2 cores.
 STUDY_SCALES: dict[str, dict[str, tuple[str, int]]] = {
     "full": {

@@ -169,7 +169,8 @@ COMM_RANGE = Experiment(
                     "range_m",
                     RANGES,
                     key="comms.range",
-                    scaled={"small": (0.0, 50.0, 150.0), "tiny": (50.0,)},
+                    # small: none, the thesis's optimum (50-75 m, Fig 74) and everyone
+                    scaled={"small": (0.0, 50.0, 75.0, 150.0), "tiny": (50.0,)},
                 ),
             ),
         ),

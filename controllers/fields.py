@@ -133,13 +133,16 @@ def table1(psr: float, odsr: float, rsdsr: float, cr: float) -> dict[str, FieldP
     """Thesis Table 1 for primary sensor range ``psr``, obstacle detector range ``odsr``,
     robot separation detector range ``rsdsr`` and communication range ``cr`` (all m).
 
-    Environment monitor's printed F2 "2..0" is read as 2.0. Communication's F3 is 20 (= F2)
-    where the table prints 0: a TRP reaches workers up to CR from the manager, whose subtask
-    lies up to PSR + the subtask spread beyond it, and with F3 = 0 a worker acknowledged more
-    than CR − 2 m from its subtask is never drawn to it (docs/thesis-notes.md).
+    Environment monitor's printed F2 "2..0" is read as 2.0. Communication's and target
+    reaching's F3 are 20 (= F2) where the table prints 0 (docs/thesis-notes.md). A TRP reaches
+    workers up to CR from the manager, whose subtask lies up to PSR + the subtask spread beyond
+    it, and with F3 = 0 a worker acknowledged more than CR − 2 m from its subtask is never
+    drawn to it. Target reaching "generated a motion motor control input whenever a target is
+    detected" (§6.3), and targets are detected up to PSR: with F3 = 0 a target seen 8-10 m away
+    pulls nothing, the robot wanders on and, with a long coverage memory, does not come back.
     """
     return {
-        "target_reaching": ordered(50.0, 20.0, 0.0, 2.0, psr - 2.5, psr - 2.0),
+        "target_reaching": ordered(50.0, 20.0, 20.0, 2.0, psr - 2.5, psr - 2.0),
         "obstacle_repulsive": ordered(100.0, 5.0, 0.0, 1.0, odsr - 1.5, odsr - 1.0),
         "obstacle_tangential": ordered(10.0, 1.0, 0.0, 1.0, odsr / 2 - 1.5, odsr / 2 - 1.0),
         "robot_separation": ordered(40.0, 11.0, 10.0, 2.0, rsdsr - 2.5, rsdsr - 2.0),

@@ -85,13 +85,15 @@ def test_nearest_detected_target_it_can_serve_is_chosen():
     assert nearest_target(np.zeros(3), (), 0) is None
 
 
-def test_target_reaching_attracts_with_eq1_magnitude_and_is_silent_beyond_x3():
+def test_target_reaching_attracts_with_eq1_magnitude_up_to_the_sensor_range():
     tr = TargetReaching(T1["target_reaching"])
     out = tr.respond(Stimulus(perception(), target_goal=np.array([0.0, 5.0, 0.0])))
     assert out.triggered
     np.testing.assert_allclose(out.force, [0.0, force_magnitude(5.0, T1["target_reaching"]), 0.0])
+    # a target detected beyond x3 = PSR − 2 (here 9 m of PSR 10 m) still pulls, with F2 (§6.3)
     far = tr.respond(Stimulus(perception(), target_goal=np.array([9.0, 0.0, 0.0])))
-    assert not far.triggered and not np.any(far.force)
+    assert far.triggered
+    np.testing.assert_allclose(far.force, [20.0, 0.0, 0.0])
     assert not tr.respond(Stimulus(perception())).triggered
 
 

@@ -20,6 +20,7 @@ from controllers.brain_pass import goal_status, plan_all
 from controllers.coordination import raw_responses
 from controllers.coordination_pass import perceived, perception_groups
 from controllers.coverage import CoverageMeter
+from controllers.fields import ordered
 from controllers.lowlevel import DiffDriveParams
 from controllers.maps import coverage_grid
 from mjswarm.perceptions import Perceptions
@@ -391,19 +392,23 @@ def test_a_robot_that_cannot_move_is_stuck_loses_target_reaching_and_gets_noise(
 def test_goal_status_is_at_a_goal_inside_r1_and_says_whether_the_goal_pulls():
     fields = _brain().fields
     target, comm = fields["target_reaching"], fields["communication"]
+    # Table 1 as printed: nothing beyond x3 = 8 m
+    printed = ordered(target.f1, target.f2, 0.0, target.x1, target.x2, target.x3)
     pos = np.array([50.0, 50.0, 0.0])
     goals = pos + np.array(
         [
             [1.0, 0.0, 0.0],  # inside x1 = 2 m of target reaching
-            [20.0, 0.0, 0.0],  # beyond its x3 = 8 m: no pull
+            [20.0, 0.0, 0.0],  # beyond its x3 = 8 m: no pull where F3 = 0
             [0.0, 30.0, 0.0],  # inside communication's x3 = 48 m
             [0.0, 1.0, 0.0],  # inside communication's x1 = 2 m
         ]
     )
-    at, pulls = goal_status(np.tile(pos, (4, 1)), goals, [target, target, comm, comm])
+    used = [target, printed, comm, comm]
+    at, pulls = goal_status(np.tile(pos, (4, 1)), goals, used)
     assert at == [True, False, False, True]
     assert pulls == [True, False, True, True]
+    assert goal_status(pos[None], goals[1:2], [target])[1] == [True]  # F3 = F2 = 20 pulls
     # each robot's status is its own: alone (a pass of one) it is the same
-    for j, field in enumerate([target, target, comm, comm]):
+    for j, field in enumerate(used):
         alone = goal_status(pos[None], goals[j : j + 1], [field])
         assert (alone[0][0], alone[1][0]) == (at[j], pulls[j])

@@ -363,10 +363,10 @@ def target_lock_run():
     changes with the last bits of the arithmetic, which differ between machines
     (docs/thesis-notes.md, "Runs are bit-identical on one machine"), so the test does not hang
     on one seed."""
-    for seed in (0, 2, 1):
+    for seed in (0, 2, 1, 3):
         run = small_target_lock_run(seed)
-        if len(_lock_failures(*run[:2])):
-            return run
+        if len(_lock_failures(*run[:2])) and run[2]["robots"][0]["allocation_times"]:
+            return run  # it failed in the window, and won a task some time (for the split)
     pytest.fail("robot 0 was never allocated a task in the fault window of any seed tried")
 
 
@@ -451,7 +451,14 @@ def small_obstacle_fault_run(seed: int = 2):
 
 @pytest.fixture(scope="module")
 def obstacle_fault_run():
-    return small_obstacle_fault_run()
+    """The first of a few seeds in which the blinded robot 0 touches a wall inside the fault
+    window (whether it drives into one is chance; what follows a touch is the test)."""
+    for seed in (2, 0, 1, 3):
+        sim, trace, summary = small_obstacle_fault_run(seed)
+        start, stop = window(sim)
+        if trace.contact[(trace.t >= start) & (trace.t < stop), 0].any():
+            return sim, trace, summary
+    pytest.fail("the blinded robot touched no wall in the fault window of any seed tried")
 
 
 def test_obstacle_faulty_robot_is_excluded_after_a_collision_and_reenters_after_the_fault(

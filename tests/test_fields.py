@@ -11,6 +11,7 @@ import pytest
 from controllers.fields import (
     FieldParams,
     force_magnitude,
+    ordered,
     point_distances,
     summed_forces,
     table1,
@@ -74,7 +75,9 @@ def test_quadratic_region_is_m_over_x_squared_plus_n():
 def test_table1_values_for_given_sensor_ranges():
     t = table1(psr=10.0, odsr=5.0, rsdsr=5.0, cr=50.0)
     tr = t["target_reaching"]
-    assert (tr.f1, tr.f2, tr.f3, tr.x1, tr.x2, tr.x3) == (50.0, 20.0, 0.0, 2.0, 7.5, 8.0)
+    assert (tr.f1, tr.f2, tr.f3, tr.x1, tr.x2, tr.x3) == (50.0, 20.0, 20.0, 2.0, 7.5, 8.0)
+    # a target detected anywhere up to PSR = 10 m draws the robot (§6.3), weakest beyond x2
+    assert force_magnitude(9.9, tr) == 20.0 and force_magnitude(7.0, tr) > 20.0
     rep = t["obstacle_repulsive"]
     assert (rep.f1, rep.f2, rep.x1, rep.x2, rep.x3) == (100.0, 5.0, 1.0, 3.5, 4.0)
     sep = t["robot_separation"]
@@ -96,7 +99,8 @@ def test_crossed_bounds_for_short_ranges_are_ordered():
     for p in t.values():
         assert p.x1 <= p.x2 <= p.x3
     assert force_magnitude(1.9, t["target_reaching"]) == 50.0
-    assert force_magnitude(2.1, t["target_reaching"]) == 0.0
+    assert force_magnitude(2.1, t["target_reaching"]) == 20.0  # R1, then F3 = F2
+    assert force_magnitude(1.1, t["obstacle_repulsive"]) == 0.0  # R1, then F3 = 0
 
 
 def test_wander_fields_are_constant_at_every_distance():
@@ -108,12 +112,12 @@ def test_wander_fields_are_constant_at_every_distance():
 
 def test_overrides_replace_only_the_given_values():
     ov = SimpleNamespace(
-        behavior="target_reaching", f1=None, f2=None, f3=20.0, x1=None, x2=None, x3=None
-    )
+        behavior="target_reaching", f1=None, f2=None, f3=0.0, x1=None, x2=None, x3=None
+    )  # Table 1 as printed
     out = with_overrides(TABLE1, [ov])
     tr = out["target_reaching"]
-    assert (tr.f1, tr.f2, tr.f3, tr.x3) == (50.0, 20.0, 20.0, TABLE1["target_reaching"].x3)
-    assert force_magnitude(9.0, tr) == 20.0  # a floor beyond x3
+    assert (tr.f1, tr.f2, tr.f3, tr.x3) == (50.0, 20.0, 0.0, TABLE1["target_reaching"].x3)
+    assert force_magnitude(9.0, tr) == 0.0  # nothing beyond x3
     assert out["communication"] is TABLE1["communication"]
     bad = SimpleNamespace(
         behavior="target_reaching", f1=None, f2=None, f3=None, x1=None, x2=1.0, x3=None
@@ -169,7 +173,7 @@ def test_one_distance_and_arrays_of_any_length_give_the_same_magnitudes(p):
 
 
 def test_force_law_at_the_region_bounds_follows_the_half_open_regions():
-    p = TABLE1["target_reaching"]  # F1 50 on [0, 2), R2 on [2, 7.5), R3 on [7.5, 8), F3 0 beyond
+    p = ordered(50.0, 20.0, 0.0, 2.0, 7.5, 8.0)  # F1 50 on [0, 2), R2 [2, 7.5), R3 [7.5, 8), F3 0
     assert p.at(math.nextafter(2.0, 0.0)) == 50.0
     assert p.at(2.0) == pytest.approx(50.0) and p.at(7.5) == pytest.approx(20.0)
     assert p.at(math.nextafter(8.0, 0.0)) > 0.0 and p.at(8.0) == 0.0

@@ -2,9 +2,9 @@
 thesis's value, its tolerance, ours per backend (mean, 95 % CI, sample size), the verdict, and
 MuJoCo's difference from kinematic (see ``experiments.validation``).
 
-validation.json: ``meta`` (scale, backends, ``complete``, per study its scale, seeds per backend, run
-status counts and ``run_wall_s``: the runs' own wall time summed, per backend; verdict counts
-per backend) and ``rows``, one object per table row: ``id``, ``section``,
+validation.json: ``meta`` (scale, backends, ``complete``, per study its scale, seeds per
+backend, run status counts and ``run_wall_s``: the runs' own wall time summed, per backend;
+verdict counts per backend) and ``rows``, one object per table row: ``id``, ``section``,
 ``quantity``, ``kind`` (value, ratio, order, curve), ``unit``, ``thesis``, ``tolerance``,
 ``tolerance_source``, and per backend ``verdict``, ``why``, ``mean``, ``ci`` ([low, high] or
 null), ``n`` (finite values), ``runs`` (finished runs), ``x`` (an argmin's axis value) and

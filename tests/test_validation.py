@@ -178,9 +178,9 @@ def test_validate_tiny_writes_the_table_with_verdicts_from_real_runs(tmp_path, c
     assert validate.command(args) == 0
     assert (out / "faults" / "kinematic" / "results.csv").exists()
     doc = json.loads((out / "validation.json").read_text())
-    assert doc["meta"]["dynamics"] == ["kinematic"] and doc["meta"]["studies"]["faults"][
-        "runs"
-    ] == {"kinematic": 1}
+    meta = doc["meta"]
+    assert meta["dynamics"] == ["kinematic"]
+    assert meta["studies"]["faults"]["runs"] == {"kinematic": 1}
     rows = {r["id"]: r for r in doc["rows"]}
     assert set(rows) == {r.id for r in ROWS if r.id.split(".")[0] in (
         "target_lock", "obstacle_avoidance", "motor_degradation")}  # fmt: skip

@@ -69,10 +69,10 @@ from controllers.brain_states import (
 )
 from controllers.coordination import CoordinationRow
 from controllers.coordination_pass import coordinate, rows_of
-from controllers.lowlevel import command_from_force
+from controllers.lowlevel import wheel_commands
 from controllers.maps import RobotMaps
 from mjswarm.perceptions import Perceptions
-from mjswarm.types import ControlOutput, DiffDriveParams, Perception, PlannerOutput, WheelCommand
+from mjswarm.types import ControlOutput, DiffDriveParams, Perception, PlannerOutput
 
 if TYPE_CHECKING:
     from mjswarm.scenario import Scenario
@@ -90,7 +90,7 @@ class Planner(Protocol):
     ) -> PlannerOutput: ...
 
 
-HALT = WheelCommand(0.0, 0.0)  # the wheels of a robot holding at its task
+_ONE = np.zeros(1, dtype=np.intp)  # the robot of a batch of one
 
 
 class Brain:
@@ -199,6 +199,8 @@ class Brain:
         one = Perceptions.of([perception])  # a batch of one
         (planned,) = plan_all([self], one, [inbox], [coverage], [blocked])
         self.situation.update(perception, planned.exempt, planned.reaching)
-        (tick,) = coordinate([self], [planned], one, rows_of([self]))
-        wheels = HALT if planned.hold else command_from_force(tick.force, perception, self.drive)
-        return finish_all([self], [planned], [tick], one, [wheels])[0]
+        c = coordinate([self], [planned], one, rows_of([self]))
+        wheels = np.zeros((1, 2))
+        if not planned.hold:
+            wheels = wheel_commands(c.force, one, _ONE, self.drive)
+        return finish_all([self], [planned], c.force, [c.records], [0], c.stuck, one, wheels)[0]

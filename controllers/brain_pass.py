@@ -6,7 +6,9 @@ in one pass, :func:`controllers.planner.auction.step_all`, which steps only the 
 whose planner has anything to do this tick; any other planner on its own), their goals and
 the goals' status, as arrays over the robots with a goal (:func:`goal_status`); each brain's
 :class:`Planned`. :func:`finish_all` finishes k brains' outputs once their wheel commands are
-known: their mean-speed records and :class:`~mjswarm.types.ControlOutput`. The swarm
+known: their mean-speed records and their outputs as columns
+(:class:`~mjswarm.types.SwarmOutputs`, each :class:`~mjswarm.types.ControlOutput` made where
+it is read). The swarm
 (:mod:`controllers.swarm`) runs them for all its brains, :meth:`controllers.brain.Brain.step`
 for one (k = 1): a robot's plan and output do not depend on the others in the pass.
 
@@ -26,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.behaviors.target_reaching import nearest_target
-from controllers.coordination_pass import Coordinated, Lazy, Records
+from controllers.coordination_pass import Lazy, Records
 from controllers.fields import FieldParams, point_distances
 from controllers.planner.auction import TaskAllocator, step_all
 from mjswarm.perceptions import Perceptions
@@ -34,6 +36,7 @@ from mjswarm.types import (
     ControlOutput,
     Perception,
     PlannerOutput,
+    SwarmOutputs,
     WheelCommand,
     control_output,
 )
@@ -162,16 +165,22 @@ def goal_status(
 def finish_all(
     brains: Sequence,
     planned: Sequence[Planned],
-    ticks: Sequence[Coordinated],
+    forces: np.ndarray,
+    records: Sequence[Records],
+    rows: Sequence[int],
+    stuck: Sequence[int],
     perceptions: Perceptions | Sequence[Perception],
-    wheels: Sequence[WheelCommand],
+    wheels: np.ndarray,
     at: np.ndarray | None = None,
-) -> list[ControlOutput]:
-    """Step 5 of :mod:`controllers.brain` for k brains once the wheel commands for their
-    forces are known: the mean-speed records of those free to move (their measured speeds,
-    m/s, in one pass over the velocities of robots ``at`` (k,) of ``perceptions``, a batch
-    or per-robot objects made one; None: every robot, in order) and every brain's
-    :class:`ControlOutput`, in order."""
+) -> SwarmOutputs:
+    """Step 5 of :mod:`controllers.brain` for k brains once the wheel commands (k, 2) rad/s
+    for their coordinated ``forces`` (k, 3) are known: the mean-speed records of those free
+    to move (their measured speeds, m/s, in one pass over the velocities of robots ``at``
+    (k,) of ``perceptions``, a batch or per-robot objects made one; None: every robot, in
+    order) and the brains' outputs as columns (:class:`~mjswarm.types.SwarmOutputs`). Brain
+    ``j``'s :class:`ControlOutput`, made on its first read, takes its activity and behavior
+    forces from row ``rows[j]`` of its pass's ``records[j]`` and its physical situation's
+    ``stuck[j]`` code."""
     moving = [j for j, pl in enumerate(planned) if not pl.hold]
     if moving:
         batch = Perceptions.of(perceptions)
@@ -181,35 +190,24 @@ def finish_all(
             b.speed_sum += v
             b.speed_ticks += 1
     outs = [pl.planner_output for pl in planned]
-    activity = map(
-        Lazy,
-        repeat(_activity),
-        map(_RECORDS, ticks),
-        map(_ROW, ticks),
-        map(_STUCK, ticks),
-        map(_HOLD, planned),
-        map(_COVERAGE, planned),
-    )
-    return list(
-        map(
-            control_output,
-            wheels,
-            map(_OUTBOX, outs),
-            map(_FORCE, ticks),
-            map(_BEHAVIOR_FORCES, ticks),
-            activity,
-            map(_ENGAGED, outs),
-            map(_ROLE, outs),
-            map(_FITNESS, outs),
+
+    def make(j: int) -> ControlOutput:
+        pl, out, rec, row = planned[j], outs[j], records[j], rows[j]
+        return control_output(
+            WheelCommand(*wheels[j].tolist()),
+            out.outbox,
+            forces[j],
+            Lazy(rec.behavior_forces, row),
+            Lazy(_activity, rec, row, stuck[j], pl.hold, pl.coverage),
+            out.engaged_task,
+            out.role,
+            out.fitness,
         )
-    )
+
+    return SwarmOutputs(wheels, list(map(_OUTBOX, outs)), list(map(_ENGAGED, outs)), make)
 
 
-_RECORDS, _ROW, _STUCK = attrgetter("records"), attrgetter("row"), attrgetter("stuck")
-_FORCE, _BEHAVIOR_FORCES = attrgetter("force"), attrgetter("behavior_forces")
-_HOLD, _COVERAGE = attrgetter("hold"), attrgetter("coverage")
 _OUTBOX, _ENGAGED = attrgetter("outbox"), attrgetter("engaged_task")
-_ROLE, _FITNESS = attrgetter("role"), attrgetter("fitness")
 
 
 def _activity(

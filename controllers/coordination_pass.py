@@ -97,17 +97,15 @@ class Records:
 
 
 class Coordinated(NamedTuple):
-    """One brain's coordinated tick: the final ``force`` (3,); each active behavior's force by
-    name (``physical_situation``: the noise added), a :class:`Lazy` mapping; its row ``row``
-    of the pass's :class:`Records`, whose ``activity(row)`` gives the activity of the
-    behaviors and evaluators (name → value, built on first read); and its physical
-    situation's ``stuck`` code."""
+    """A pass's coordinated tick, k brains: their final forces ``force`` (k, 3); the pass's
+    :class:`Records`, whose ``activity(j)`` and ``behavior_forces(j)`` give brain ``j``'s
+    activity of the behaviors and evaluators (name → value) and each active behavior's force
+    by name (``physical_situation``: the noise added), built on first read; and their
+    physical situations' ``stuck`` codes (k)."""
 
     force: np.ndarray
-    behavior_forces: Mapping[str, np.ndarray]
     records: Records
-    row: int
-    stuck: int
+    stuck: list[int]
 
 
 class Rows(NamedTuple):
@@ -204,11 +202,11 @@ def coordinate(
     rows: Rows,
     groups: Groups | None = None,
     at: np.ndarray | None = None,
-) -> list[Coordinated]:
+) -> Coordinated:
     """Coordinate one tick of ``brains`` (their plans, one each) whose shared states and rows
     are ``rows`` and whose perception behaviors' groups are ``groups``
-    (:func:`perception_groups`, worked out here when None): every brain's
-    :class:`Coordinated`, in order. Their perceptions are robots ``at`` (None: every robot,
+    (:func:`perception_groups`, worked out here when None): their :class:`Coordinated`, in
+    order. Their perceptions are robots ``at`` (None: every robot,
     in order) of ``perceptions``, a batch (:class:`~mjswarm.perceptions.Perceptions`) or per-robot
     objects (made a batch). The physical situation must have been updated for this tick."""
     perceptions = Perceptions.of(perceptions)
@@ -242,12 +240,7 @@ def coordinate(
         ran = rows.wander.respond(run, perceptions, at[on])
         heuristic = ran if len(on) == k else ran.placed(on, k)
     result = coordination.end(heuristic, situation.noise[rows.situation_rows])
-    records = Records(result)
-    forces = records.behavior_forces
-    return [
-        Coordinated(force, Lazy(forces, j), records, j, s)
-        for j, (force, s) in enumerate(zip(result.force, stuck.tolist(), strict=True))
-    ]
+    return Coordinated(result.force, Records(result), stuck.tolist())
 
 
 A_NAME = SENSED[A]

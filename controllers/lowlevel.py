@@ -113,9 +113,10 @@ def commands_from_forces(
 
 def wheel_commands(
     forces: np.ndarray, perceptions: Perceptions, at: np.ndarray, p: DiffDriveParams
-) -> list[WheelCommand]:
+) -> np.ndarray:
     """:func:`commands_from_forces` for robots ``at`` (k,) of ``perceptions`` (their terrain
-    normals, headings and velocities) with forces (k, 3), one wheel command each."""
+    normals, headings and velocities) with forces (k, 3): wheel speeds (k, 2) rad/s (left,
+    right)."""
     left, right = commands_from_forces(
         np.asarray(forces, dtype=float).reshape(-1, 3),
         perceptions.terrain_normal[at],
@@ -123,14 +124,14 @@ def wheel_commands(
         p,
         perceptions.velocity[at],
     )
-    return [WheelCommand(lw, rw) for lw, rw in zip(left.tolist(), right.tolist(), strict=True)]
+    return np.column_stack((left, right))
 
 
 def command_from_force(
     force: np.ndarray, perception: Perception, p: DiffDriveParams
 ) -> WheelCommand:
     """One robot's wheel command for a potential-field force (3,) (:func:`wheel_commands`)."""
-    return wheel_commands(force, Perceptions.of([perception]), _ONE, p)[0]
+    return WheelCommand(*wheel_commands(force, Perceptions.of([perception]), _ONE, p)[0].tolist())
 
 
 _ONE = np.zeros(1, dtype=np.intp)  # the robot of a batch of one

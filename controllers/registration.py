@@ -78,8 +78,9 @@ class ControlledSwarm:
 
     def step(
         self, perceptions: Sequence[Perception], inboxes: Sequence[Sequence[Message]]
-    ) -> list[ControlOutput]:
-        """One control tick of every robot, outputs in robot order."""
+    ) -> Sequence[ControlOutput]:
+        """One control tick of every robot, outputs in robot order (columns for a swarm of
+        brains, :class:`~mjswarm.types.SwarmOutputs`)."""
         return self._swarm.step(self.controllers, perceptions, inboxes)
 
 

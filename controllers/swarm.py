@@ -43,7 +43,8 @@ over the swarm:
   (:class:`~controllers.behaviors.base.Answers`), as adaptive wander does;
 - the low-level controller: the wheel commands of every coordinated force come from
   :func:`controllers.lowlevel.wheel_commands`, and every brain's output is finished in
-  one pass (:func:`controllers.brain_pass.finish_all`). Brains do not share state (each
+  one pass as columns (:func:`controllers.brain_pass.finish_all`,
+  :class:`~mjswarm.types.SwarmOutputs`: a robot's object is made only where it is read). Brains do not share state (each
   reads only its own rows of the swarm's states, and draws from its own
   generators), so planning all of them before coordinating any, and coordinating all before
   finishing any, changes nothing but the order of the work.
@@ -62,11 +63,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from controllers.behaviors.physical_situation import NOT_STUCK, SwarmSituation
-from controllers.brain import HALT, Brain
+from controllers.brain import Brain
 from controllers.brain_pass import finish_all, plan_all
 from controllers.coordination_pass import (
     SHARED,
-    Coordinated,
     Groups,
     Rows,
     coordinate,
@@ -79,7 +79,7 @@ from controllers.maps import SwarmMaps
 from controllers.planner.auction import TaskAllocator, observe_all
 from controllers.planner.fitness import SwarmFitness
 from mjswarm.perceptions import Perceptions
-from mjswarm.types import ControlOutput, DiffDriveParams, Perception, WheelCommand
+from mjswarm.types import ControlOutput, DiffDriveParams, Perception
 
 
 class Swarm:
@@ -152,9 +152,11 @@ class Swarm:
         controllers: Sequence,
         perceptions: Sequence[Perception],
         inboxes: Sequence[Sequence],
-    ) -> list[ControlOutput]:
+    ) -> Sequence[ControlOutput]:
         """One control tick of every robot: ``controllers[i]`` gets ``perceptions[i]`` and
-        ``inboxes[i]``; returns their outputs in order. ``perceptions`` is the swarm's batch
+        ``inboxes[i]``; returns their outputs in order (as columns,
+        :class:`~mjswarm.types.SwarmOutputs`, when every controller is a brain).
+        ``perceptions`` is the swarm's batch
         (:class:`~mjswarm.perceptions.Perceptions`, whose columns the passes read) or per-robot
         objects (made a batch)."""
         known = self._controllers
@@ -192,26 +194,39 @@ class Swarm:
                 [pl.reaching for pl in plans],
                 rows,
             )
-        ticks: list[Coordinated | None] = [None] * n
+        forces = np.zeros((n, 3))
+        records: list = [None] * n  # each brain's pass's records, its row there, its stuck code
+        rows_in: list = [0] * n
+        stuck: list = [0] * n
         for members, rows, groups in self._passes:
             take = members.take
-            members.put(
-                coordinate(take(controllers), take(planned), batch, rows, groups, members.at),
-                ticks,
-            )
-        wheels: list = [None] * n
+            c = coordinate(take(controllers), take(planned), batch, rows, groups, members.at)
+            forces[members.index] = c.force
+            k = len(members.index)
+            members.put([c.records] * k, records)
+            members.put(range(k), rows_in)
+            members.put(c.stuck, stuck)
+        wheels = np.zeros((n, 2))
         for drive, members in self._drives:
             holds = [pl.hold for pl in members.take(planned)]
-            forces = [t.force for t in members.take(ticks)]
-            members.put(_wheels(drive, holds, forces, batch, members.at), wheels)
-        outputs: list = [None] * n
+            wheels[members.index] = _wheels(drive, holds, forces[members.index], batch, members.at)
         take = brains.take
-        brains.put(
-            finish_all(
-                take(controllers), take(planned), take(ticks), batch, take(wheels), brains.at
-            ),
-            outputs,
+        at = brains.index
+        finished = finish_all(
+            take(controllers),
+            take(planned),
+            forces[at],
+            take(records),
+            take(rows_in),
+            take(stuck),
+            batch,
+            wheels[at],
+            brains.at,
         )
+        if len(at) == n:
+            return finished
+        outputs: list = [None] * n
+        brains.put(finished, outputs)
         for i, out in enumerate(outputs):
             if out is None:  # not a brain: stepped as it is
                 outputs[i] = controllers[i].step(batch[i], inboxes[i])
@@ -258,22 +273,15 @@ def _by_row(shared, what: str, n: int) -> list[tuple]:
 def _wheels(
     drive: DiffDriveParams,
     holds: list[bool],
-    forces: list[np.ndarray],
+    forces: np.ndarray,
     perceptions: Perceptions,
     at: np.ndarray,
-) -> list[WheelCommand]:
-    """The wheel commands of coordinated brains, robots ``at`` of ``perceptions``: their
-    forces (3,) through the low-level controller in one pass; a robot holding at its task
-    stops."""
+) -> np.ndarray:
+    """The wheel speeds (k, 2) rad/s of k coordinated brains, robots ``at`` of
+    ``perceptions``: their forces (k, 3) through the low-level controller in one pass; a
+    robot holding at its task stops."""
     moving = [i for i, hold in enumerate(holds) if not hold]
-    wheels = [HALT] * len(holds)
+    wheels = np.zeros((len(holds), 2))
     if moving:
-        commands = wheel_commands(
-            np.array([forces[i] for i in moving], dtype=float).reshape(-1, 3),
-            perceptions,
-            at[moving],
-            drive,
-        )
-        for i, w in zip(moving, commands, strict=True):
-            wheels[i] = w
+        wheels[moving] = wheel_commands(forces[moving], perceptions, at[moving], drive)
     return wheels

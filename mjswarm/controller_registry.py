@@ -102,9 +102,10 @@ class SwarmController(Protocol):
 
     def step(
         self, perceptions: Sequence[Perception], inboxes: Sequence[Sequence[Message]]
-    ) -> list[ControlOutput]:
+    ) -> Sequence[ControlOutput]:
         """One control tick: robot ``i`` gets ``perceptions[i]`` and ``inboxes[i]``; returns
-        the outputs in robot order."""
+        the outputs in robot order (a list, or their columns as
+        :class:`~mjswarm.types.SwarmOutputs`)."""
         ...
 
 

@@ -14,7 +14,7 @@ if TYPE_CHECKING:
 
     from mjswarm.dynamics import RobotState
     from mjswarm.sim import Simulation
-    from mjswarm.types import ControlOutput, Perception
+    from mjswarm.types import Perception, SwarmOutputs
 
 
 class Recorder(Protocol):
@@ -36,7 +36,7 @@ class TickRecord:
     time: float
     state: RobotState
     perceptions: Sequence[Perception]  # the sensors' Perceptions batch
-    outputs: list[ControlOutput]
+    outputs: SwarmOutputs  # every robot's ControlOutput (columns; objects made on read)
 
 
 @dataclass

@@ -45,7 +45,7 @@ from mjswarm.sensors import SENSOR_HEIGHT, Sensors, TaskSourceView
 from mjswarm.task_sources import TASK_HEIGHT, free_at, free_point, leaf_count, task_source_view
 from mjswarm.tasks import TaskManager
 from mjswarm.tipping import TipWatch
-from mjswarm.types import ControlOutput, Perception
+from mjswarm.types import Perception, SwarmOutputs
 from mjswarm.world.arena import MARKER_HIDDEN_Z, World, build_world
 from mjswarm.world.terrain import Terrain
 
@@ -192,21 +192,19 @@ class Simulation:
     def detect(self, state: RobotState) -> Perceptions:
         return self.sensors.sense(self.time, state, self.task_sources())
 
-    def decide(self, perceptions: Sequence[Perception]) -> list[ControlOutput]:
-        return self.team.step(perceptions, self.inboxes)
+    def decide(self, perceptions: Sequence[Perception]) -> SwarmOutputs:
+        """Every robot's output of the tick, as columns (a controller's list made one)."""
+        return SwarmOutputs.of(self.team.step(perceptions, self.inboxes))
 
-    def deliver(self, outputs: list[ControlOutput], state: RobotState) -> None:
+    def deliver(self, outputs: SwarmOutputs, state: RobotState) -> None:
         """Communication medium (§5.4): outboxes of this decision → inboxes for the next one."""
         has_unit = self.sensors.comm_units & self.comm_ok
-        self.inboxes = self.medium.deliver(
-            self.time, [o.outbox for o in outputs], state.position, has_unit
-        )
+        self.inboxes = self.medium.deliver(self.time, outputs.outboxes, state.position, has_unit)
         self.comm_links = [(m.sender, i) for i, inbox in enumerate(self.inboxes) for m in inbox]
 
-    def actuate(self, outputs: list[ControlOutput]) -> None:
+    def actuate(self, outputs: SwarmOutputs) -> None:
         self.faults.apply(self.time)
-        flat = [v for o in outputs for v in (o.wheels.left, o.wheels.right)]
-        self.backend.set_wheels(np.array(flat).reshape(-1, 2))  # (n, 2) rad/s
+        self.backend.set_wheels(outputs.wheels)  # (n, 2) rad/s
 
     def move(self) -> RobotState:
         self.backend.advance(self.substeps)
@@ -214,11 +212,10 @@ class Simulation:
         self.time = self.tick * self.dt
         return self.backend.state()
 
-    def account(self, state: RobotState, outputs: list[ControlOutput]) -> None:
+    def account(self, state: RobotState, outputs: SwarmOutputs) -> None:
         self.watch.update(self.time)
-        engaged = [o.engaged_task for o in outputs]
         self.task_events = self.tasks.step(
-            self.time, self.dt, state.position, self.sensors.primary_types, engaged
+            self.time, self.dt, state.position, self.sensors.primary_types, outputs.engaged
         )
         if self.task_events:
             self._update_markers()

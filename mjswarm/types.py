@@ -7,7 +7,7 @@ field magnitudes, thesis eq. 1), rad/s for wheel speeds.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -213,6 +213,56 @@ def control_output(
             "fitness": fitness,
         },
     )
+
+
+class SwarmOutputs(Sequence):
+    """Every robot's :class:`ControlOutput` of a tick, as the columns the simulator reads:
+    ``wheels`` (n, 2) rad/s (left, right), ``outboxes`` (n tuples of messages) and ``engaged``
+    (n: the (sub)task id each is working on, or None). Robot ``i``'s object, which the
+    recorders read, is made by ``make(i)`` on its first read. A controller may return one
+    (the swarm brain does: no per-robot object on a tick nobody records) or a plain list of
+    :class:`ControlOutput` (:meth:`of` makes the columns)."""
+
+    __slots__ = ("wheels", "outboxes", "engaged", "_make", "_objects")
+
+    def __init__(
+        self,
+        wheels: np.ndarray,
+        outboxes: list[tuple],
+        engaged: list[int | None],
+        make: Callable[[int], ControlOutput],
+    ) -> None:
+        self.wheels, self.outboxes, self.engaged, self._make = wheels, outboxes, engaged, make
+        self._objects: list[ControlOutput | None] = [None] * len(outboxes)
+
+    @classmethod
+    def of(cls, outputs: Sequence[ControlOutput]) -> SwarmOutputs:
+        """``outputs`` as columns (itself if it is one already)."""
+        if isinstance(outputs, SwarmOutputs):
+            return outputs
+        outs = list(outputs)
+        wheels = np.array([(o.wheels.left, o.wheels.right) for o in outs], dtype=float)
+        made = cls(
+            wheels.reshape(-1, 2),
+            [o.outbox for o in outs],
+            [o.engaged_task for o in outs],
+            outs.__getitem__,
+        )
+        made._objects = outs
+        return made
+
+    def __len__(self) -> int:
+        return len(self.outboxes)
+
+    def __getitem__(self, i: int) -> ControlOutput:  # type: ignore[override]
+        objects = self._objects
+        o = objects[i]
+        if o is None:
+            o = objects[i] = self._make(range(len(objects))[i])
+        return o
+
+    def __iter__(self) -> Iterator[ControlOutput]:
+        return map(self.__getitem__, range(len(self.outboxes)))
 
 
 @dataclass(frozen=True)

@@ -238,7 +238,8 @@ class TaskAllocator(AuctionRobot):
         if blocked and s.role == Role.WORKER and s.phase == Phase.TRAVEL:
             s.commitment.blocked = True
         self.out = []
-        targets = self.p.targets
+        batch, i = self.perceived
+        targets = batch.targets[i]
         self.targets = {d.task_id: d for d in targets} if targets else {}
         for msg in inbox:
             packet = msg.packet()

@@ -40,7 +40,7 @@ def respond(r: AuctionRobot) -> None:
         return
     best, best_key = None, None
     draws = r.rng.random(len(candidates)).tolist()
-    net, position = r.fitness.net, tuple(r.p.position)
+    net, position = r.fitness.net, tuple(r.position)
     distance_fitness = r.fitness.distance
     for (_received, _expires, trp), draw in zip(candidates, draws, strict=True):
         # math.dist as robot.dist computes it, without its per-call type check: ~1 µs less
@@ -59,7 +59,7 @@ def respond(r: AuctionRobot) -> None:
             own_type=r.primary_type,
             response_time=r.now,
             own_fitness=best_key[0],
-            own_position=tuple(map(float, r.p.position)),
+            own_position=tuple(map(float, r.position)),
         ),
         to=best.own_id,
     )
@@ -133,7 +133,7 @@ def on_acknowledge(r: AuctionRobot, tap: TaskAcknowledgePacket) -> None:
         worker.report(r, ReportStatus.ERROR, False, tap.source_id)
         r.go_free()
         return
-    if not r.p.target_lock_ok:
+    if not r.sensed("target_lock_ok"):
         # §6.5.3.1: the robot cannot lock onto the task allocated to it
         r.fitness.communication_failure(r.now)
         # the subtask it was given (a spare one differs from the one its TRP asked for)

@@ -94,7 +94,7 @@ def _announce(r: AuctionRobot) -> None:
             expiration_time=expires,
             own_fitness=r.fitness.net,
             requested_fitness=m.requested_fitness,
-            own_position=tuple(map(float, r.p.position)),
+            own_position=tuple(map(float, r.position)),
             communication_range=float(r.communication_range),
             task_position=tuple(map(float, d.position)),
         )
@@ -106,7 +106,7 @@ def step(r: AuctionRobot) -> None:
     """One tick of the manager: give up without a comm unit or when its own subtask vanished
     before arrival; in REQUEST ask for newly seen subtasks or acknowledge at expiry; in
     EXECUTE run the execution phase."""
-    if not r.p.has_comm_unit:
+    if not r.sensed("has_comm_unit"):
         r.go_free()
         return
     s, m = r.auction, r.auction.management

@@ -22,7 +22,7 @@ def planner_output(r: AuctionRobot) -> PlannerOutput:
     if lock is None or s.role in (Role.FREE, Role.CANDIDATE):
         return _free_output(r)
     fitness = dict(r.fitness.terms)
-    fitness["distance"] = r.fitness.distance(dist(r.p.position, lock.position))
+    fitness["distance"] = r.fitness.distance(dist(r.position, lock.position))
     fitness["total"] = fitness["net"] - fitness["distance"]
     executing = lock.engaged_at is not None and not lock.done
     hold = lock.arrived or executing

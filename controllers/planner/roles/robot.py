@@ -109,10 +109,23 @@ class AuctionRobot:
         return None if seen is None else seen[0][seen[1]]
 
     @property
+    def position(self) -> np.ndarray:
+        """This tick's position (3,) m: the robot's row of the batch's column (no object)."""
+        batch, i = self.perceived
+        return batch.position[i]
+
+    def sensed(self, column: str) -> bool:
+        """This tick's value of one of the batch's per-robot flags (``has_comm_unit``,
+        ``tipped``, ``target_lock_ok``), read from its column."""
+        batch, i = self.perceived
+        return getattr(batch, column).item(i)
+
+    @property
     def can_allocate(self) -> bool:
         """May take part in task allocation: has a comm unit, F_success − F_failure ≥ 0 and has
         not tipped over (a physical fault, §6.5.3.3)."""
-        return self.p.has_comm_unit and not self.p.tipped and self.fitness.net >= 0.0
+        batch, i = self.perceived
+        return batch.has_comm_unit.item(i) and not batch.tipped.item(i) and self.fitness.net >= 0.0
 
     def send(self, packet: Packet, to: int | None = None) -> None:
         """Queue ``packet`` for this tick: explicit to robot ``to``, or broadcast."""

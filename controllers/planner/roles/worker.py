@@ -72,7 +72,7 @@ def step(r: AuctionRobot) -> None:
         r.go_free()
         return
     if s.phase == Phase.TRAVEL:
-        near = dist(r.p.position, lock.position) <= cfg.arrive_distance
+        near = dist(r.position, lock.position) <= cfg.arrive_distance
         if lock.arrived:
             r.send(
                 TaskInformPacket(

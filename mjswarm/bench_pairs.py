@@ -4,7 +4,8 @@ On a shared or throttled machine one process's speed drifts (this project's 2-co
 switches between a fast and a slow state, up to 2× apart), so two ``mjswarm bench`` runs an
 hour apart do not compare. This times ``Simulation.run`` of the bench world
 (``mjswarm.bench.bench_scenario``) from two checkouts, alternating A, B, A, B, … in fresh
-processes (``PYTHONPATH`` set to each tree), and prints each pair and the ratios B / A.
+processes (each started in its tree with ``PYTHONPATH`` set to it; the child checks that it
+imported that tree's code), and prints each pair and the ratios B / A.
 
 Each run is CPU time per robot per control tick (µs), the build excluded and the garbage
 collector run once after it. The timed code is only ``bench_scenario`` and ``Simulation``,
@@ -30,8 +31,21 @@ from pathlib import Path
 
 from mjswarm.bench import bench_scenario
 
-# run in the child, against the tree on PYTHONPATH: µs of CPU per robot-tick of the whole loop
-_CHILD = """
+# Each child runs in its tree (``cwd``) with the tree on PYTHONPATH: ``python -c`` puts the
+# working directory first on sys.path, so a child started in another checkout would import
+# that checkout's code, not its tree's. The child checks which code it imported.
+_WHICH = """
+import os, sys
+import mjswarm
+tree = os.path.realpath(os.environ["PYTHONPATH"])
+if not os.path.realpath(mjswarm.__file__).startswith(tree + os.sep):
+    sys.exit(f"imported {mjswarm.__file__}, not the tree {tree}")
+"""
+
+# run in the child, against its tree: µs of CPU per robot-tick of the whole loop
+_CHILD = (
+    _WHICH
+    + """
 import gc, sys, time
 from mjswarm.bench import bench_scenario
 from mjswarm.sim import Simulation
@@ -43,27 +57,35 @@ sim.run()
 dt = time.process_time() - t
 print(dt * 1e6 / (n * round(secs * sim.scenario.run.control_hz)))
 """
+)
 
 
 def loop_us(tree: Path, robots: int, seconds: float, dynamics: str) -> float:
     """CPU µs per robot-tick of one run of the bench world's loop with the code in ``tree``."""
-    env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    env = dict(
+        os.environ, PYTHONPATH=str(tree.resolve()), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1"
+    )
     out = subprocess.run(
         [sys.executable, "-c", _CHILD, str(robots), str(seconds), dynamics],
         env=env,
-        check=True,
+        cwd=tree,
         capture_output=True,
         text=True,
     )
+    if out.returncode:
+        raise RuntimeError(f"{tree}: {robots} robots exited {out.returncode}: {out.stderr[-800:]}")
     return float(out.stdout.strip().splitlines()[-1])
 
 
-_RUN = """
+_RUN = (
+    _WHICH
+    + """
 import sys
 from mjswarm.bench import bench_scenario
 from mjswarm.sim import Simulation
 Simulation(bench_scenario(int(sys.argv[1]), float(sys.argv[2]), sys.argv[3])).run()
 """
+)
 _COLLECTED = re.compile(r"Collected\s*:\s*(\d+)")
 
 
@@ -79,13 +101,16 @@ def instructions(tree: Path, robots: int, seconds: float, dynamics: str) -> floa
     """Instructions per robot-tick of the bench world's loop with the code in ``tree``: two
     runs under callgrind, ``seconds`` and 2 × ``seconds`` long, and their difference over the
     extra robot-ticks."""
-    env = dict(os.environ, PYTHONPATH=str(tree), PYTHONHASHSEED="0", OPENBLAS_NUM_THREADS="1")
+    env = dict(
+        os.environ, PYTHONPATH=str(tree.resolve()), PYTHONHASHSEED="0", OPENBLAS_NUM_THREADS="1"
+    )
     counts = []
     for length in (seconds, 2 * seconds):
         out = subprocess.run(
             ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"]
             + [sys.executable, "-c", _RUN, str(robots), str(length), dynamics],
             env=env,
+            cwd=tree,
             capture_output=True,
             text=True,
         )

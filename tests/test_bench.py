@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from mjswarm.bench import bench_obstacles, bench_scenario, scaling_exponents
-from mjswarm.bench_pairs import collected
+from mjswarm.bench_pairs import collected, loop_us
 from mjswarm.bench_pairs import main as pairs_main
 from mjswarm.world.obstacles import covered_fraction, shape_primitives
 
@@ -120,6 +120,19 @@ def test_bench_pairs_times_two_trees_alternately_and_prints_each_ratio(capsys):
         assert float(a) > 0 and float(b) > 0
         assert abs(float(ratio) - float(b) / float(a)) < 0.002
     assert "median B / A" in lines[-1]
+
+
+def test_bench_pairs_runs_each_trees_own_code_wherever_it_is_started(tmp_path, monkeypatch):
+    # a decoy checkout in the working directory: `python -c` puts that directory first on
+    # sys.path, so a child started there would import its code instead of the tree's
+    decoy = tmp_path / "mjswarm"
+    decoy.mkdir()
+    (decoy / "__init__.py").write_text("raise ImportError('the decoy, not the tree')\n")
+    monkeypatch.chdir(tmp_path)
+    root = Path(__file__).resolve().parents[1]
+    assert loop_us(root, 2, 0.5, "kinematic") > 0
+    with pytest.raises(RuntimeError, match="not the tree"):
+        loop_us(tmp_path, 2, 0.5, "kinematic")  # the decoy as a tree: its own code runs
 
 
 def test_bench_pairs_refuses_a_folder_that_is_not_a_code_tree(tmp_path):

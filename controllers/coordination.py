@@ -64,8 +64,9 @@ from controllers.evaluators import (
     evaluator2,
     evaluator3,
     goal_spared,
-    path_clear,
+    paths_clear,
 )
+from mjswarm.perceptions import Perceptions
 from mjswarm.types import Perception
 
 #: Fixed priority of the pure subsumption strategy, highest first.
@@ -188,7 +189,7 @@ class SwarmCoordination:
     """The coordination of ``robots`` robots under one ``strategy`` (see the module docstring).
 
     ``disabled``: the behaviors the scenario disables (always inhibited); ``goal_exception``
-    and ``goal_clearance`` (m, half-width of the path checked by :func:`path_clear`; 0 turns
+    and ``goal_clearance`` (m, half-width of the path checked by :func:`~controllers.evaluators.paths_clear`; 0 turns
     the path check off) shape Evaluator 1's goal exception; ``goal_inhibits_heuristic`` is
     Evaluator 3's goal rule. Per robot: ``previous_winner`` (n,) Evaluator 2's last winner,
     ``heuristic_was_on`` (n,) whether heuristic wander ran the tick before, ``was_holding``
@@ -241,16 +242,18 @@ class SwarmCoordination:
         rows: np.ndarray,
         lines: Lines,
         raw: Raw,
-        perceptions: Sequence[Perception] = (),
+        perceptions: Perceptions | Sequence[Perception] = (),
         goals: Sequence[tuple[np.ndarray | None, np.ndarray | None]] = (),
+        at: np.ndarray | None = None,
     ) -> np.ndarray:
         """Coordinate the tick of robots ``rows`` (k,) up to heuristic wander, from their
         ``lines`` and their responses ``raw`` (computed under those lines: suppressed ones
-        blank, reset ones reset first). Each robot's perception (position, obstacle points)
-        and ``goals`` (target, communication: (3,) m or None) serve Evaluator 1's path check
-        (read only where it runs: ``goal_clearance`` > 0). Returns (k,) int8 whether heuristic
-        wander runs: -1 no, 0 yes, 1 yes and afresh (reset first). Its responses go to
-        :meth:`end`."""
+        blank, reset ones reset first). Their perceptions, robots ``at`` (k,) of
+        ``perceptions`` (a batch, or per-robot objects made one; None: every robot, in order;
+        positions and obstacle points), and ``goals`` (target, communication: (3,) m or None)
+        serve Evaluator 1's path check (read only where it runs: ``goal_clearance`` > 0).
+        Returns (k,) int8 whether heuristic wander runs: -1 no, 0 yes, 1 yes and afresh
+        (reset first). Its responses go to :meth:`end`."""
         inh = lines.inhibit.T  # (7, k)
         passes = ~inh[:H]
         trig = raw.triggered
@@ -270,14 +273,23 @@ class SwarmCoordination:
             if self.goal_exception and np.count_nonzero(candidates):
                 goal_distance = np.where(winner == TARGET_WINS, raw.distance[T], raw.distance[C])
 
-                def clear(j: int) -> bool:
-                    goal = goals[j][0 if winner[j] == TARGET_WINS else 1]
-                    p = perceptions[j]
-                    return (
-                        self.goal_clearance > 0
-                        and goal is not None
-                        and path_clear(p.position, goal, p.obstacle_points, self.goal_clearance)
+                def clear(js: np.ndarray) -> np.ndarray:
+                    pursued = [goals[j][0 if winner[j] == TARGET_WINS else 1] for j in js.tolist()]
+                    has = np.array([g is not None for g in pursued])
+                    out = np.zeros(len(js), dtype=bool)
+                    if self.goal_clearance <= 0 or not has.any():
+                        return out
+                    batch = Perceptions.of(perceptions)
+                    robots = batch.rows(at)[js[has]]
+                    counts, points = batch.obstacles(robots)
+                    out[has] = paths_clear(
+                        batch.position[robots],
+                        np.array([g for g in pursued if g is not None], dtype=float),
+                        counts,
+                        points,
+                        self.goal_clearance,
                     )
+                    return out
 
                 spared = goal_spared(
                     goal_distance,

@@ -227,8 +227,7 @@ def coordinate(
     # a suppressed behavior answers nothing (the passes answered without looking)
     raw = raw_responses([columns[name] for name in SENSED], suppress[:, : len(SENSED)].T)
     goals = [(p.target_goal, p.comm_goal) for p in planned]
-    own = perceptions.picked(at)  # built where Evaluator 1's path check reads one
-    request = coordination.begin(rows.coordination_rows, lines, raw, own, goals)
+    request = coordination.begin(rows.coordination_rows, lines, raw, perceptions, goals, at)
     k = len(brains)
     heuristic = Answers.quiet(k)
     on = (request >= 0).nonzero()[0]

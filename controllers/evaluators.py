@@ -9,29 +9,31 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controllers.fields import vector_length
-
 #: ``activity["evaluator2"]`` for Evaluator 2's winner (also the winner's code in arrays).
 NONE, TARGET_WINS, COMMUNICATION_WINS = 0, 1, 2
 
 
-def path_clear(
-    position: np.ndarray, goal: np.ndarray, points: np.ndarray, half_width: float
-) -> bool:
-    """True when no obstacle particle of ``points`` (k, 3) lies between ``position`` and
-    ``goal`` (both (3,), m) within ``half_width`` m of the straight path, in plan view."""
-    pts = np.asarray(points, dtype=float)
-    if pts.ndim != 2:
-        pts = pts.reshape(-1, 3)
-    d = np.asarray(goal, dtype=float)[:2] - position[:2]
-    length = vector_length(d)
-    if len(pts) == 0 or length < 1e-9:
-        return True
-    u = d / length
-    rel = pts[:, :2] - position[:2]
-    along = rel @ u
-    across = np.abs(rel @ np.array([-u[1], u[0]]))
-    return not bool(((along > 0.0) & (along < length) & (across < half_width)).any())
+def paths_clear(
+    positions: np.ndarray,
+    goals: np.ndarray,
+    counts: np.ndarray,
+    points: np.ndarray,
+    half_width: float,
+) -> np.ndarray:
+    """(m,) bool: for each of m robots at ``positions`` (m, 3) m with a goal at ``goals``
+    (m, 3) m, that none of its obstacle particles lies between them within ``half_width`` m
+    of the straight path, in plan view. ``points`` (P, 3) m are the robots' particles robot
+    after robot, ``counts`` (m,) of them each. A goal at the robot's own position is clear."""
+    owner = np.arange(len(counts)).repeat(counts)
+    d = goals[:, :2] - positions[:, :2]
+    length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])  # = np.linalg.norm, row by row
+    real = length >= 1e-9
+    u = d / np.where(real, length, 1.0)[:, None]
+    rel = points[:, :2] - positions[owner, :2]
+    along = rel[:, 0] * u[owner, 0] + rel[:, 1] * u[owner, 1]
+    across = np.abs(rel[:, 1] * u[owner, 0] - rel[:, 0] * u[owner, 1])
+    blocks = (along > 0.0) & (along < length[owner]) & (across < half_width) & real[owner]
+    return np.bincount(owner[blocks], minlength=len(counts)) == 0
 
 
 def evaluator2(
@@ -57,17 +59,19 @@ def goal_spared(
     near_obstacle: np.ndarray,
     near_monitor: np.ndarray,
     candidates: np.ndarray,
-    path_clear_at: Callable[[int], bool],
+    paths_clear_at: Callable[[np.ndarray], np.ndarray],
 ) -> np.ndarray:
     """Evaluator 1's goal exception of k robots: True where a ``candidates`` robot's goal
     ``goal_distance`` (k,) m away is nearer than its nearest slope point / banned region
     (``near_monitor``) and either nearer than its nearest obstacle particle (``near_obstacle``)
-    or ``path_clear_at(j)`` (called only for the robots ``j`` the distances do not decide)."""
+    or its path is clear: ``paths_clear_at(js)`` (bool, one per robot of ``js``), called once
+    with the robots ``js`` the distances do not decide, if any."""
     within = candidates & (goal_distance < near_monitor)
     nearer = goal_distance < near_obstacle
     spared = within & nearer
-    for j in (within & ~nearer).nonzero()[0].tolist():
-        spared[j] = path_clear_at(j)
+    undecided = (within & ~nearer).nonzero()[0]
+    if len(undecided):
+        spared[undecided] = paths_clear_at(undecided)
     return spared
 
 

@@ -33,7 +33,7 @@ from controllers.evaluators import (
     evaluator2,
     evaluator3,
     goal_spared,
-    path_clear,
+    paths_clear,
 )
 from controllers.lowlevel import DiffDriveParams, command_from_force, twist_towards
 from controllers.swarm import Swarm
@@ -147,9 +147,9 @@ def test_evaluator3_heuristic_wander_acts_only_without_adaptive_wander_or_goal()
 def test_goal_spared_runs_the_path_check_only_when_the_distances_do_not_decide():
     calls = []
 
-    def clear(j: int) -> bool:
-        calls.append(j)
-        return True
+    def clear(js: np.ndarray) -> np.ndarray:
+        calls.extend(js.tolist())
+        return np.ones(len(js), dtype=bool)
 
     goal = np.array([2.0, 6.0, 4.0, 1.0])
     spared = goal_spared(
@@ -393,12 +393,28 @@ def test_hybrid_force_is_the_layers_added_left_to_right():
     assert math.copysign(1.0, force[2]) == 1.0
 
 
-def test_path_clear_looks_for_particles_near_the_straight_path_only():
-    pos, goal = np.array([0.0, 0.0, 0.0]), np.array([10.0, 0.0, 0.0])
-    assert path_clear(pos, goal, np.zeros((0, 3)), 1.0)
-    assert not path_clear(pos, goal, np.array([[5.0, 0.5, 0.0]]), 1.0)
-    assert path_clear(pos, goal, np.array([[5.0, 1.5, 0.0], [-2.0, 0.0, 0.0]]), 1.0)
-    assert path_clear(pos, goal, np.array([[12.0, 0.0, 0.0]]), 1.0)  # beyond the goal
+def test_paths_clear_looks_for_particles_near_each_straight_path_only():
+    def clear(goal, points, pos=(0.0, 0.0, 0.0)):
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        one = np.array([pos], dtype=float), np.array([goal], dtype=float)
+        return bool(paths_clear(*one, np.array([len(points)]), points, 1.0)[0])
+
+    east = (10.0, 0.0, 0.0)
+    assert clear(east, [])
+    assert not clear(east, [[5.0, 0.5, 0.0]])
+    assert clear(east, [[5.0, 1.5, 0.0], [-2.0, 0.0, 0.0]])
+    assert clear(east, [[12.0, 0.0, 0.0]])  # beyond the goal
+    assert clear((0.0, -10.0, 0.0), [[0.5, -5.0, 0.0]], pos=(0.0, 0.0, 0.0)) is False
+    assert clear((0.0, 0.0, 0.0), [[0.0, 0.0, 0.0]])  # a goal at the robot: nothing between
+    # three robots at once, each judged by its own particles only
+    got = paths_clear(
+        np.zeros((3, 3)),
+        np.array([east, east, (0.0, 10.0, 0.0)]),
+        np.array([1, 0, 1]),
+        np.array([[5.0, 0.5, 0.0], [5.0, 0.0, 0.0]]),  # robot 0's blocks, robot 2's is aside
+        1.0,
+    )
+    assert got.tolist() == [False, True, True]
 
 
 @pytest.mark.parametrize("particle_y, pursued", [(3.0, True), (0.2, False)])

@@ -32,7 +32,7 @@ from mjswarm.ray_tiles import SEGMENT_TILE_SIZE, TILE_SIZE
 from mjswarm.scenario import SensorsConfig
 from mjswarm.sensor_geometry import last_axis_norms, pairs_within, row_norms
 from mjswarm.sensor_noise import NormalStreams
-from mjswarm.types import NO_ROBOTS, TargetDetection, TaskKind
+from mjswarm.types import NO_ROBOTS, TargetDetection, TaskKind, _made
 from mjswarm.world.arena import World
 
 SENSOR_HEIGHT = 0.15  # m above the axle midpoint: where rays start
@@ -246,25 +246,18 @@ class Sensors:
         # A detected source tells the robot its whole task (§4.1, §4.2.2.2: the finder splits
         # the task into subtasks and requests robots for them): sibling subtasks of any type
         # are reported too, so a manager can ask for robots with other primary sensors.
+        # each detection is its template's fields with this position and range, built as
+        # types._made builds (without the dataclass __init__: ~3× faster)
         out = []
         far = dist.tolist()
         for j in told.nonzero()[0].tolist():
-            tmpl = sources.detections[j]
-            kind = tmpl.kind
-            out.append(
-                TargetDetection(
-                    tmpl.task_id,
-                    tmpl.root_id,
-                    kind if type(kind) is TaskKind else TaskKind(kind),
-                    tmpl.sensor_type,
-                    tmpl.kappa,
-                    tmpl.execution_time,
-                    tmpl.order,
-                    tmpl.ready,
-                    sources.positions[j].copy(),
-                    far[j],
-                )
-            )
+            fields = dict(sources.detections[j].__dict__)
+            kind = fields["kind"]
+            if type(kind) is not TaskKind:
+                fields["kind"] = TaskKind(kind)
+            fields["position"] = sources.positions[j].copy()
+            fields["distance"] = far[j]
+            out.append(_made(TargetDetection, fields))
         return tuple(out)
 
     def robots(self, origins: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -189,8 +189,9 @@ class SwarmCoordination:
     """The coordination of ``robots`` robots under one ``strategy`` (see the module docstring).
 
     ``disabled``: the behaviors the scenario disables (always inhibited); ``goal_exception``
-    and ``goal_clearance`` (m, half-width of the path checked by :func:`~controllers.evaluators.paths_clear`; 0 turns
-    the path check off) shape Evaluator 1's goal exception; ``goal_inhibits_heuristic`` is
+    and ``goal_clearance`` (m, half-width of the path checked by
+    :func:`~controllers.evaluators.paths_clear`; 0 turns the path check off) shape Evaluator
+    1's goal exception; ``goal_inhibits_heuristic`` is
     Evaluator 3's goal rule. Per robot: ``previous_winner`` (n,) Evaluator 2's last winner,
     ``heuristic_was_on`` (n,) whether heuristic wander ran the tick before, ``was_holding``
     (n,) whether the robot held at its task.

@@ -44,8 +44,9 @@ over the swarm:
 - the low-level controller: the wheel commands of every coordinated force come from
   :func:`controllers.lowlevel.wheel_commands`, and every brain's output is finished in
   one pass as columns (:func:`controllers.brain_pass.finish_all`,
-  :class:`~mjswarm.types.SwarmOutputs`: a robot's object is made only where it is read). Brains do not share state (each
-  reads only its own rows of the swarm's states, and draws from its own
+  :class:`~mjswarm.types.SwarmOutputs`: a robot's object is made only where it is read).
+  Brains do not share state (each reads only its own rows of the swarm's states, and draws
+  from its own
   generators), so planning all of them before coordinating any, and coordinating all before
   finishing any, changes nothing but the order of the work.
 

@@ -137,10 +137,6 @@ class Perceptions(Sequence):
         ends = counts.cumsum()
         return near[ends] > near[ends - counts]
 
-    def picked(self, at: np.ndarray) -> Sequence[Perception]:
-        """The per-robot objects of robots ``at`` (k,), in order, each built on its read."""
-        return _Picked(self, at.tolist())
-
     def __len__(self) -> int:
         return len(self.robot_id)
 
@@ -211,21 +207,6 @@ class Perceptions(Sequence):
             "target_lock_ok": lock_ok[i],
         }
         return _made(Perception, fields)
-
-
-class _Picked(Sequence):
-    """Some robots' objects of a batch, in order: each built on its read."""
-
-    __slots__ = ("_batch", "_at")
-
-    def __init__(self, batch: Perceptions, at: list[int]) -> None:
-        self._batch, self._at = batch, at
-
-    def __len__(self) -> int:
-        return len(self._at)
-
-    def __getitem__(self, j: int) -> Perception:  # type: ignore[override]
-        return self._batch[self._at[j]]
 
 
 def _offsets(parts: Sequence[np.ndarray]) -> np.ndarray:

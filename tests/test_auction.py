@@ -504,7 +504,8 @@ def test_a_free_robot_with_nothing_to_do_keeps_its_state_but_reads_its_clock():
         p = standing(0.1 * k)
         planner.observe(p, 0.2)
         outputs.append(planner.step(p, ()))
-        assert planner.now == p.time + 0.25 and planner.p is p  # this tick's clock and sensing
+        # this tick's clock and sensing
+        assert planner.now == p.time + 0.25 and planner.position.tolist() == p.position.tolist()
     assert all(out is outputs[0] for out in outputs)  # the same idle output
     assert outputs[0].goal is None and outputs[0].role == "free" and outputs[0].outbox == ()
     assert planner.role == Role.FREE and planner.auction.market == Market()

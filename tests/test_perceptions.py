@@ -104,10 +104,8 @@ def test_a_batch_builds_a_robots_object_only_when_it_is_read():
     given = [robot(rng, i) for i in range(12)]
     batch = dataclasses.replace(Perceptions.of(given))  # its columns only
     assert same(batch[-2], given[10]) and batch[10] is batch[-2]  # built once, then kept
-    picked = batch.picked(np.array([4, 10, 7]))
-    assert len(picked) == 3 and picked[1] is batch[10]
     assert [p is not None for p in batch._objects].count(True) == 1  # robot 10 only
-    assert same(picked[2], given[7]) and [p is None for p in batch._objects].count(False) == 2
+    assert same(batch[7], given[7]) and [p is None for p in batch._objects].count(False) == 2
     assert all(same(a, b) for a, b in zip(given, batch, strict=True))  # every robot, in order
 
 

@@ -19,7 +19,7 @@ from controllers.planner.roles.state import AuctionState, released
 from mjswarm.messages import Message, Packet, make_message
 from mjswarm.perceptions import Perceptions
 from mjswarm.scenario import AllocationConfig
-from mjswarm.types import Perception, PlannerOutput, TargetDetection
+from mjswarm.types import PlannerOutput, TargetDetection
 
 __all__ = [
     "AuctionRobot",
@@ -67,8 +67,8 @@ class AuctionRobot:
     executed, responses sent and releases received.
 
     Per tick (set by the allocator, :func:`~controllers.planner.auction.step_all`): ``now``
-    (own clock, s) and ``perceived``, the swarm's perceptions and the robot's row there, whose
-    object is :attr:`p` (built on its first read); on the ticks it is stepped (it has
+    (own clock, s) and ``perceived``, the swarm's perceptions and the robot's row there (read
+    through :attr:`position` and :meth:`sensed`, no per-robot object); on the ticks it is stepped (it has
     something to do), ``targets`` the sensed (sub)tasks by id and ``out`` the messages sent so
     far.
     """
@@ -100,13 +100,6 @@ class AuctionRobot:
         self.out: list[Message] = []
         # the last "free" output that sent nothing, and the fitness terms dict it logs
         self.idle: tuple[dict[str, float], PlannerOutput] | None = None
-
-    @property
-    def p(self) -> Perception | None:
-        """This tick's perception (None before the first tick): the robot's row of the
-        swarm's batch, its object built on the first read of the tick."""
-        seen = self.perceived
-        return None if seen is None else seen[0][seen[1]]
 
     @property
     def position(self) -> np.ndarray:

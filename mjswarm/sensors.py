@@ -247,7 +247,7 @@ class Sensors:
         # the task into subtasks and requests robots for them): sibling subtasks of any type
         # are reported too, so a manager can ask for robots with other primary sensors.
         # each detection is its template's fields with this position and range, built as
-        # types._made builds (without the dataclass __init__: ~3× faster)
+        # types._made builds (without the generated dataclass __init__)
         out = []
         far = dist.tolist()
         for j in told.nonzero()[0].tolist():

@@ -228,7 +228,7 @@ def _case(
 
 
 def mujoco_call_seconds(profile: str) -> dict[str, float]:
-    """Seconds spent inside each MuJoCo C function (``mj_step``, ``mj_multiRay``, ``mj_ray``
+    """Seconds spent inside each MuJoCo C function (``mj_step``, ``mj_kinematics``
     …) in the cProfile dump at path ``profile``: their own time, nothing of Python's."""
     import pstats
 

@@ -1,55 +1,36 @@
-"""Spatial tiles of the obstacle ray model: the obstacle sensor casts against a few geoms, not all.
+"""Spatial tiles of the obstacle ray model: each ray is tested against a few geoms, not all.
 
-``mj_multiRay`` tests every body of its model for every ray, so a fan of 32 rays against the
-whole obstacle field (~140 geoms with the walls in the thesis's 100 × 100 m region, §6.5.1.2)
-costs ~40 µs, and against a model of the ~5-10 geoms near the robot ~8 µs (measured in the
-bench field, ``mjswarm.bench``). The region is split into square tiles; each tile gets a small MjModel with only
-the geoms whose footprint lies within ``reach`` (m, horizontally) of the tile. The geoms come
-verbatim from the full model's MJCF text, so their compiled poses and sizes are bit for bit
-the full model's (checked when a tile is built).
+A fan of 32 rays against every geom of the obstacle field (~140 with the walls in the thesis's
+100 × 100 m region, §6.5.1.2) makes 4,480 ray-geom tests; against the ~5-10 geoms near the
+robot, a few hundred. The region is split into square tiles; each tile lists the geoms whose
+horizontal footprint lies within ``reach`` (m) of the tile, and the casts
+(``mjswarm.ray_kernels``) test a ray from inside the tile against that list only.
 
-Why a tile gives the full model's answer (MuJoCo's ray casts, engine_ray.c): a ray's result is
-the nearest hit over the geoms the model holds, each geom tested on its own (culled only by its
-own bounding sphere, its body's, and the cut-off; every geom here is its own static body). A hit closer than ``reach`` from a point
-inside the tile lies on a geom whose horizontal footprint is within ``reach`` of the tile, and
-every such geom is in the tile's model. So for any ray from inside the tile, the nearest hit
-closer than ``reach`` is the same (same distance) in both models; only hits farther than
-``reach`` may differ (a far geom may be missing). Callers use a tile only when no hit farther
-than ``reach`` matters; otherwise they cast against the full model.
-
-Tiles with the same geoms share one model, and a tile with no geom in reach has none: nothing
-can be hit from it. All tiles are compiled up front, so no cast waits for a compile: ~1 ms per
-model, 0.1 s for the 100 + 25 models of the bench field (8 + 8 for a walled region with no
-obstacles). Each model costs ~0.56 MB (mostly its MjData): +70 MB of RSS in the bench field.
+Why a tile gives the whole model's answer (MuJoCo's ray casts, ``engine_ray.c``, which the
+kernels follow): a ray's result is the nearest hit over the geoms tested, each geom tested on
+its own. A hit closer than ``reach`` from a point inside the tile lies on a geom whose
+horizontal footprint is within ``reach`` of the tile, and every such geom is in the tile's
+list. So for any ray from inside the tile, the nearest hit closer than ``reach`` is the same
+(same distance) with the tile's geoms as with all of them; only hits farther than ``reach``
+may differ (a far geom may be missing). Callers use a tile only when no hit farther than
+``reach`` matters; otherwise they cast against every geom (the table's last row).
 """
 
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
-from typing import Any
 
 import mujoco
 import numpy as np
 
-from mjswarm.world.mujoco_memory import STATIC_MEMORY_KB, arena_memory
-
-# m: tile side. Measured for the 32-ray obstacle fan (reach 6 m) in the 100 × 100 m bench field:
-# 2.5 / 5 / 10 / 20 m tiles cost 7.9 / 8.0 / 8.5 / 11.2 µs per cast (full model: 40 µs) with
-# 730 / 370 / 100 / 25 distinct models of ~0.56 MB each (mostly MjData), so 10 m is within
-# 0.6 µs of the best at a sixth of the memory of 5 m tiles.
+# m: tile side. Measured for the 32-ray obstacle fan (reach 6 m) in the 100 × 100 m bench field
+# with MuJoCo's mj_multiRay (one model per tile): 2.5 / 5 / 10 / 20 m tiles cost 7.9 / 8.0 /
+# 8.5 / 11.2 µs per cast (full model: 40 µs); 10 m tiles test ~8 geoms a ray.
 TILE_SIZE = 10.0
 # m: tile side for line-of-sight segments (reach 12 m: the primary sensor's 10 m plus 4σ). With
-# FootprintGrid culling first, 9,173 robot-detector segments at 1,000 robots take 6.2 / 6.2 /
-# 6.3 / 7.0 ms with 5 / 10 / 20 / 50 m tiles (385 / 100 / 25 / 4 models) and 8.7 ms against
-# the full model: 20 m tiles are as fast as 10 m ones with a quarter of the models.
+# FootprintGrid culling first, 20 m tiles were as fast as 10 m ones (mj_ray, 1,000 robots).
 SEGMENT_TILE_SIZE = 20.0
-# Points per call up to which ``models_at`` finds tiles in Python floats (~0.4 µs a point)
-# rather than numpy (~9 µs a call, whatever the count; equal at ~30 points).
-_PER_POINT_UP_TO = 24
 _MARGIN = 1e-3  # m added to the reach when selecting a tile's geoms (rounding at tile borders)
-
-ModelData = tuple[mujoco.MjModel, mujoco.MjData]
 
 
 def geom_footprints(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
@@ -63,147 +44,63 @@ def geom_footprints(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 
 
 class RayTiles:
-    """Square tiles of side ``tile_size`` m over ``region`` (x0, y0, x1, y1) m, each with the
-    static geoms of the full ray model (``model``/``data``, compiled from ``xml`` with
-    ``assets``) that a ray from inside the tile can hit within ``reach`` m. Every tile is
-    compiled on construction."""
+    """Square tiles of side ``tile_size`` m over ``region`` (x0, y0, x1, y1) m (None: no tiles,
+    every ray against every geom), each listing the geoms among ``geoms`` (ids ascending) whose
+    footprint (``footprints`` (ngeom, 4), ``geom_footprints``) lies within ``reach`` m of it.
+
+    ``ptr`` (rows + 1,) and ``cand`` are the candidate table the kernels read: row ``t`` < ``nx
+    · ny`` holds tile ``t``'s geoms, row ``full_row`` all of ``geoms``; ids ascending in every
+    row (MuJoCo's loop order)."""
 
     def __init__(
         self,
-        xml: str,
-        assets: dict[str, Any],
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
+        footprints: np.ndarray,
+        geoms: np.ndarray,
         region: tuple[float, float, float, float],
         reach: float,
-        tile_size: float = TILE_SIZE,
+        tile_size: float | None = TILE_SIZE,
     ) -> None:
-        if not tile_size > 0:
+        if tile_size is not None and not tile_size > 0:
             raise ValueError(f"expected tile_size > 0 m, got {tile_size}")
-        self.model, self.data, self.assets = model, data, assets
-        self.reach, self.size = float(reach), float(tile_size)
+        self.reach = float(reach)
+        self.size = math.inf if tile_size is None else float(tile_size)
         self.x0, self.y0 = float(region[0]), float(region[1])
-        self.nx = max(1, math.ceil((region[2] - self.x0) / self.size))
-        self.ny = max(1, math.ceil((region[3] - self.y0) / self.size))
-        self._root = ET.fromstring(xml)
-        world = self._root.find("worldbody")
-        self._bodies = list(world) if world is not None else []
-        self._footprint = geom_footprints(model, data)
-        self._geom_of_body = self._body_geoms()
-        self.fallbacks = 0  # tiles whose compiled geoms did not match the full model's
-        shared: dict[tuple[int, ...], ModelData] = {}
-        self.models: list[ModelData | None] = [
-            self._build(tile, shared) for tile in range(self.nx * self.ny)
-        ]  # per tile; None: no geom within reach
-        self.built_models = len(shared)  # distinct models (memory: ~0.56 MB each)
-        # Tile models with the full model last, so that tile index −1 picks the full model.
-        self._table = [*self.models, (model, data)]
-
-    def _body_geoms(self) -> list[int]:
-        """The geom id of each top-level body of the MJCF (one static geom per body)."""
-        ids = []
-        for body in self._bodies:
-            geoms = body.findall("geom")
-            if body.tag != "body" or len(geoms) != 1 or len(body.findall("body")):
-                raise ValueError("ray tiles need one geom per top-level body of the ray model")
-            ids.append(
-                mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, geoms[0].get("name"))
-            )
-        if sorted(ids) != list(range(self.model.ngeom)):
-            raise ValueError("ray tiles need every geom of the ray model named, one per body")
-        return ids
+        if tile_size is None:
+            self.nx = self.ny = 0
+        else:
+            self.nx = max(1, math.ceil((region[2] - self.x0) / self.size))
+            self.ny = max(1, math.ceil((region[3] - self.y0) / self.size))
+        self._footprint = np.asarray(footprints, dtype=float).reshape(-1, 4)
+        self._geoms = np.asarray(geoms, dtype=np.intp)
+        rows = [self.geoms_in_reach(t) for t in range(self.nx * self.ny)] + [self._geoms]
+        self.full_row = len(rows) - 1
+        self.ptr = np.zeros(len(rows) + 1, dtype=np.intp)
+        np.cumsum([len(r) for r in rows], out=self.ptr[1:])
+        self.cand = np.concatenate(rows).astype(np.intp)
 
     def index(self, xy: np.ndarray) -> np.ndarray:
         """(n,) tile index of each point ``xy`` (n, 2) m; −1 outside the tiled region."""
         ix = np.floor((xy[:, 0] - self.x0) / self.size)
         iy = np.floor((xy[:, 1] - self.y0) / self.size)
         inside = (ix >= 0) & (ix < self.nx) & (iy >= 0) & (iy < self.ny)
-        return np.where(inside, iy * self.nx + ix, -1).astype(int)
+        return np.where(inside, iy * self.nx + ix, -1).astype(np.intp)
 
-    def models_at(self, xy: np.ndarray, full: np.ndarray) -> list[ModelData | None]:
-        """The model and data to cast from each point ``xy`` (n, 2) m: its tile's, or None where
-        no geom is within reach of the tile; the full model outside the region and where
-        ``full`` (n,) bool asks for it (a ray that may need a hit beyond ``reach``)."""
-        table = self._table
-        if len(xy) <= _PER_POINT_UP_TO:
-            points = zip(xy.tolist(), full.tolist(), strict=True)
-            return [table[self._tile_of(x, y, f)] for (x, y), f in points]
-        tile = np.where(full, -1, self.index(xy))
-        return [table[t] for t in tile.tolist()]
-
-    def _tile_of(self, x: float, y: float, full: bool) -> int:
-        """``index`` of one point (x, y) m, −1 also where ``full``: the same tile, in Python
-        floats (a NaN or infinite coordinate is outside)."""
-        fx = (x - self.x0) / self.size
-        fy = (y - self.y0) / self.size
-        if full or not (0 <= fx < self.nx and 0 <= fy < self.ny):
-            return -1
-        return int(fy) * self.nx + int(fx)  # int() is floor() here: fx, fy >= 0
+    def rows_at(self, xy: np.ndarray, full: np.ndarray) -> np.ndarray:
+        """(n,) candidate row to cast from each point ``xy`` (n, 2) m: its tile's; ``full_row``
+        outside the region and where ``full`` (n,) bool asks for it (a ray that may need a hit
+        beyond ``reach``)."""
+        tile = self.index(xy)
+        return np.where(full | (tile < 0), self.full_row, tile)
 
     def geoms_in_reach(self, tile: int) -> np.ndarray:
-        """Ids (in the full model) of the geoms whose footprint is within reach of ``tile``."""
+        """Ids of the geoms (among those the tiles were given) whose footprint is within reach
+        of ``tile``, ascending."""
         iy, ix = divmod(tile, self.nx)
         x0, y0 = self.x0 + ix * self.size, self.y0 + iy * self.size
-        fp = self._footprint
+        fp = self._footprint[self._geoms]
         dx = np.maximum(np.maximum(fp[:, 0] - (x0 + self.size), x0 - fp[:, 2]), 0.0)
         dy = np.maximum(np.maximum(fp[:, 1] - (y0 + self.size), y0 - fp[:, 3]), 0.0)
-        return np.flatnonzero(np.hypot(dx, dy) <= self.reach + _MARGIN)
-
-    def _build(self, tile: int, shared: dict[tuple[int, ...], ModelData]) -> ModelData | None:
-        """Tile ``tile``'s model, reusing the one in ``shared`` with the same geoms."""
-        keep = tuple(self.geoms_in_reach(tile).tolist())
-        if not keep:
-            return None
-        if keep not in shared:
-            shared[keep] = self._compile(keep)
-        return shared[keep]
-
-    def _compile(self, geoms: tuple[int, ...]) -> ModelData:
-        """A model of only ``geoms`` (full-model ids, ascending), from the full MJCF text; the
-        full model itself if the compiled geoms differ from the full model's in any bit."""
-        wanted = set(geoms)
-        root = ET.Element(self._root.tag, self._root.attrib)
-        for child in self._root:
-            if child.tag == "worldbody":
-                world = ET.SubElement(root, "worldbody", child.attrib)
-                world.extend(
-                    b for b, g in zip(self._bodies, self._geom_of_body, strict=True) if g in wanted
-                )
-            elif child.tag == "size":  # an arena for this tile's bodies (mujoco_memory)
-                memory = arena_memory(0, 1 + len(geoms), STATIC_MEMORY_KB)
-                root.append(ET.Element("size", {**child.attrib, "memory": memory}))
-            else:
-                root.append(child)
-        model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"), self.assets)
-        data = mujoco.MjData(model)
-        mujoco.mj_forward(model, data)
-        order = np.array([g for g in self._geom_of_body if g in wanted])
-        if not self._same_geoms(model, data, order):
-            self.fallbacks += 1
-            return self.model, self.data
-        return model, data
-
-    def _same_geoms(self, model: mujoco.MjModel, data: mujoco.MjData, ids: np.ndarray) -> bool:
-        """Whether the tile's geoms are the full model's geoms ``ids`` exactly (pose, shape,
-        bounds, group, visibility): what ``mj_ray``/``mj_multiRay`` read."""
-        full, fd = self.model, self.data
-        if model.ngeom != len(ids):
-            return False
-        body, full_body = model.geom_bodyid, full.geom_bodyid[ids]
-        pairs = (
-            (data.geom_xpos, fd.geom_xpos[ids]),
-            (data.geom_xmat, fd.geom_xmat[ids]),
-            (data.xipos[body], fd.xipos[full_body]),
-            (model.body_bvhadr[body] < 0, full.body_bvhadr[full_body] < 0),
-            (model.bvh_aabb[model.body_bvhadr[body]], full.bvh_aabb[full.body_bvhadr[full_body]]),
-            (model.geom_size, full.geom_size[ids]),
-            (model.geom_type, full.geom_type[ids]),
-            (model.geom_rbound, full.geom_rbound[ids]),
-            (model.geom_aabb, full.geom_aabb[ids]),
-            (model.geom_group, full.geom_group[ids]),
-            (model.geom_rgba, full.geom_rgba[ids]),
-        )
-        return all(np.array_equal(a, b) for a, b in pairs)
+        return self._geoms[np.hypot(dx, dy) <= self.reach + _MARGIN]
 
 
 class FootprintGrid:

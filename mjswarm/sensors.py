@@ -155,8 +155,8 @@ class Sensors:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Obstacle-sensor hit points of every robot in world coordinates, robot after robot:
         offsets (n + 1,) (robot ``i``'s are rows ``offsets[i]:offsets[i + 1]``) and the points
-        (P, 3) m, in ray order. One mj_multiRay fan per robot in its chassis plane, from
-        ``origins`` (n, 3) m with chassis rotations ``xmat`` (n, 3, 3). Draws, per robot whose
+        (P, 3) m, in ray order. One fan per robot in its chassis plane (``ObstacleRays.cast``),
+        from ``origins`` (n, 3) m with chassis rotations ``xmat`` (n, 3, 3). Draws, per robot whose
         sensor works, the noisy range of every ray (§5.5) and then the noisy distance of every
         hit."""
         h, n, k = self.health, self.n, len(self.ray_angles)

@@ -62,8 +62,11 @@ def test_profiled_bench_bounds_each_case_by_the_time_in_its_mujoco_calls(tmp_pat
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=True)
     for case in json.loads(out.stdout)["cases"]:
         calls = case["mujoco_calls_us_per_robot_tick"]
-        assert calls["mj_multiRay"] > 0  # the obstacle-sensor fan, on both backends
+        # the sensors cast their own rays (mjswarm.ray_kernels), so the MuJoCo calls are the
+        # backend's: physics steps, or the kinematic backend's frames
+        assert not {"mj_multiRay", "mj_ray"} & set(calls)
         assert ("mj_step" in calls) == (case["dynamics"] == "mujoco")
+        assert ("mj_kinematics" in calls) == (case["dynamics"] == "kinematic")
         # the MuJoCo calls are part of the loop's time, so the loop is slower than the bound
         assert case["mujoco_only_robot_seconds_per_second"] > case["robot_seconds_per_wall_second"]
         assert (tmp_path / f"{case['dynamics']}-3.prof").stat().st_size > 0

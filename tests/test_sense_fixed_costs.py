@@ -2,8 +2,7 @@
 
 At 5-20 robots a tick's sensing is mostly fixed per-call cost, so a few steps take shortcuts
 (BENCHMARKS.md): the robot detector pairs up to ``PAIRS_BY_HAND_UP_TO`` robots in Python
-floats instead of a cKDTree, ``RayTiles.models_at`` finds the tiles of up to
-``_PER_POINT_UP_TO`` points in Python floats, the task sources' type and task groups are kept
+floats instead of a cKDTree, the task sources' type and task groups are kept
 while the sources are the same, level terrain fills its normals directly, and
 ``ObstacleRays.segment_clear`` skips copies when every segment needs a cast. Each is checked here against
 the general path on random and boundary inputs.
@@ -15,7 +14,6 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-import mjswarm.ray_tiles as ray_tiles
 import mjswarm.sensor_geometry as sensor_geometry
 from mjswarm.scenario import default_scenario
 from mjswarm.sensor_geometry import pairs_by_hand, pairs_within
@@ -69,30 +67,30 @@ def test_pairs_near_the_range_or_not_finite_are_left_to_the_tree() -> None:
     assert pairs_within(np.zeros((1, 2)), r).shape == (0, 2)
 
 
-def test_models_at_in_python_floats_equals_the_numpy_index(small_sim, monkeypatch) -> None:
+def test_rows_at_sends_points_outside_or_not_finite_to_every_geom(small_sim) -> None:
+    """A point inside the tiled region casts on its tile's row; one on or past the far edge,
+    before the near edge, not finite, or asking for the full row, on every geom's row."""
     s = small_sim.sensors
-    rng = np.random.default_rng(2)
     for tiles in (s.rays.tiles, s.rays.segment_tiles):
         x0, y0 = tiles.x0, tiles.y0
         x1, y1 = x0 + tiles.nx * tiles.size, y0 + tiles.ny * tiles.size
-        edges = [x0, x1, np.nextafter(x1, -np.inf), np.nextafter(x0, -np.inf), -0.0]
-        for trial in range(200):
-            m = int(rng.integers(1, ray_tiles._PER_POINT_UP_TO + 1))
-            xy = rng.uniform(x0 - 5, x1 + 5, (m, 2))
-            xy[0] = rng.choice(edges), rng.choice([y0, y1, np.nextafter(y1, -np.inf)])
-            if trial % 5 == 0:
-                xy[-1] = rng.choice([np.nan, np.inf, -np.inf]), 3.0
-            full = rng.random(m) < 0.2
-            fast = tiles.models_at(xy, full)
-            with np.errstate(invalid="ignore"):
-                general = [tiles._table[t] for t in np.where(full, -1, tiles.index(xy))]
-            assert all(a is b for a, b in zip(fast, general, strict=True))
-        many = rng.uniform(x0, x1, (ray_tiles._PER_POINT_UP_TO + 3, 2))
-        none = np.zeros(len(many), bool)
-        monkeypatch.setattr(ray_tiles, "_PER_POINT_UP_TO", 10**6)
-        by_point = tiles.models_at(many, none)
-        monkeypatch.undo()
-        assert all(a is b for a, b in zip(by_point, tiles.models_at(many, none), strict=True))
+        xy = np.array(
+            [
+                [x0, y0],
+                [np.nextafter(x1, -np.inf), np.nextafter(y1, -np.inf)],
+                [x1, y0 + 1.0],
+                [x0 - 0.01, y0 + 1.0],
+                [np.nan, 3.0],
+                [np.inf, 3.0],
+                [x0 + 1.0, -np.inf],
+                [x0 + 1.0, y0 + 1.0],
+            ]
+        )
+        full = np.zeros(len(xy), bool)
+        full[-1] = True
+        rows = tiles.rows_at(xy, full)
+        assert rows[0] == 0 and rows[1] == tiles.nx * tiles.ny - 1
+        assert np.all(rows[2:] == tiles.full_row)
 
 
 def test_level_normals_and_line_of_sight_shapes() -> None:

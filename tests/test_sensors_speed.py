@@ -1,10 +1,11 @@
 """The fast sensing paths perceive exactly what casting against the whole obstacle model does.
 
-Obstacle fans cast against a spatial tile of the obstacle model (mjswarm.ray_tiles.RayTiles),
-line-of-sight segments are culled by obstacle footprints (FootprintGrid) and cast against
-segment tiles, and every sensor is vectorised over the robots. These tests compare each path
-with the plain one (``tile_size=None, segment_tile_size=None``: every ray against the whole
-model) on random poses near walls and tile borders, under sensor faults, and in a run.
+Obstacle fans cast against the geoms of a spatial tile of the obstacle model
+(mjswarm.ray_tiles.RayTiles), line-of-sight segments are culled by obstacle footprints
+(FootprintGrid) and cast against segment tiles, and every sensor is vectorised over the robots.
+These tests compare each path with the plain one (``tile_size=None, segment_tile_size=None``:
+every ray against every geom) on random poses near walls and tile borders, under sensor
+faults, and in a run. tests/test_ray_kernels.py checks the casts themselves against MuJoCo's.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjswarm.obstacle_rays import OBSTACLE_MASK, obstacle_ray_xml, ray_mask
+from mjswarm import ray_kernels
+from mjswarm.obstacle_rays import OBSTACLE_MASK
 from mjswarm.ray_tiles import (
     SEGMENT_TILE_SIZE,
     TILE_SIZE,
@@ -109,52 +111,56 @@ def test_tiled_obstacle_scan_equals_full_model_scan_for_random_poses(field_sim, 
         hits += len(b[1])
     assert hits > 2000  # the poses really see obstacles and walls
     assert np.array_equal(tiled.noise.drawn, plain.noise.drawn)
-    assert tiled.rays.tiles.fallbacks == 0
 
 
 @pytest.mark.parametrize("which", ["tiles", "segment_tiles"])
-def test_tile_models_give_the_full_models_hits_within_reach(field_sim, which):
-    """From inside a tile, every ray hit nearer than the tile reach is the full model's hit (same
-    distance), and the tile invents none; hits farther away may differ."""
+def test_tile_geoms_give_every_geoms_hits_within_reach(field_sim, which):
+    """From inside a tile, every ray hit nearer than the tile reach is the one casting against
+    every geom finds (same distance), and the tile invents none; farther hits may differ."""
     s = _sensors(field_sim, 0)
     tiles = getattr(s.rays, which)
     rng = np.random.default_rng(8)
     origins, _ = _random_poses(rng, 600, field_sim.scenario.world.size, tiles.size, s.terrain)
-    models = tiles.models_at(origins[:, :2], np.zeros(len(origins), bool))
     k = 64
     ang = np.linspace(-math.pi, math.pi, k, endpoint=False)
-    gid, dist = np.zeros(k, np.int32), np.zeros(k)
-    gid_f, dist_f = np.zeros(k, np.int32), np.zeros(k)
-    near = 0
-    for p, md in zip(origins, models, strict=True):
-        vec = np.stack([np.cos(ang), np.sin(ang), rng.uniform(-0.2, 0.2, k)], axis=1).ravel()
-        cut = 3 * tiles.reach  # the tile may miss hits beyond its reach
-        args = (p, vec, OBSTACLE_MASK, 1, -1)
-        mujoco.mj_multiRay(s.rays.model, s.rays.data, *args, gid_f, dist_f, None, k, cut)
-        if md is None:
-            gid[:], dist[:] = -1, -1.0
-        else:
-            mujoco.mj_multiRay(md[0], md[1], *args, gid, dist, None, k, cut)
-        within_full = (gid_f >= 0) & (dist_f < tiles.reach)
-        within_tile = (gid >= 0) & (dist < tiles.reach)
-        assert np.array_equal(within_full, within_tile)
-        assert np.array_equal(dist[within_tile], dist_f[within_full])
-        near += int(within_full.sum())
-    assert near > 3000
+    vec = np.stack(
+        [np.broadcast_to(np.cos(ang), (600, k)), np.broadcast_to(np.sin(ang), (600, k)),
+         rng.uniform(-0.2, 0.2, (600, k))], axis=2,
+    )  # fmt: skip
+    cut = np.full(600, 3 * tiles.reach)  # the tile may miss hits beyond its reach
+    g = s.rays.geoms
+    out = {}
+    for name, row in (
+        ("tile", tiles.rows_at(origins[:, :2], np.zeros(600, bool))),
+        ("full", np.full(600, tiles.full_row)),
+    ):
+        gid, dist = np.full((600, k), -1, np.intp), np.full((600, k), -1.0)
+        ray_kernels.cast_fans(
+            g.kind, g.pos, g.mat, g.size, g.rbound, tiles.ptr, tiles.cand, row,
+            origins, vec, cut, gid, dist,
+        )  # fmt: skip
+        out[name] = gid, dist
+    (gid, dist), (gid_f, dist_f) = out["tile"], out["full"]
+    within_full = (gid_f >= 0) & (dist_f < tiles.reach)
+    within_tile = (gid >= 0) & (dist < tiles.reach)
+    assert np.array_equal(within_full, within_tile)
+    assert np.array_equal(dist[within_tile], dist_f[within_full])
+    assert np.array_equal(gid[within_tile], gid_f[within_full])
+    assert within_full.sum() > 3000
 
 
-def test_tile_models_are_compiled_bit_identical_and_shared(field_sim):
-    """Every tile model holds the full model's geoms exactly (no fallback to the full model),
-    identical tiles share a model, and a region's tiles need no more models than tiles."""
+def test_tiles_list_the_geoms_in_reach_and_every_geom_last(field_sim):
+    """Each tile's row holds exactly the geoms within reach of it, ascending, fewer than all;
+    the last row holds every geom cast."""
     s = _sensors(field_sim, 0)
     for tiles in (s.rays.tiles, s.rays.segment_tiles):
-        assert tiles.fallbacks == 0
-        assert 0 < tiles.built_models <= tiles.nx * tiles.ny
-        for t, md in enumerate(tiles.models):
-            want = tiles.geoms_in_reach(t)
-            assert (md is None) == (len(want) == 0)
-            if md is not None:
-                assert md[0].ngeom == len(want) < s.rays.model.ngeom
+        rows = [tiles.cand[tiles.ptr[t] : tiles.ptr[t + 1]] for t in range(len(tiles.ptr) - 1)]
+        assert len(rows) == tiles.nx * tiles.ny + 1 and tiles.full_row == len(rows) - 1
+        assert np.array_equal(rows[-1], np.arange(s.rays.model.ngeom))
+        for t, row in enumerate(rows[:-1]):
+            assert np.array_equal(row, tiles.geoms_in_reach(t))
+            assert np.all(np.diff(row) > 0) and len(row) < s.rays.model.ngeom
+        assert max(len(r) for r in rows[:-1]) > 0
 
 
 def _random_segments(rng: np.random.Generator, m: int, size: float, terrain):
@@ -208,40 +214,6 @@ def test_footprint_grid_never_culls_a_segment_that_an_obstacle_blocks(field_sim)
         maybe = grid.may_cross(p0[:, :2], p1[:, :2])
         assert not (blocked & ~maybe).any()
         assert maybe.mean() < 0.9  # it does cull
-
-
-def test_casting_unmasked_where_every_geom_is_an_obstacle_gives_the_masked_answers(field_sim):
-    """The obstacle model holds only obstacle-group geoms, so it is cast with no mask: every
-    ray and fan answers as with OBSTACLE_MASK. A model with a geom of another group keeps it."""
-    rays = field_sim.sensors.rays
-    assert ray_mask(rays.model) is None and rays.mask is None
-    other = mujoco.MjModel.from_xml_string(
-        '<mujoco><worldbody><geom type="box" size="1 1 1" group="0"/>'
-        '<geom type="box" size="1 1 1" pos="4 0 0" group="1"/></worldbody></mujoco>'
-    )
-    assert ray_mask(other) is OBSTACLE_MASK
-    rng = np.random.default_rng(6)
-    origins, _ = _random_poses(rng, 300, field_sim.scenario.world.size, 10.0, rays.terrain)
-    k = 16
-    masked = np.zeros(k, np.int32), np.zeros(k)
-    unmasked = np.zeros(k, np.int32), np.zeros(k)
-    hits = 0
-    for p in origins:
-        vec = rng.normal(size=(k, 3))
-        vec /= np.linalg.norm(vec, axis=1)[:, None]
-        for mask, (gid, dist) in ((OBSTACLE_MASK, masked), (None, unmasked)):
-            mujoco.mj_multiRay(
-                rays.model, rays.data, p, vec.ravel(), mask, 1, -1, gid, dist, None, k, 15.0
-            )
-        assert np.array_equal(masked[0], unmasked[0]) and np.array_equal(masked[1], unmasked[1])
-        gid = np.zeros(1, np.int32)
-        d = [
-            mujoco.mj_ray(rays.model, rays.data, p, vec[0], m, 1, -1, gid)
-            for m in (OBSTACLE_MASK, None)
-        ]
-        assert d[0] == d[1]
-        hits += int((masked[0] >= 0).sum())
-    assert hits > 300
 
 
 def test_row_norms_equal_numpy_norm_bit_for_bit():
@@ -305,10 +277,13 @@ def test_run_perceives_the_same_with_and_without_tiles():
 
 def test_ray_tiles_cover_the_region_and_reject_a_bad_tile_size(field_sim):
     s = field_sim.sensors
-    xml, assets = obstacle_ray_xml(field_sim.world)
+    fp, geoms = geom_footprints(s.rays.model, s.rays.data), np.arange(s.rays.model.ngeom)
     with pytest.raises(ValueError, match="tile_size"):
-        RayTiles(xml, assets, s.rays.model, s.rays.data, s.terrain.region, 6.0, 0.0)
+        RayTiles(fp, geoms, s.terrain.region, 6.0, 0.0)
     idx = s.rays.tiles.index(np.array([[0.0, 0.0], [99.999, 99.999], [-0.1, 5.0], [50.0, 100.5]]))
     assert (
         idx[0] == 0 and idx[1] == s.rays.tiles.nx * s.rays.tiles.ny - 1 and idx[2] == idx[3] == -1
     )
+    untiled = RayTiles(fp, geoms, s.terrain.region, 6.0, None)
+    rows = untiled.rows_at(np.array([[1.0, 1.0], [50.0, 50.0]]), np.zeros(2, bool))
+    assert untiled.full_row == 0 and np.array_equal(rows, [0, 0])

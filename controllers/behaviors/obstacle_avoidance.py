@@ -32,6 +32,7 @@ from collections.abc import Hashable, Sequence
 import numpy as np
 
 from controllers.behaviors.base import Answers, PerceptionBehavior
+from controllers.behaviors.boundary_chains import boundary_chains
 from controllers.fields import (
     FieldParams,
     force_magnitude,
@@ -57,52 +58,15 @@ def boundary_points(
     """Indices of up to ``n`` particles on the boundary around each robot's nearest particle
     (step 2): robot ``r``'s particles ``point_sets[r]`` (k_r, 2) m linked to its particle
     ``nearest[r]`` through chains of particles at most ``gap`` m apart, nearest first
-    (:func:`boundary_rows`)."""
-    pts, valid = padded(point_sets)
-    order, keep, _ = boundary_rows(pts, valid, np.asarray(nearest, dtype=np.intp), n, gap)
-    return [o[k] for o, k in zip(order, keep, strict=True)]
-
-
-def boundary_rows(
-    pts: np.ndarray, valid: np.ndarray, nearest: np.ndarray, n: int, gap: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Step 2 on padded particles (:func:`padded`: ``pts`` (robots, m0, 2) m, ``valid``
-    (robots, m0) bool; ``nearest`` (robots,) each robot's nearest particle): ``order``
-    (robots, m) the columns of the ``m = min(m0, max(4n, n + 1))`` particles nearest to the
-    nearest one (a stable sort, so ties keep their order), ``keep`` (robots, m) bool those
-    chained to it through links of at most ``gap`` m, the first ``n`` of them, and ``near``
-    (robots, m, 2) m their positions. The chains grow one link per pass for all robots
-    together: (robots, 1, m) products with the padded (robots, m, m) 0/1 link matrices, each
-    pass over only the robots whose chains grew in the last (the longest chain of a large
-    swarm would otherwise make every robot pay for its passes).
-    """
-    r_all = np.arange(len(pts))
-    x0 = pts[r_all, nearest]
-    dx, dy = pts[..., 0] - x0[:, :1], pts[..., 1] - x0[:, 1:]
-    d0 = np.where(valid, np.sqrt(dx * dx + dy * dy), math.inf)
-    m = min(pts.shape[1], max(4 * n, n + 1))
-    order = np.argsort(d0, axis=1, kind="stable")[:, :m]
-    ok = np.take_along_axis(valid, order, axis=1)
-    near = pts[r_all[:, None], order]  # (robots, m, 2)
-    dx = near[:, :, None, 0] - near[:, None, :, 0]
-    dy = near[:, :, None, 1] - near[:, None, :, 1]
-    link = (np.sqrt(dx * dx + dy * dy) <= gap) & ok[:, :, None] & ok[:, None, :]
-    # 0/1 link matrices: a product's entries count links (≤ m, exact in float32)
-    links = link.astype(np.float32)
-    member = np.zeros((len(pts), m), dtype=bool)
-    member[:, 0] = True  # order[:, 0]: the nearest particle itself
-    frontier = member[:, None, :]
-    live = r_all  # the robots whose chains still grow: a pass costs what they need
-    while True:  # one link further for every growing robot
-        grown = ((frontier @ links) > 0.0)[:, 0] & ~member[live]
-        growing = grown.any(axis=1)
-        if not growing.any():
-            break
-        if not growing.all():
-            live, grown, links = live[growing], grown[growing], links[growing]
-        member[live] |= grown
-        frontier = grown[:, None, :]
-    return order, member & (member.cumsum(axis=1) <= n), near
+    (:func:`~controllers.behaviors.boundary_chains.boundary_chains`)."""
+    counts = np.array([len(p) for p in point_sets], dtype=np.intp)
+    starts = np.zeros(len(counts), dtype=np.intp)
+    np.cumsum(counts[:-1], out=starts[1:])
+    points = np.ascontiguousarray(np.concatenate(point_sets)[:, :2], dtype=float)
+    index, found = boundary_chains(
+        points, starts, counts, np.asarray(nearest, dtype=np.intp), n, float(gap)
+    )
+    return [row[:f] for row, f in zip(index, found.tolist(), strict=True)]
 
 
 def boundary_tangents(point_sets: Sequence[np.ndarray], robots_xy: np.ndarray) -> np.ndarray:
@@ -274,6 +238,9 @@ class ObstacleAvoidance(PerceptionBehavior):
         self.n_points = n_points
         self.gap = gap
         self.rays = rays
+        # load (or compile) step 2's kernel now, not on the first tick that needs it
+        empty = np.zeros(0, dtype=np.intp)
+        boundary_chains(np.zeros((0, 2)), empty, empty, empty, n_points, float(gap))
 
     @property
     def batch_key(self) -> Hashable:
@@ -306,17 +273,18 @@ class ObstacleAvoidance(PerceptionBehavior):
         tangential = np.zeros(len(seeing))
         if np.count_nonzero(turning):
             turn = turning.nonzero()[0]
-            # each turning robot's particles, padded, and its first nearest one (step 1)
-            valid = np.arange(int(np.max(counts_a[turn]))) < counts_a[turn, None]
-            pts = np.zeros(valid.shape + (2,))
-            pts[valid] = points_xy[turning[owner]]
+            # each turning robot's first nearest particle (step 1), then its boundary (step 2)
             local = np.arange(len(dist)) - starts_a[owner]
             first = np.where(dist == nearest[owner], local, len(dist))
             first = np.minimum.reduceat(first, starts)[turn]
-            _, keep, near = boundary_rows(pts, valid, first, self.n_points, self.gap)
-            chosen = np.arange(keep.shape[1]) < np.count_nonzero(keep, axis=1)[:, None]
+            index, found = boundary_chains(
+                np.ascontiguousarray(points_xy, dtype=float),
+                starts_a[turn].astype(np.intp), counts_a[turn].astype(np.intp),
+                first.astype(np.intp), self.n_points, float(self.gap),
+            )  # fmt: skip
+            chosen = np.arange(self.n_points) < found[:, None]
             fit = np.zeros(chosen.shape + (2,))
-            fit[chosen] = near[keep]
+            fit[chosen] = points_xy[(starts_a[turn, None] + index)[chosen]]
             tangent = padded_tangents(fit, chosen, own[turn, :2])
             heading = perceptions.heading[at[seeing[turn]]]
             f_tan = mag_tan[turn, None] * tangential_directions(tangent, heading)

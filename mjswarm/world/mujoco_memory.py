@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 
 MEMORY_BASE_KB = 16 * 1024  # a world's own scratch space (MuJoCo's default for 5 robots: 15 MB)
-STATIC_MEMORY_KB = 256  # a model of static geoms only (no contacts): the ray models
+STATIC_MEMORY_KB = 256  # a model of static geoms only (no contacts): the obstacle ray model
 MEMORY_PER_ROBOT_KB = 64
 BROADPHASE_BYTES_PER_BODY_PAIR = 8
 

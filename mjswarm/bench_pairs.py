@@ -8,7 +8,9 @@ processes (each started in its tree with ``PYTHONPATH`` set to it; the child che
 imported that tree's code), and prints each pair and the ratios B / A.
 
 Each run is CPU time per robot per control tick (µs), the build excluded and the garbage
-collector run once after it. The timed code is only ``bench_scenario`` and ``Simulation``,
+collector run once after it. Each tree first runs once untimed (2 robots, 0.2 s), so that
+its compile caches (Python bytecode, numba's compiled kernels) are filled before any
+measured run: a first run would otherwise pay the kernels' compile. The timed code is only ``bench_scenario`` and ``Simulation``,
 so any two trees that have them compare, older ones included.
 
 ``--instructions`` counts instead of timing, which no other load or machine state changes:
@@ -154,6 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     for tree in (args.a, args.b):
         if not (tree / "mjswarm" / "sim.py").is_file():
             p.error(f"{tree}: not a code tree (no mjswarm/sim.py)")
+    for tree in (args.a, args.b):  # untimed: fill each tree's bytecode and numba caches
+        loop_us(tree, 2, 0.2, args.dynamics)
     if args.instructions:
         if shutil.which("valgrind") is None:
             p.error("--instructions needs Valgrind (Debian: apt-get install valgrind)")

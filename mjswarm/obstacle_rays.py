@@ -23,8 +23,10 @@ from mjswarm.world.groups import GROUP_OBSTACLE, group_mask
 from mjswarm.world.mujoco_memory import STATIC_MEMORY_KB, arena_memory
 
 OBSTACLE_MASK = np.array(group_mask(GROUP_OBSTACLE), dtype=np.uint8)
-# Segments per call from which footprint culling pays: it costs ~55 µs per call and saves ~1.5 µs
-# per segment (measured with one mj_ray per segment: 3/4 of the segments need no cast).
+# Segments per call from which footprint culling is used (3/4 of the segments then need no
+# cast). With the compiled casts and cull it pays for big batches: the 8,761 robot-detector
+# segments of 1,000 robots take 3.1 ms culled against 3.8 ms not; from 2 to 200 segments the
+# two are within the noise (~65-140 µs a call, most of it the call's numpy steps).
 CULL_FROM = 40
 
 
@@ -134,6 +136,8 @@ class ObstacleRays:
             g.kind, g.pos, g.mat, g.size, self.segment_tiles.ptr, self.segment_tiles.cand,
             np.zeros(0, np.intp), none, none, np.zeros(0),
         )  # fmt: skip
+        if self.footprints is not None:
+            self.footprints.may_cross(none[:, :2], none[:, :2])
 
     def cast(
         self,

@@ -242,3 +242,48 @@ def segments_blocked(
                 out[s] = True
                 break
     return out
+
+
+@_jit
+def _cell_index(v: float, origin: float, cell: float, cells: int) -> int:
+    """Column (or row) of a bordered grid holding coordinate ``v`` m (``FootprintGrid``)."""
+    i = math.floor((v - origin) / cell)
+    return int(min(max(i, -1.0), float(cells))) + 1
+
+
+@_jit
+def segments_may_cross(
+    table: np.ndarray,
+    x0: float,
+    y0: float,
+    cell: float,
+    nx: int,
+    ny: int,
+    piece: float,
+    margin: float,
+    p0: np.ndarray,
+    p1: np.ndarray,
+) -> np.ndarray:
+    """bool (m,): ``FootprintGrid.may_cross`` of the horizontal segments ``p0[j]`` → ``p1[j]``
+    ((m, ≥2) m): each cut into ceil(length / ``piece``) equal pieces, True where a piece's
+    bounding box (grown by ``margin`` m) holds a marked cell of the summed-area ``table``
+    (grid origin (x0, y0) m, ``cell`` m, nx × ny cells and a border ring)."""
+    m = p0.shape[0]
+    out = np.zeros(m, dtype=np.bool_)
+    w = table.shape[1]
+    t = table.ravel()
+    for s in range(m):
+        x, y = p0[s, 0], p0[s, 1]
+        dx, dy = p1[s, 0] - x, p1[s, 1] - y
+        count = max(int(math.ceil(math.sqrt(dx * dx + dy * dy) / piece)), 1)
+        for k in range(count):
+            f0, f1 = k / count, (k + 1) / count
+            ax, bx, ay, by = x + f0 * dx, x + f1 * dx, y + f0 * dy, y + f1 * dy
+            c0 = _cell_index(min(ax, bx) - margin, x0, cell, nx)
+            c1 = _cell_index(max(ax, bx) + margin, x0, cell, nx) + 1
+            r0 = _cell_index(min(ay, by) - margin, y0, cell, ny) * w
+            r1 = (_cell_index(max(ay, by) + margin, y0, cell, ny) + 1) * w
+            if t[r1 + c1] - t[r0 + c1] - t[r1 + c0] + t[r0 + c0] > 0:
+                out[s] = True
+                break
+    return out

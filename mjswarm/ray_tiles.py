@@ -23,6 +23,8 @@ import math
 import mujoco
 import numpy as np
 
+from mjswarm import ray_kernels
+
 # m: tile side. Measured for the 32-ray obstacle fan (reach 6 m) in the 100 × 100 m bench field
 # with MuJoCo's mj_multiRay (one model per tile): 2.5 / 5 / 10 / 20 m tiles cost 7.9 / 8.0 /
 # 8.5 / 11.2 µs per cast (full model: 40 µs); 10 m tiles test ~8 geoms a ray.
@@ -113,8 +115,10 @@ class FootprintGrid:
     it is on: a segment cut into pieces at most ``piece`` m long whose pieces' boxes hold no
     marked cell crosses no footprint and needs no ray cast. A summed-area table answers each
     box with four look-ups. Measured on the 9,173 robot-detector segments of 1,000 robots in
-    the bench field: 29 % still need a cast (11 % are blocked), for ~1.0 ms per tick with
-    0.25 m cells and 4 m pieces (1 m pieces: 24 % for 5 ms)."""
+    the bench field: 29 % still need a cast (11 % are blocked) with 0.25 m cells and 4 m
+    pieces (1 m pieces: 24 %). Compiled (``ray_kernels.segments_may_cross``), the same
+    answers as the array version it replaced cost 6× less (200,000 random segments: 11.9
+    against 73.0 ms; with 0.5 m pieces 18.5 against 593 ms)."""
 
     def __init__(
         self,
@@ -153,32 +157,12 @@ class FootprintGrid:
 
     def may_cross(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
         """bool (m,): whether segment p0[k]→p1[k] ((m, 2) m each, horizontal) may cross a
-        footprint; False only where it certainly does not.
-
-        Column by column (1-D gathers and repeats: a row gather of an (m, 2) array costs
-        ~17 ns a row, ~10× more). Any number of pieces is safe; the count only trades cost."""
-        m = len(p0)
-        if m == 0:
-            return np.zeros(0, bool)
-        x, y = p0[:, 0], p0[:, 1]
-        dx, dy = p1[:, 0] - x, p1[:, 1] - y
-        count = np.ceil(np.sqrt(dx * dx + dy * dy) / self.piece).astype(int)
-        np.maximum(count, 1, out=count)
-        first = np.cumsum(count) - count  # each segment's first piece
-        k = np.arange(int(count.sum())) - first.repeat(count)  # piece of its segment
-        n = count.repeat(count)
-        f0, f1 = k / n, (k + 1) / n
-        x, y, dx, dy = x.repeat(count), y.repeat(count), dx.repeat(count), dy.repeat(count)
-        ax, bx, ay, by = x + f0 * dx, x + f1 * dx, y + f0 * dy, y + f1 * dy
-        c0 = self._cell_index(np.minimum(ax, bx) - _MARGIN, self.x0, self.nx)
-        c1 = self._cell_index(np.maximum(ax, bx) + _MARGIN, self.x0, self.nx) + 1
-        r0 = self._cell_index(np.minimum(ay, by) - _MARGIN, self.y0, self.ny)
-        r1 = self._cell_index(np.maximum(ay, by) + _MARGIN, self.y0, self.ny) + 1
-        t, w = self._table.ravel(), self._table.shape[1]
-        r0 *= w
-        r1 *= w
-        inside = t[r1 + c1] - t[r0 + c1] - t[r1 + c0] + t[r0 + c0]
-        return np.logical_or.reduceat(inside > 0, first)
+        footprint; False only where it certainly does not (``ray_kernels.segments_may_cross``,
+        one compiled pass). Any number of pieces is safe; the count only trades cost."""
+        return ray_kernels.segments_may_cross(
+            self._table, self.x0, self.y0, self.cell, self.nx, self.ny, self.piece, _MARGIN,
+            np.ascontiguousarray(p0, dtype=float), np.ascontiguousarray(p1, dtype=float),
+        )  # fmt: skip
 
     def _cell_index(self, v: np.ndarray, origin: float, cells: int) -> np.ndarray:
         """Column (or row) of the bordered grid holding each coordinate ``v`` (m) along an

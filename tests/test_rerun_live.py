@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import signal
 import socket
 import subprocess
 import sys
@@ -119,10 +121,13 @@ def test_connect_to_a_closed_port_warns_and_the_run_completes(tmp_path):
 
 def test_connect_streams_to_a_running_viewer_server(tmp_path):
     port = _free_port()
+    # its own process group: the `rerun` entry point is a Python wrapper that starts the
+    # viewer binary as its child, and stopping only the wrapper would leave the server running
     server = subprocess.Popen(
         [RERUN, "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        start_new_session=True,
     )
     try:
         addr = ViewerAddress("127.0.0.1", port)
@@ -130,7 +135,7 @@ def test_connect_streams_to_a_running_viewer_server(tmp_path):
         path, _ = _record(tmp_path, "live.rrd", connect=addr)
         assert _verifies(path)
     finally:
-        server.terminate()
+        os.killpg(server.pid, signal.SIGTERM)
         server.wait(30)
 
 

@@ -17,7 +17,8 @@ so any two trees that have them compare, older ones included.
 each tree's run under Valgrind's callgrind (Debian ``valgrind``; ~50× slower) at two
 lengths, ``--seconds`` and twice that, and the difference of the instructions executed
 ("Collected" Ir) per robot per tick of the longer run's extra ticks (the build, imports and
-first ticks cancel).
+first ticks cancel), after one uncounted run under callgrind that fills numba's cache for the
+CPU Valgrind presents.
 """
 
 from __future__ import annotations
@@ -102,15 +103,18 @@ def collected(valgrind_stderr: str) -> int:
 def instructions(tree: Path, robots: int, seconds: float, dynamics: str) -> float:
     """Instructions per robot-tick of the bench world's loop with the code in ``tree``: two
     runs under callgrind, ``seconds`` and 2 × ``seconds`` long, and their difference over the
-    extra robot-ticks."""
+    extra robot-ticks. A first, uncounted run under callgrind (2 robots, 0.2 s) fills numba's
+    cache for the CPU Valgrind presents, which is not the host's: otherwise the first counted
+    run would compile the kernels and the second load them."""
     env = dict(
         os.environ, PYTHONPATH=str(tree.resolve()), PYTHONHASHSEED="0", OPENBLAS_NUM_THREADS="1"
     )
     counts = []
-    for length in (seconds, 2 * seconds):
+    for length in (None, seconds, 2 * seconds):
+        run = (2, 0.2) if length is None else (robots, length)
         out = subprocess.run(
             ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"]
-            + [sys.executable, "-c", _RUN, str(robots), str(length), dynamics],
+            + [sys.executable, "-c", _RUN, str(run[0]), str(run[1]), dynamics],
             env=env,
             cwd=tree,
             capture_output=True,
@@ -119,10 +123,11 @@ def instructions(tree: Path, robots: int, seconds: float, dynamics: str) -> floa
         if out.returncode:
             tail = "\n".join(out.stderr.splitlines()[-15:])
             raise RuntimeError(
-                f"{tree}: {robots} robots, {length} s under callgrind exited {out.returncode}:\n"
+                f"{tree}: {run[0]} robots, {run[1]} s under callgrind exited {out.returncode}:\n"
                 + tail
             )
-        counts.append(collected(out.stderr))
+        if length is not None:
+            counts.append(collected(out.stderr))
     ticks = round(seconds * bench_scenario(robots, seconds, dynamics).run.control_hz)
     return (counts[1] - counts[0]) / (robots * ticks)
 
@@ -156,8 +161,6 @@ def main(argv: list[str] | None = None) -> int:
     for tree in (args.a, args.b):
         if not (tree / "mjswarm" / "sim.py").is_file():
             p.error(f"{tree}: not a code tree (no mjswarm/sim.py)")
-    for tree in (args.a, args.b):  # untimed: fill each tree's bytecode and numba caches
-        loop_us(tree, 2, 0.2, args.dynamics)
     if args.instructions:
         if shutil.which("valgrind") is None:
             p.error("--instructions needs Valgrind (Debian: apt-get install valgrind)")
@@ -166,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
             x, y = (instructions(t, robots, seconds, args.dynamics) for t in (args.a, args.b))
             print(f"{robots:>6} {x:10.0f} {y:10.0f} {y / x:6.3f}", flush=True)
         return 0
+    for tree in (args.a, args.b):  # untimed: fill each tree's bytecode and numba caches
+        loop_us(tree, 2, 0.2, args.dynamics)
     print(f"{'robots':>6} {'A µs':>8} {'B µs':>8} {'B / A':>6}")
     for robots, seconds in zip(args.robots, args.seconds, strict=True):
         got = pairs(args.a, args.b, robots, seconds, args.dynamics, args.pairs)

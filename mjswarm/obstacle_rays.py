@@ -179,8 +179,9 @@ class ObstacleRays:
         todo = np.flatnonzero(clear)
         if self.footprints is not None and len(todo) >= CULL_FROM:
             todo = todo[self.footprints.may_cross(p0[todo, :2], p1[todo, :2])]
-        start = np.ascontiguousarray(p0[todo], dtype=float)
-        v = p1[todo] - start
+        every = len(todo) == len(p0)  # every segment is cast: no gathered copies
+        start = np.ascontiguousarray(p0 if every else p0[todo], dtype=float)
+        v = (p1 if every else p1[todo]) - start
         length = row_norms(v)
         real = length >= 1e-9
         if not real.all():

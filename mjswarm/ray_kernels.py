@@ -4,7 +4,7 @@ The obstacle sensor's fans (``mj_multiRay``) and the line-of-sight segments (``m
 one MuJoCo call per robot or segment, with the per-call and per-geom costs of MuJoCo's generic
 loops (~11 µs per 32-ray fan on a 10 m tile, BENCHMARKS.md). Every obstacle is a union of
 boxes and vertical cylinders (``mjswarm.world.obstacles``), so one compiled loop over the whole
-swarm casts them all. The arithmetic is MuJoCo's own, operation for operation (``engine_ray.c``:
+swarm casts them all. The arithmetic is MuJoCo's own, operation for operation (its C functions
 ``ray_map``, ``ray_quad``, ``ray_sphere``, ``ray_box``, ``ray_cylinder``, and ``mj_multiRay``'s
 cut-off elimination ``mju_dist3(geom, pnt) > cutoff + rbound``), with no fused multiply-add
 (numba emits none without ``fastmath``): the distances are MuJoCo's bit for bit, which

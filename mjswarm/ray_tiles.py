@@ -6,7 +6,7 @@ robot, a few hundred. The region is split into square tiles; each tile lists the
 horizontal footprint lies within ``reach`` (m) of the tile, and the casts
 (``mjswarm.ray_kernels``) test a ray from inside the tile against that list only.
 
-Why a tile gives the whole model's answer (MuJoCo's ray casts, ``engine_ray.c``, which the
+Why a tile gives the whole model's answer (MuJoCo's ray casts, which the
 kernels follow): a ray's result is the nearest hit over the geoms tested, each geom tested on
 its own. A hit closer than ``reach`` from a point inside the tile lies on a geom whose
 horizontal footprint is within ``reach`` of the tile, and every such geom is in the tile's

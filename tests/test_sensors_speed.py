@@ -149,18 +149,32 @@ def test_tile_geoms_give_every_geoms_hits_within_reach(field_sim, which):
     assert within_full.sum() > 3000
 
 
-def test_tiles_list_the_geoms_in_reach_and_every_geom_last(field_sim):
-    """Each tile's row holds exactly the geoms within reach of it, ascending, fewer than all;
-    the last row holds every geom cast."""
+def test_tiles_list_every_geom_in_reach_of_their_points_and_every_geom_last(field_sim):
+    """From any point of a tile, every geom whose footprint is within the reach of that point
+    is in the tile's row (ids ascending, fewer than all); the last row holds every geom."""
     s = _sensors(field_sim, 0)
+    fp = geom_footprints(s.rays.model, s.rays.data)
+    rng = np.random.default_rng(3)
     for tiles in (s.rays.tiles, s.rays.segment_tiles):
         rows = [tiles.cand[tiles.ptr[t] : tiles.ptr[t + 1]] for t in range(len(tiles.ptr) - 1)]
         assert len(rows) == tiles.nx * tiles.ny + 1 and tiles.full_row == len(rows) - 1
         assert np.array_equal(rows[-1], np.arange(s.rays.model.ngeom))
+        checked = 0
         for t, row in enumerate(rows[:-1]):
-            assert np.array_equal(row, tiles.geoms_in_reach(t))
             assert np.all(np.diff(row) > 0) and len(row) < s.rays.model.ngeom
-        assert max(len(r) for r in rows[:-1]) > 0
+            iy, ix = divmod(t, tiles.nx)
+            xy = np.column_stack([tiles.x0 + (ix + rng.random(20)) * tiles.size,
+                                  tiles.y0 + (iy + rng.random(20)) * tiles.size])  # fmt: skip
+            dx = np.maximum(
+                np.maximum(fp[None, :, 0] - xy[:, None, 0], xy[:, None, 0] - fp[None, :, 2]), 0
+            )
+            dy = np.maximum(
+                np.maximum(fp[None, :, 1] - xy[:, None, 1], xy[:, None, 1] - fp[None, :, 3]), 0
+            )
+            near = np.unique(np.nonzero(np.hypot(dx, dy) <= tiles.reach)[1])
+            assert np.isin(near, row).all()
+            checked += len(near)
+        assert checked > 100
 
 
 def _random_segments(rng: np.random.Generator, m: int, size: float, terrain):

@@ -245,8 +245,9 @@ def segments_blocked(
 
 
 @_jit
-def _cell_index(v: float, origin: float, cell: float, cells: int) -> int:
-    """Column (or row) of a bordered grid holding coordinate ``v`` m (``FootprintGrid``)."""
+def cell_index(v: float, origin: float, cell: float, cells: int) -> int:
+    """Column (or row) of a bordered grid (``FootprintGrid``) holding coordinate ``v`` m on an
+    axis from ``origin`` m in ``cells`` cells of ``cell`` m: 0 before it, ``cells`` + 1 after."""
     i = math.floor((v - origin) / cell)
     return int(min(max(i, -1.0), float(cells))) + 1
 
@@ -279,10 +280,10 @@ def segments_may_cross(
         for k in range(count):
             f0, f1 = k / count, (k + 1) / count
             ax, bx, ay, by = x + f0 * dx, x + f1 * dx, y + f0 * dy, y + f1 * dy
-            c0 = _cell_index(min(ax, bx) - margin, x0, cell, nx)
-            c1 = _cell_index(max(ax, bx) + margin, x0, cell, nx) + 1
-            r0 = _cell_index(min(ay, by) - margin, y0, cell, ny) * w
-            r1 = (_cell_index(max(ay, by) + margin, y0, cell, ny) + 1) * w
+            c0 = cell_index(min(ax, bx) - margin, x0, cell, nx)
+            c1 = cell_index(max(ax, bx) + margin, x0, cell, nx) + 1
+            r0 = cell_index(min(ay, by) - margin, y0, cell, ny) * w
+            r1 = (cell_index(max(ay, by) + margin, y0, cell, ny) + 1) * w
             if t[r1 + c1] - t[r0 + c1] - t[r1 + c0] + t[r0 + c0] > 0:
                 out[s] = True
                 break

@@ -137,23 +137,18 @@ class FootprintGrid:
         self.ny = max(1, math.ceil((y1 - y0) / self.cell))
         marked = np.ones((self.ny + 2, self.nx + 2), dtype=bool)  # a border ring: outside
         marked[1:-1, 1:-1] = False
-        for xmin, ymin, xmax, ymax in np.asarray(footprints, dtype=float).reshape(-1, 4):
-            lo = self._cells(np.array([[xmin - _MARGIN, ymin - _MARGIN]]))
-            hi = self._cells(np.array([[xmax + _MARGIN, ymax + _MARGIN]]))
-            marked[lo[1][0] : hi[1][0] + 1, lo[0][0] : hi[0][0] + 1] = True
+        cell_index = ray_kernels.cell_index  # the cell of a coordinate, as the queries find it
+        for xmin, ymin, xmax, ymax in np.asarray(footprints, dtype=float).reshape(-1, 4).tolist():
+            c0 = cell_index(xmin - _MARGIN, x0, self.cell, self.nx)
+            c1 = cell_index(xmax + _MARGIN, x0, self.cell, self.nx)
+            r0 = cell_index(ymin - _MARGIN, y0, self.cell, self.ny)
+            r1 = cell_index(ymax + _MARGIN, y0, self.cell, self.ny)
+            marked[r0 : r1 + 1, c0 : c1 + 1] = True
         self.marked = marked
         # int32 (at most ~1026² marked cells): half the memory of int64, so may_cross's four
         # gathers a piece miss the cache less (~2.5× faster, measured at 400 × 400 cells)
         self._table = np.zeros((self.ny + 3, self.nx + 3), dtype=np.int32)
         self._table[1:, 1:] = marked.cumsum(axis=0).cumsum(axis=1)
-
-    def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(column, row) of the bordered grid's cell holding each point ``xy`` (m, 2) m; points
-        outside the region fall in the border ring."""
-        return (
-            self._cell_index(xy[:, 0], self.x0, self.nx),
-            self._cell_index(xy[:, 1], self.y0, self.ny),
-        )
 
     def may_cross(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
         """bool (m,): whether segment p0[k]→p1[k] ((m, 2) m each, horizontal) may cross a
@@ -163,10 +158,3 @@ class FootprintGrid:
             self._table, self.x0, self.y0, self.cell, self.nx, self.ny, self.piece, _MARGIN,
             np.ascontiguousarray(p0, dtype=float), np.ascontiguousarray(p1, dtype=float),
         )  # fmt: skip
-
-    def _cell_index(self, v: np.ndarray, origin: float, cells: int) -> np.ndarray:
-        """Column (or row) of the bordered grid holding each coordinate ``v`` (m) along an
-        axis starting at ``origin`` m with ``cells`` cells (outside: the border ring)."""
-        i = np.floor((v - origin) / self.cell)
-        np.clip(i, -1, cells, out=i)
-        return i.astype(int) + 1

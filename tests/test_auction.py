@@ -42,6 +42,7 @@ from mjswarm.types import Perception, RobotDetections, TargetDetection
 
 DT = 0.1
 PSR = 10.0
+_NO_POINTS = np.zeros((0, 3))  # an obstacle sensor that sees nothing
 SYNC2 = TaskSpec(kind="sync", subtasks=(TaskSpec(count=2, execution_time=5.0),))
 CFG = AllocationConfig(fitness="table6", clock_offset_spread=0.0)
 COMMS = CommsConfig(range=50.0)
@@ -108,6 +109,7 @@ class World:
         ]
         self.t = 0.0
         self.blocked: set[int] = set()  # robots whose physical situation reports them stuck
+        self.beside_obstacle: set[int] = set()  # robots whose obstacle sensor sees points
         self.outboxes = [[] for _ in range(n)]
         self.events, self.sent = [], []  # task events; (t, sender, packet)
         self.outputs = []
@@ -162,6 +164,9 @@ class World:
             int(self.types[i]),
             bool(self.has_unit[i]),
             targets=seen,
+            obstacle_points=(
+                self.pos[i][None] + [[1.0, 0.0, 0.0]] if i in self.beside_obstacle else _NO_POINTS
+            ),
             target_lock_ok=i not in self.lock_faulty,
         )
 
@@ -224,19 +229,26 @@ def test_trp_expires_and_is_reannounced_with_lower_fitness_until_the_timeout():
     assert w.robots[0].fitness.communication_failures == 0
 
 
-@pytest.mark.parametrize("blocked", [True, False])
-def test_a_blocked_worker_is_not_punished_like_a_slow_one(blocked):
+@pytest.mark.parametrize(
+    ("stuck", "beside_obstacle", "failures"),
+    [(True, True, 0), (False, True, 1), (True, False, 1), (False, False, 1)],
+)
+def test_a_blocked_worker_is_not_punished_like_a_slow_one(stuck, beside_obstacle, failures):
     # Robot 1 is acknowledged but cannot reach its subtask within the arrival timeout. Blocked
-    # (its physical situation reports it stuck) it gave up an unreachable task: no failure.
-    # Moving but slow (a motor fault, §6.5.3.3) it failed: a communication failure.
+    # (its physical situation reports it stuck while its obstacle sensor sees an obstacle) it
+    # gave up an unreachable task: no failure. Moving but slow, or stuck in the open, where
+    # nothing but its own motors holds it (a motor fault, §6.5.3.3), it failed: a
+    # communication failure.
     cfg = dataclasses.replace(CFG, arrival_timeout=10.0)
     w = World([sync_at(50, 50)], [(45, 50), (50, 80)], config=cfg, speed=[2.5, 0.3])
-    if blocked:
+    if stuck:
         w.blocked.add(1)
+    if beside_obstacle:
+        w.beside_obstacle.add(1)
     w.run(20.0)
     assert w.robots[1].stats["allocated"] == 1 and not w.roots_done()
     assert w.robots[1].role == Role.FREE
-    assert w.robots[1].fitness.communication_failures == (0 if blocked else 1)
+    assert w.robots[1].fitness.communication_failures == failures
 
 
 def test_negative_fitness_robot_neither_bids_nor_is_acknowledged():

@@ -200,6 +200,15 @@ for a task or a request to answer (:func:`controllers.planner.roles.free.step`).
 _LOCKED = frozenset({Role.SOLO, Role.MANAGER, Role.WORKER})  # roles that follow a lock
 
 
+def _in_the_way(batch: Perceptions, i: int) -> bool:
+    """Whether robot ``i``'s sensors see what could block its way this tick: obstacle points
+    (the obstacle sensor) or terrain too steep to climb (§3.2.3.7). A robot whose physical
+    situation fires with neither in range is slow by itself (a motor fault, §6.5.3.3), not
+    blocked; other robots are not in the way either, since robot separation lets them pass."""
+    offsets = batch.obstacle_offsets
+    return bool(offsets[i + 1] > offsets[i] or len(batch.steep_points[i]))
+
+
 class TaskAllocator(AuctionRobot):
     """One robot's task planner: fitness bookkeeping plus the auction of §4.2.2.
 
@@ -235,10 +244,10 @@ class TaskAllocator(AuctionRobot):
         search for a task or a request to answer), once :func:`step_all` has set this tick's
         clock and perception."""
         s = self.auction
-        if blocked and s.role == Role.WORKER and s.phase == Phase.TRAVEL:
+        batch, i = self.perceived
+        if blocked and s.role == Role.WORKER and s.phase == Phase.TRAVEL and _in_the_way(batch, i):
             s.commitment.blocked = True
         self.out = []
-        batch, i = self.perceived
         targets = batch.targets[i]
         self.targets = {d.task_id: d for d in targets} if targets else {}
         for msg in inbox:

@@ -110,6 +110,8 @@ class World:
         self.t = 0.0
         self.blocked: set[int] = set()  # robots whose physical situation reports them stuck
         self.beside_obstacle: set[int] = set()  # robots whose obstacle sensor sees points
+        self.beside_steep: set[int] = set()  # robots that see terrain too steep to climb
+        self.beside_robot: set[int] = set()  # robots whose robot detector sees a robot 3 m off
         self.outboxes = [[] for _ in range(n)]
         self.events, self.sent = [], []  # task events; (t, sender, packet)
         self.outputs = []
@@ -166,6 +168,14 @@ class World:
             targets=seen,
             obstacle_points=(
                 self.pos[i][None] + [[1.0, 0.0, 0.0]] if i in self.beside_obstacle else _NO_POINTS
+            ),
+            steep_points=(
+                self.pos[i][None] + [[0.0, 2.0, 0.5]] if i in self.beside_steep else _NO_POINTS
+            ),
+            robots=(
+                RobotDetections.of((99, self.pos[i] + [3.0, 0.0, 0.0], 3.0))
+                if i in self.beside_robot
+                else RobotDetections.of()
             ),
             target_lock_ok=i not in self.lock_faulty,
         )
@@ -230,21 +240,32 @@ def test_trp_expires_and_is_reannounced_with_lower_fitness_until_the_timeout():
 
 
 @pytest.mark.parametrize(
-    ("stuck", "beside_obstacle", "failures"),
-    [(True, True, 0), (False, True, 1), (True, False, 1), (False, False, 1)],
+    ("stuck", "sees", "failures"),
+    [
+        (True, "obstacle", 0),
+        (True, "steep", 0),
+        (True, "robot", 0),
+        (False, "obstacle", 1),
+        (True, None, 1),
+        (False, None, 1),
+    ],
 )
-def test_a_blocked_worker_is_not_punished_like_a_slow_one(stuck, beside_obstacle, failures):
+def test_a_blocked_worker_is_not_punished_like_a_slow_one(stuck, sees, failures):
     # Robot 1 is acknowledged but cannot reach its subtask within the arrival timeout. Blocked
-    # (its physical situation reports it stuck while its obstacle sensor sees an obstacle) it
-    # gave up an unreachable task: no failure. Moving but slow, or stuck in the open, where
+    # (its physical situation reports it stuck while it senses an obstacle, steep terrain or
+    # another robot) it gave up an unreachable task: no failure. Moving but slow, or stuck in the open, where
     # nothing but its own motors holds it (a motor fault, §6.5.3.3), it failed: a
     # communication failure.
     cfg = dataclasses.replace(CFG, arrival_timeout=10.0)
     w = World([sync_at(50, 50)], [(45, 50), (50, 80)], config=cfg, speed=[2.5, 0.3])
     if stuck:
         w.blocked.add(1)
-    if beside_obstacle:
+    if sees == "obstacle":
         w.beside_obstacle.add(1)
+    elif sees == "steep":
+        w.beside_steep.add(1)
+    elif sees == "robot":
+        w.beside_robot.add(1)
     w.run(20.0)
     assert w.robots[1].stats["allocated"] == 1 and not w.roots_done()
     assert w.robots[1].role == Role.FREE

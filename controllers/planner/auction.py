@@ -202,11 +202,14 @@ _LOCKED = frozenset({Role.SOLO, Role.MANAGER, Role.WORKER})  # roles that follow
 
 def _in_the_way(batch: Perceptions, i: int) -> bool:
     """Whether robot ``i``'s sensors see what could block its way this tick: obstacle points
-    (the obstacle sensor) or terrain too steep to climb (§3.2.3.7). A robot whose physical
-    situation fires with neither in range is slow by itself (a motor fault, §6.5.3.3), not
-    blocked; other robots are not in the way either, since robot separation lets them pass."""
-    offsets = batch.obstacle_offsets
-    return bool(offsets[i + 1] > offsets[i] or len(batch.steep_points[i]))
+    (the obstacle sensor), terrain too steep to climb (§3.2.3.7) or another robot (the robot
+    detector; robot separation against the goal's pull can hold a robot as an obstacle does).
+    A robot whose physical situation fires with none of them in range is slow by itself (a
+    motor fault, §6.5.3.3), not blocked."""
+    obstacles, robots = batch.obstacle_offsets, batch.robot_offsets
+    return bool(
+        obstacles[i + 1] > obstacles[i] or robots[i + 1] > robots[i] or len(batch.steep_points[i])
+    )
 
 
 class TaskAllocator(AuctionRobot):

@@ -253,9 +253,9 @@ def test_trp_expires_and_is_reannounced_with_lower_fitness_until_the_timeout():
 def test_a_blocked_worker_is_not_punished_like_a_slow_one(stuck, sees, failures):
     # Robot 1 is acknowledged but cannot reach its subtask within the arrival timeout. Blocked
     # (its physical situation reports it stuck while it senses an obstacle, steep terrain or
-    # another robot) it gave up an unreachable task: no failure. Moving but slow, or stuck in the open, where
-    # nothing but its own motors holds it (a motor fault, §6.5.3.3), it failed: a
-    # communication failure.
+    # another robot) it gave up an unreachable task: no failure. Moving but slow, or stuck in
+    # the open, where nothing but its own motors holds it (a motor fault, §6.5.3.3), it
+    # failed: a communication failure.
     cfg = dataclasses.replace(CFG, arrival_timeout=10.0)
     w = World([sync_at(50, 50)], [(45, 50), (50, 80)], config=cfg, speed=[2.5, 0.3])
     if stuck:

@@ -112,6 +112,7 @@ class World:
         self.beside_obstacle: set[int] = set()  # robots whose obstacle sensor sees points
         self.beside_steep: set[int] = set()  # robots that see terrain too steep to climb
         self.beside_robot: set[int] = set()  # robots whose robot detector sees a robot 3 m off
+        self.touching: set[int] = set()  # robots whose bump sensor fires (chassis contact)
         self.outboxes = [[] for _ in range(n)]
         self.events, self.sent = [], []  # task events; (t, sender, packet)
         self.outputs = []
@@ -177,6 +178,7 @@ class World:
                 if i in self.beside_robot
                 else RobotDetections.of()
             ),
+            chassis_contact=i in self.touching,
             target_lock_ok=i not in self.lock_faulty,
         )
 
@@ -270,6 +272,26 @@ def test_a_blocked_worker_is_not_punished_like_a_slow_one(stuck, sees, failures)
     assert w.robots[1].stats["allocated"] == 1 and not w.roots_done()
     assert w.robots[1].role == Role.FREE
     assert w.robots[1].fitness.communication_failures == failures
+
+
+def test_a_worker_stuck_against_an_obstacle_it_cannot_sense_is_blocked_not_slow():
+    # §6.5.3.2: robot 1's obstacle sensor is dead, so on its way it runs into an obstacle it
+    # never saw and is held there. Only its bump sensor finds the obstacle; the crash is its
+    # obstacle-avoidance failure (F_oaf), and the missed arrival is no communication failure.
+    # The same stall with the bump sensor silent is a slow robot's: one failure.
+    outcomes = []
+    for touching in (True, False):
+        cfg = dataclasses.replace(CFG, arrival_timeout=10.0)
+        w = World([sync_at(50, 50)], [(45, 50), (50, 80)], config=cfg, speed=[2.5, 0.3])
+        assert w.run(10.0, until=lambda w: w.robots[1].role == Role.WORKER)
+        w.blocked.add(1)
+        if touching:
+            w.touching.add(1)
+        w.run(15.0)
+        r1 = w.robots[1]
+        assert r1.stats["allocated"] == 1 and r1.role == Role.FREE and not w.roots_done()
+        outcomes.append((r1.fitness.communication_failures, r1.fitness.avoidance_failures))
+    assert outcomes == [(0, 1), (1, 0)]
 
 
 def test_negative_fitness_robot_neither_bids_nor_is_acknowledged():

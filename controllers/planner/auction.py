@@ -201,14 +201,19 @@ _LOCKED = frozenset({Role.SOLO, Role.MANAGER, Role.WORKER})  # roles that follow
 
 
 def _in_the_way(batch: Perceptions, i: int) -> bool:
-    """Whether robot ``i``'s sensors see what could block its way this tick: obstacle points
-    (the obstacle sensor), terrain too steep to climb (§3.2.3.7) or another robot (the robot
-    detector; robot separation against the goal's pull can hold a robot as an obstacle does).
-    A robot whose physical situation fires with none of them in range is slow by itself (a
-    motor fault, §6.5.3.3), not blocked."""
+    """Whether robot ``i``'s sensors find what could block its way this tick: obstacle points
+    (the obstacle sensor), terrain too steep to climb (§3.2.3.7), another robot (the robot
+    detector; robot separation against the goal's pull can hold a robot as an obstacle does)
+    or a chassis contact (the bump sensor: a robot whose obstacle sensor failed finds the
+    obstacle it is pressed against only so, and the crash is already its obstacle-avoidance
+    failure, §6.5.3.2). A robot whose physical situation fires with none of them is slow by
+    itself (a motor fault, §6.5.3.3), not blocked."""
     obstacles, robots = batch.obstacle_offsets, batch.robot_offsets
     return bool(
-        obstacles[i + 1] > obstacles[i] or robots[i + 1] > robots[i] or len(batch.steep_points[i])
+        obstacles[i + 1] > obstacles[i]
+        or robots[i + 1] > robots[i]
+        or len(batch.steep_points[i])
+        or batch.chassis_contact[i]
     )
 
 

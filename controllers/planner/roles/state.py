@@ -120,8 +120,8 @@ class Commitment:
     """Candidate and worker side: the TRP answered (its sender is the manager), the
     acknowledge's arrival deadline ``ack_deadline``, ``ready_since`` (when the subtask was
     last seen becoming ready), ``blocked`` (stuck or without progress on the way while
-    obstacles, steep terrain or robots were in sensor range), ``last_report`` and what it
-    said of readiness (times local s)."""
+    obstacles, steep terrain or robots were in sensor range, or the chassis touched something),
+    ``last_report`` and what it said of readiness (times local s)."""
 
     trp: TaskRequestPacket | None = None
     ack_deadline: float = 0.0

@@ -6,7 +6,7 @@ by the manager's release, by its subtask's completion, or by its own deadlines.
 A subtask not reached before the acknowledge expires is a communication failure (§6.5.3.3)
 for a robot that kept moving towards it, or that was slow by itself; one whose way was
 blocked (stuck, or without progress, with obstacles, steep terrain or robots in sensor
-range) gives the task up without a failure and keeps away from it for a while.
+range, or with its chassis against something) gives the task up without a failure and keeps away from it for a while.
 """
 
 from __future__ import annotations
@@ -54,7 +54,8 @@ def _missed_arrival(r: AuctionRobot) -> None:
     """The allocated subtask was not reached before the acknowledge expired: a failure for a
     robot that kept moving towards it or was slow by itself (§6.5.3.3: a communication
     failure), none for one whose way was blocked (stuck, or no progress for a while, with
-    obstacles, steep terrain or robots in sensor range): it keeps away from that task."""
+    obstacles, steep terrain or robots in sensor range, or a chassis contact): it keeps away
+    from that task."""
     root = r.auction.lock.root if r.auction.lock is not None else None
     if r.auction.commitment.blocked:
         if root is not None:

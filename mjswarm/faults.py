@@ -10,8 +10,9 @@ nothing in the allocation code knows a robot is faulty: it only sees the failure
 (§6.5.3, "the robot does not know").
 
 The obstacle-avoidance fault is the sensor fault behind Table 17's "33 % speed while obstacle
-avoidance is active" (a shorter range and a dead sector), not a speed limit: the robot really
-hits obstacles and gets stuck (see docs/thesis-notes.md, "Fault injection").
+avoidance is active" (a shorter range, down to none as in the shipped scenario, and a dead
+sector), not a speed limit: the robot really hits obstacles and gets stuck (see
+docs/thesis-notes.md, "Fault injection").
 
 Faults of one robot compose: motor factors and range/noise scales multiply, the widest active
 dead sector wins, and a target-lock or comm-unit fault holds while any such fault is active.

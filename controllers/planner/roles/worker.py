@@ -6,7 +6,8 @@ by the manager's release, by its subtask's completion, or by its own deadlines.
 A subtask not reached before the acknowledge expires is a communication failure (§6.5.3.3)
 for a robot that kept moving towards it, or that was slow by itself; one whose way was
 blocked (stuck, or without progress, with obstacles, steep terrain or robots in sensor
-range, or with its chassis against something) gives the task up without a failure and keeps away from it for a while.
+range, or with its chassis against something) gives the task up without a failure and
+keeps away from it for a while.
 """
 
 from __future__ import annotations

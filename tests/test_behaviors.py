@@ -203,6 +203,37 @@ def test_boundary_curve_tangent_follows_a_curved_obstacle():
     assert abs(np.dot(t2, radius / np.linalg.norm(radius))) < 0.02
 
 
+def test_boundary_tangent_is_the_slope_of_the_least_squares_cubic():
+    # §3.2.3.2 steps 3-4: in the frame with its ordinate from the nearest point to the
+    # robot, the tangent's slope is that of the least-squares polynomial (degree ≤ 3) at the
+    # nearest point; np.linalg.lstsq is the oracle
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        k = int(rng.integers(2, 8))
+        s = np.sort(rng.uniform(-2.0, 2.0, k))
+        s[0] = 0.0  # the nearest point first, at the frame's origin
+        b = 0.4 * s * s - 0.2 * s**3 + 0.3 * s + rng.normal(0.0, 0.05, k)
+        b[0] = 0.0
+        robot = np.array([0.0, rng.uniform(0.5, 4.0)])  # on the ordinate
+        pts = np.column_stack([s, b])
+        c, angle = rng.uniform(-50.0, 50.0, 2), rng.uniform(-np.pi, np.pi)
+        rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+        t = boundary_tangents([pts @ rot.T + c], (robot @ rot.T + c)[None])[0] @ rot
+        degree = min(3, k - 1)
+        # the frame's abscissa (v_y, −v_x) is +x here, its ordinate v is +y
+        coef = np.linalg.lstsq(np.vander(s, degree + 1, increasing=True), b, rcond=None)[0]
+        want = np.array([1.0, coef[1]]) / np.hypot(1.0, coef[1])
+        np.testing.assert_allclose(t, want, atol=1e-9)
+
+
+def test_boundary_tangent_of_repeated_points_drops_the_degree_they_cannot_fix():
+    # 5 points at 2 abscissae fix only a line: its slope, as the minimum-norm fit's
+    pts = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 0.5], [1.0, 0.5], [1.0, 0.5]])
+    t = boundary_tangents([pts], np.array([[0.0, -2.0]]))[0]
+    want = np.array([-1.0, -0.5]) / np.hypot(1.0, 0.5)  # abscissa (−1, 0), ordinate (0, −1)
+    np.testing.assert_allclose(t, want, atol=1e-9)
+
+
 def test_boundary_points_do_not_mix_in_a_second_obstacle():
     near = wall(1.0, -1.0, 1.0)[:, :2]
     other = wall(3.0, -1.0, 1.0)[:, :2]

@@ -32,6 +32,7 @@ from controllers.brain_states import (
     swarm_situation,
 )
 from controllers.planner.auction import TaskAllocator, draw_clock_offsets, swarm_fitness
+from controllers.planner.fitness import SwarmFitness
 from controllers.swarm import Swarm
 from controllers.waypoint import WaypointController
 from mjswarm.controller_registry import Controller, SwarmSetup
@@ -52,6 +53,17 @@ class PlannerObserver:
 
     def __init__(self, planners: Sequence[TaskAllocator]) -> None:
         self.planners = planners
+        # the planners by the swarm fitness holding their rows: (state, planners, rows)
+        by_state: dict[int, tuple[SwarmFitness, list[int], list[int]]] = {}
+        for j, p in enumerate(planners):
+            state = p.fitness.swarm
+            _, members, rows = by_state.setdefault(id(state), (state, [], []))
+            members.append(j)
+            rows.append(p.fitness.robot)
+        self._fitness = [
+            (state, np.array(members, dtype=np.intp), np.array(rows, dtype=np.intp))
+            for state, members, rows in by_state.values()
+        ]
 
     def allocation_counts(self) -> tuple[np.ndarray, np.ndarray]:
         """Tasks allocated (acknowledged as worker) and tasks managed so far, (n,) int each."""
@@ -61,7 +73,10 @@ class PlannerObserver:
 
     def fitness_sums(self) -> np.ndarray:
         """F_success − F_failure per robot, (n,) float; NaN before its planner's first step."""
-        return np.array([p.fitness.net for p in self.planners], dtype=float)
+        out = np.empty(len(self.planners))
+        for state, members, rows in self._fitness:
+            out[members] = state.nets(rows)
+        return out
 
 
 class ControlledSwarm:

@@ -175,6 +175,7 @@ class AllocationWatch:
         self.excluded_intervals: list[list[list[float]]] = [[] for _ in range(n)]
         self.allocations: list[list[float]] = [[] for _ in range(n)]  # times a robot was allocated
         self._allocated = np.zeros(n, dtype=int)
+        self._open = np.zeros(n, dtype=bool)  # excluded_since[i] is not None
 
     def counts(self) -> tuple[np.ndarray, np.ndarray]:
         """Tasks allocated and tasks managed so far per robot, (n,) int each."""
@@ -183,24 +184,26 @@ class AllocationWatch:
         return self.observer.allocation_counts()
 
     def update(self, t: float) -> None:
+        """Read this tick (``t`` s): exclusions that began or ended, allocations made."""
         if self.observer is None:
             return
-        net = self.observer.fitness_sums().tolist()
+        net = self.observer.fitness_sums()
+        stepped = ~np.isnan(net)  # NaN: the robot's planner has not stepped yet
+        excluded = net < 0.0
+        began = (stepped & excluded & ~self._open).nonzero()[0]
+        ended = (stepped & ~excluded & self._open).nonzero()[0]
+        for i in began.tolist():
+            self.excluded_since[i] = t
+        for i in ended.tolist():
+            self.excluded_intervals[i].append([self.excluded_since[i], t])
+            self.excluded_since[i] = None
+        self._open[began] = True
+        self._open[ended] = False
         allocated, managed = self.observer.allocation_counts()
-        counts = (allocated + managed).tolist()
-        for i in range(self.n):
-            if math.isnan(net[i]):  # the robot's planner has not stepped yet
-                continue
-            excluded = net[i] < 0.0
-            if excluded and self.excluded_since[i] is None:
-                self.excluded_since[i] = t
-            elif not excluded and self.excluded_since[i] is not None:
-                self.excluded_intervals[i].append([self.excluded_since[i], t])
-                self.excluded_since[i] = None
-            count = counts[i]
-            if count > self._allocated[i]:
-                self.allocations[i].extend([t] * int(count - self._allocated[i]))
-                self._allocated[i] = count
+        counts = allocated + managed
+        for i in (stepped & (counts > self._allocated)).nonzero()[0].tolist():
+            self.allocations[i].extend([t] * int(counts[i] - self._allocated[i]))
+            self._allocated[i] = counts[i]
 
     def intervals(self, i: int, t_end: float) -> list[list[float]]:
         """Robot i's exclusion intervals [start, end] s, an open one closed at ``t_end``."""

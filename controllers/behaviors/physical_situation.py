@@ -196,8 +196,11 @@ class SwarmSituation:
         noise[rows] = 0.0
         noisy = rows if self.noise_always else rows[kind != NOT_STUCK]
         if len(noisy) and np.count_nonzero(self.noise_max):
+            # rng.uniform(−max, max) as numpy computes it, low + (high − low)·U[0, 1), bit
+            # for bit, without its argument checks (~17 µs a call)
+            low, span = -self.noise_max, 2.0 * self.noise_max
             for r in noisy.tolist():
-                noise[r] = self.rngs[r].uniform(-self.noise_max, self.noise_max)
+                noise[r] = low + span * self.rngs[r].random(low.shape)
         self.noise = noise
 
     def _forget(self, rows: np.ndarray) -> None:

@@ -209,6 +209,11 @@ class SwarmFitness:
         """F_d for a task ``distance`` m away (0 when the distance term is disabled)."""
         return self.params.distance(distance) if "distance" in self.enabled else 0.0
 
+    def nets(self, rows: np.ndarray) -> np.ndarray:
+        """F_success − F_failure (k,) of robots ``rows`` (k,) as of the last update (NaN
+        before a robot's first)."""
+        return self.values[rows, _NET]
+
 
 class FitnessRow:
     """One robot's row of a :class:`SwarmFitness`: its events in, its terms out."""

@@ -10,10 +10,12 @@ region the robot covered within the fitness coverage window (Table 12: 80 s); di
 
 The fitness of a whole swarm is one :class:`SwarmFitness`, one row per robot (event counts,
 event times, the encounter state, the terms' inputs and values as (n, ·) arrays), updated
-for all its robots in one pass each tick (:meth:`SwarmFitness.update`); a robot reads and
-feeds its row through :class:`FitnessRow`, and one robot is a swarm of n = 1. The
-exponentials are taken by ``math.exp``, element by element, and only where a term's input
-changed: numpy's vectorised ``exp`` differs from it in the last bit for some inputs.
+for all its robots in one compiled pass each tick (:meth:`SwarmFitness.update`,
+:mod:`controllers.planner.fitness_kernel`); a robot reads and feeds its row through
+:class:`FitnessRow`, and one robot is a swarm of n = 1. The exponentials are the C library's
+``exp``, as ``math.exp`` and the scalar functions of
+:mod:`controllers.planner.fitness_functions` take them (numpy's vectorised ``exp`` differs in
+the last bit for some inputs), and only where a term's input changed.
 """
 
 from __future__ import annotations
@@ -23,6 +25,15 @@ import math
 import numpy as np
 
 from controllers.planner.fitness_functions import TERM_SETS, FitnessParameters
+from controllers.planner.fitness_kernel import AVOIDED as _AVOIDED
+from controllers.planner.fitness_kernel import COMM_FAILURES as _COMM_FAILURES
+from controllers.planner.fitness_kernel import OA_FAILURES as _OA_FAILURES
+from controllers.planner.fitness_kernel import SENSED as _SENSED
+from controllers.planner.fitness_kernel import START as _START
+from controllers.planner.fitness_kernel import T_CFF as _T_CFF
+from controllers.planner.fitness_kernel import T_OAF as _T_OAF
+from controllers.planner.fitness_kernel import TARGETS as _TARGETS
+from controllers.planner.fitness_kernel import fitness_tick
 
 __all__ = [
     "TERMS",
@@ -38,18 +49,7 @@ VALUES = (*TERMS, "success", "failure", "net")
 """A row of :attr:`SwarmFitness.values`: the five terms, F_success, F_failure and
 F_success − F_failure."""
 
-_SUCCESS_TERMS = 3  # TERMS[:3] are success functions of a frequency or fraction
 _NET = VALUES.index("net")
-# columns of SwarmFitness._times and ._counts
-_START, _SENSED, _T_CFF, _T_OAF = range(4)
-_TARGETS, _AVOIDED, _OA_FAILURES, _COMM_FAILURES = range(4)
-_ENCOUNTER, _ENCOUNTER_FAILED, _CONTACT = range(3)
-
-
-def _exp(x: np.ndarray) -> np.ndarray:
-    """e^x element by element with ``math.exp`` (bit for bit the scalar functions of
-    :mod:`controllers.planner.fitness_functions`)."""
-    return np.fromiter(map(math.exp, x.tolist()), float, len(x))
 
 
 class SwarmFitness:
@@ -89,11 +89,20 @@ class SwarmFitness:
         success = (p.target_reaching, p.avoidance_success, p.coverage)
         failure = (p.communication_failure, p.avoidance_failure)
         self._on = np.array([name in self.enabled for name in TERMS])
-        # per term: the bound and the exponent's factor on each side (failure: F1, −f1, 0, 0)
-        self._bound = np.array([s.F1 for s in success] + [f.F1 for f in failure])
-        self._slope = np.array([-s.rates[0] for s in success] + [-f.rate for f in failure])
-        self._bound_neg = np.array([s.F2 for s in success] + [0.0, 0.0])
-        self._slope_neg = np.array([s.rates[1] for s in success] + [0.0, 0.0])
+        # per term: the bound and the exponent's factor at and above zero, then below (the
+        # failure functions: F1, −f1, 0, 0)
+        self._shape = np.array(
+            [[f.F1, -f.rates[0], f.F2, f.rates[1]] for f in success]
+            + [[f.F1, -f.rate, 0.0, 0.0] for f in failure],
+            dtype=float,
+        )
+        # load (or compile) the kernel now, not on the first tick
+        none = np.zeros(0)
+        fitness_tick(
+            np.zeros(0, dtype=np.intp), none, none.astype(bool), none.astype(bool), none,
+            self._times, self._counts, self._flags, self._inputs, self._terms, self.values,
+            self._on, self._shape, self.clear_time,
+        )  # fmt: skip
 
     def row(self, robot: int) -> FitnessRow:
         """Robot ``robot``'s row."""
@@ -110,100 +119,28 @@ class SwarmFitness:
         """One tick of the robots ``rows`` (k,) (increasing): their own clocks ``t`` (k,) s,
         whether the obstacle sensor saw points and the chassis touched an obstacle (k,) bool,
         and their coverage fractions (k,) (0-1). Feeds the encounters, then evaluates the
-        terms; a row whose values changed gets a new :meth:`terms` dict."""
-        k = len(rows)
-        full = k == self.robots  # all rows (increasing): work on views of the state
-        take = slice(None) if full else rows
-        times, counts, flags = self._times[take], self._counts[take], self._flags[take]
-        fresh = self._observe(times, counts, flags, t, obstacle_sensed, contact)
-        if not full:
-            self._times[rows], self._counts[rows], self._flags[rows] = times, counts, flags
-        elapsed = t - times[:, _START]
-        x = np.empty((k, len(TERMS)))
-        # events per second; none yet at the first tick (n / ∞ = 0, as the scalar's 0.0)
-        x[:, :2] = counts[:, :2] / np.where(elapsed > 0, elapsed, np.inf)[:, None]
-        x[:, 2] = coverage
-        since = t[:, None] - times[:, _T_CFF:]  # NaN: never failed
-        since[~(since >= 0.0)] = -np.inf  # no failure yet (or a later one): the term is 0
-        x[:, 3:] = since
-        changed = (x != self._inputs[take]) & self._on
-        self._inputs[take] = x
-        terms = self._terms[take]
-        who, which = np.nonzero(changed)
-        moved = fresh  # the rows whose values change: a first tick, or a term's value moved
-        if len(who):
-            value = self._evaluate(x[who, which], which)
-            moved = moved.copy()
-            moved[who[value != terms[who, which]]] = True
-            terms[who, which] = value
-            if not full:
-                self._terms[rows] = terms
-        new = moved.nonzero()[0]
-        if len(new):
-            self._new_values(rows[new], terms[new])
-
-    def _new_values(self, at: np.ndarray, terms: np.ndarray) -> None:
-        """Rows ``at`` (m,) have new ``terms`` (m, 5): their :data:`VALUES` and dicts."""
-        values = np.empty((len(at), len(VALUES)))
-        values[:, : len(TERMS)] = terms
-        values[:, 5] = terms[:, 0] + terms[:, 1] + terms[:, 2]  # F_success, left to right
-        values[:, 6] = terms[:, 3] + terms[:, 4]  # F_failure
-        values[:, 7] = values[:, 5] - values[:, 6]
-        self.values[at] = values
-        dicts = self._dicts
-        for r, v in zip(at.tolist(), values.tolist(), strict=True):
-            dicts[r] = dict(zip(VALUES, v, strict=True))
-
-    def _observe(
-        self,
-        times: np.ndarray,
-        counts: np.ndarray,
-        flags: np.ndarray,
-        t: np.ndarray,
-        sensed: np.ndarray,
-        contact: np.ndarray,
-    ) -> np.ndarray:
-        """The encounter bookkeeping of one tick on the gathered rows (changed in place);
-        returns which rows were observed for the first time (k,) bool."""
-        start = times[:, _START]
-        fresh = np.isnan(start)
-        start[fresh] = t[fresh]
-        encounter, failed = flags[:, _ENCOUNTER], flags[:, _ENCOUNTER_FAILED]
-        onset = contact & ~flags[:, _CONTACT]
-        counts[:, _OA_FAILURES] += onset
-        times[onset, _T_OAF] = t[onset]
-        failed |= onset
-        flags[:, _CONTACT] = contact
-        begins = sensed & ~encounter
-        failed[begins] = contact[begins]
-        encounter |= sensed
-        times[sensed, _SENSED] = t[sensed]
-        ends = ~sensed & encounter & (t - times[:, _SENSED] >= self.clear_time)
-        counts[:, _AVOIDED] += ends & ~failed
-        encounter[ends] = False
-        failed[ends] = False
-        return fresh
-
-    def _evaluate(self, x: np.ndarray, which: np.ndarray) -> np.ndarray:
-        """Term ``which[j]`` at input ``x[j]`` (m,): a success function of a frequency or
-        fraction (F1·(1 − e^(−f1·x)) for x ≥ 0, F2·(1 − e^(f2·x)) below), or a failure
-        function of the time since the failure (F1·e^(−f1·Δt); 0 for Δt = −∞, no failure)."""
-        out = np.empty(len(x))
-        success = which < _SUCCESS_TERMS
-        if np.count_nonzero(success):
-            xs, ws = x[success], which[success]
-            pos = xs >= 0.0
-            exponent = np.where(pos, self._slope[ws] * xs, self._slope_neg[ws] * xs)
-            bound = np.where(pos, self._bound[ws], self._bound_neg[ws])
-            out[success] = bound * (1.0 - _exp(exponent))
-        failure = ~success
-        if np.count_nonzero(failure):
-            xf, wf = x[failure], which[failure]
-            failed = xf >= 0.0
-            values = np.zeros(len(xf))
-            values[failed] = self._bound[wf[failed]] * _exp(self._slope[wf[failed]] * xf[failed])
-            out[failure] = values
-        return out
+        terms, in one compiled pass (:func:`~controllers.planner.fitness_kernel.fitness_tick`);
+        a row whose values changed gets a new :meth:`terms` dict."""
+        moved = fitness_tick(
+            np.asarray(rows, dtype=np.intp),
+            np.asarray(t, dtype=float),
+            np.asarray(obstacle_sensed, dtype=bool),
+            np.asarray(contact, dtype=bool),
+            np.asarray(coverage, dtype=float),
+            self._times,
+            self._counts,
+            self._flags,
+            self._inputs,
+            self._terms,
+            self.values,
+            self._on,
+            self._shape,
+            self.clear_time,
+        )
+        if len(moved):
+            dicts, values = self._dicts, self.values[moved].tolist()
+            for r, v in zip(moved.tolist(), values, strict=True):
+                dicts[r] = dict(zip(VALUES, v, strict=True))
 
     def distance(self, distance: float) -> float:
         """F_d for a task ``distance`` m away (0 when the distance term is disabled)."""
